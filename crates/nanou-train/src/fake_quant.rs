@@ -69,6 +69,42 @@ pub fn fake_quant_value<const D: usize>(x: Tensor<D>, q: QuantParams) -> Tensor<
     round_half_away(x.div_scalar(q.scale)).clamp(lo, hi).mul_scalar(q.scale)
 }
 
+/// Per-channel `2^right_shift` of the INT8 kernel's requantization multiplier
+/// `s_in · s_w[c] / s_out`, encoded by the kernels' own [`quantize_multiplier`]
+/// (`nanou_kernels::quant`); 1 where the multiplier shifts left.
+///
+/// [`quantize_multiplier`]: nanou_kernels::quant::quantize_multiplier
+pub fn requant_factors(input_scale: f32, weight_scales: &[f32], output_scale: f32) -> Vec<f32> {
+    weight_scales
+        .iter()
+        .map(|&sw| {
+            let real = f64::from(input_scale) * f64::from(sw) / f64::from(output_scale);
+            let (_, shift) = nanou_kernels::quant::quantize_multiplier(real);
+            // 2^rs is exact in f32 for every shift TFLite accepts (rs ≤ 31).
+            (2f32).powi((-shift).clamp(0, 31))
+        })
+        .collect()
+}
+
+/// Fake quantization of a conv output as the INT8 kernel requantizes its accumulator, forward
+/// value only.
+///
+/// TFLite's `MultiplyByQuantizedMultiplier` rounds twice: `SaturatingRoundingDoublingHighMul`
+/// rounds `acc · M · 2^rs` to an integer (ties up), then `RoundingDivideByPOT` divides by
+/// `2^rs` rounding half away. The first rounding can push a value just below a half step over
+/// it, so a single `round(x / s)` disagrees with the kernel by 1 LSB on a fraction of a percent
+/// of pixels, and those flips compound through 29 layers. `factors` is `[1, c, 1, 1]` of
+/// [`requant_factors`]; `x / s_out` stands for `acc · M` (equal up to f32 rounding).
+pub fn fake_requant_value(x: Tensor<4>, q: QuantParams, factors: Tensor<4>) -> Tensor<4> {
+    let lo = (QMIN - q.zero_point) as f32;
+    let hi = (QMAX - q.zero_point) as f32;
+    // Clamping one step outside the range first keeps `v · 2^rs` within f32's exact integers
+    // and leaves the clamped result unchanged.
+    let v = x.div_scalar(q.scale).clamp(lo - 1.0, hi + 1.0) * factors.clone();
+    let first = v.add_scalar(0.5).floor();
+    round_half_away(first / factors).clamp(lo, hi).mul_scalar(q.scale)
+}
+
 /// Straight-through estimator: forward value `fq(x)`, gradient identity.
 pub fn straight_through<const D: usize>(x: Tensor<D>, fq: Tensor<D>) -> Tensor<D> {
     let delta = fq.detach() - x.clone().detach();
@@ -159,6 +195,50 @@ mod tests {
                 assert_eq!(g.to_bits(), want.to_bits(), "x={x} q={q:?} got={g} want={want}");
             }
         }
+    }
+
+    #[test]
+    fn fake_requant_equals_kernels_multiply_by_quantized_multiplier() {
+        use nanou_kernels::quant::FixedMultiplier;
+        // Accumulators through the kernels' requantization, against the float emulation fed
+        // with the real value acc · M. Multipliers cover right shifts 0..12 and a left shift.
+        let out = QuantParams { scale: 0.02, zero_point: -128 };
+        let input_scale = 0.01;
+        let weight_scales = [0.05f32, 0.004, 0.0007, 0.00009, 0.000011, 0.6, 3.1];
+        let factors = requant_factors(input_scale, &weight_scales, out.scale);
+        let c = weight_scales.len();
+        let mut state = 0x1234_5677_u32;
+        let accs: Vec<i32> = (0..3000)
+            .map(|_| {
+                state = state.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+                (state >> 12) as i32 - (1 << 19)
+            })
+            .collect();
+        let mut xs = vec![0f32; c * accs.len()];
+        let mut want = vec![0f32; c * accs.len()];
+        for (ci, &sw) in weight_scales.iter().enumerate() {
+            let real = f64::from(input_scale) * f64::from(sw) / f64::from(out.scale);
+            let m = FixedMultiplier::from_real(real);
+            for (i, &acc) in accs.iter().enumerate() {
+                // The exact real value of acc · M for the kernel's (31-bit) multiplier.
+                let exact = acc as f64 * m.multiplier as f64 * 2f64.powi(m.shift - 31);
+                xs[ci * accs.len() + i] = (exact * f64::from(out.scale)) as f32;
+                let q = (m.apply(acc) + out.zero_point).clamp(-128, 127);
+                want[ci * accs.len() + i] = (q - out.zero_point) as f32 * out.scale;
+            }
+        }
+        let x = Tensor::<4>::from_data(TensorData::new(xs, [1, c, 1, accs.len()]), &device());
+        let f = Tensor::<4>::from_data(TensorData::new(factors, [1, c, 1, 1]), &device());
+        let got = to_vec(fake_requant_value(x, out, f));
+        let differ = got.iter().zip(&want).filter(|(g, w)| g != w).count();
+        // f32 stands in for the exact product, so a value within ~1e-7 of a rounding boundary
+        // may land on the other side; everything else is bit-equal.
+        assert!(differ * 1000 <= got.len(), "{differ} of {} differ", got.len());
+        let single = to_vec(fake_quant_value(
+            Tensor::<4>::from_data(TensorData::new(want.clone(), [1, c, 1, accs.len()]), &device()),
+            out,
+        ));
+        assert_eq!(single, want, "outputs are on the grid");
     }
 
     #[test]

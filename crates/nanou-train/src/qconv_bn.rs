@@ -10,7 +10,7 @@ use nanou_kernels::quant::QuantParams;
 use crate::error::Result as TrainResult;
 use crate::fake_quant::{fake_quant_bias, fake_quant_weight};
 use crate::observer::{QuantMode, QuantState};
-use crate::quant_point::quantize_activation;
+use crate::quant_point::{ConvRequant, quantize_activation};
 
 /// Configuration of a [`QConvBn`].
 #[derive(Config, Debug)]
@@ -144,15 +144,16 @@ impl QConvBn {
     ) -> TrainResult<(Tensor<4>, Option<QuantParams>)> {
         let (mean, var) = self.statistics(&x);
         let (weight, bias) = self.fold(mean, var);
-        let (weight, bias) = match (qs.mode, input_q) {
-            (QuantMode::Float, _) | (_, None) => (weight, bias),
+        let (weight, bias, requant) = match (qs.mode, input_q) {
+            (QuantMode::Float, _) | (_, None) => (weight, bias, None),
             (_, Some(q)) => {
                 let (w, scales) = fake_quant_weight(weight);
-                (w, fake_quant_bias(bias, q.scale, scales))
+                let b = fake_quant_bias(bias, q.scale, scales.clone());
+                (w, b, Some(ConvRequant { input_scale: q.scale, weight_scales: scales }))
             }
         };
         let y = burn::tensor::activation::relu(conv2d(x, weight, Some(bias), self.options()));
-        quantize_activation(y, qs)
+        quantize_activation(y, qs, requant)
     }
 
     /// The BN-folded float parameters (running statistics), for export.

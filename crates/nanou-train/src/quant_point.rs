@@ -4,36 +4,51 @@ use burn::prelude::*;
 use nanou_kernels::quant::QuantParams;
 
 use crate::error::{Result, TrainError};
-use crate::fake_quant::fake_quant;
+use crate::fake_quant::{fake_quant, fake_requant_value, requant_factors, straight_through};
 use crate::observer::{QuantMode, QuantState};
+
+/// The quantized conv that produced an activation: what the INT8 kernel's requantization
+/// multiplier `s_in · s_w[c] / s_out` is made of.
+pub struct ConvRequant {
+    /// Scale of the conv's int8 input.
+    pub input_scale: f32,
+    /// Per-output-channel weight scales `[c]`.
+    pub weight_scales: Tensor<1>,
+}
 
 /// Passes `x` through the next quantization point of `qs`: in `Observe` mode the batch range
 /// updates the observer first; in `Observe`/`Frozen` the tensor is fake-quantized with the
 /// observer's parameters. Returns the tensor and its quantization (`None` in float mode).
-pub fn quantize_activation<const D: usize>(
-    x: Tensor<D>,
+///
+/// With `requant`, `x` is a conv output `[n, c, h, w]` and is rounded as the INT8 kernel
+/// requantizes its accumulator ([`fake_requant_value`]), not by a single rounding.
+pub fn quantize_activation(
+    x: Tensor<4>,
     qs: &mut QuantState,
-) -> Result<(Tensor<D>, Option<QuantParams>)> {
+    requant: Option<ConvRequant>,
+) -> Result<(Tensor<4>, Option<QuantParams>)> {
     let index = qs.next_index();
-    match qs.mode {
-        QuantMode::Float => Ok((x, None)),
-        QuantMode::Observe => {
-            let (lo, hi) = batch_range(&x);
-            let momentum = qs.momentum;
-            qs.observers[index].observe(lo, hi, momentum);
-            let q = qs.observers[index].qparams().ok_or(TrainError::UncalibratedObserver { index })?;
-            Ok((fake_quant(x, q), Some(q)))
-        }
-        QuantMode::Frozen => {
-            let q = qs.observers[index].qparams().ok_or(TrainError::UncalibratedObserver { index })?;
-            Ok((fake_quant(x, q), Some(q)))
-        }
+    if qs.mode == QuantMode::Float {
+        return Ok((x, None));
     }
+    if qs.mode == QuantMode::Observe {
+        let (lo, hi) = batch_range(&x);
+        let momentum = qs.momentum;
+        qs.observers[index].observe(lo, hi, momentum);
+    }
+    let q = qs.observers[index].qparams().ok_or(TrainError::UncalibratedObserver { index })?;
+    let Some(r) = requant else { return Ok((fake_quant(x, q), Some(q))) };
+    let [_, c, _, _] = x.dims();
+    let scales = r.weight_scales.into_data().to_vec::<f32>().unwrap_or_default();
+    let factors = requant_factors(r.input_scale, &scales, q.scale);
+    let factors = Tensor::<1>::from_data(TensorData::new(factors, [c]), &x.device()).reshape([1, c, 1, 1]);
+    let fq = fake_requant_value(x.clone().detach(), q, factors);
+    Ok((straight_through(x, fq), Some(q)))
 }
 
 /// Min and max of a tensor, read back in one transfer.
-fn batch_range<const D: usize>(x: &Tensor<D>) -> (f32, f32) {
-    let flat = x.clone().detach().flatten::<1>(0, D - 1);
+fn batch_range(x: &Tensor<4>) -> (f32, f32) {
+    let flat = x.clone().detach().flatten::<1>(0, 3);
     let both = Tensor::cat(vec![flat.clone().min(), flat.max()], 0);
     let v = both.into_data().to_vec::<f32>().unwrap_or_default();
     (v.first().copied().unwrap_or(0.0), v.get(1).copied().unwrap_or(0.0))
