@@ -1,6 +1,7 @@
 //! `nanou`: terrain segmentation from training data to a $10 microcontroller.
 
 mod cmd;
+mod compiled_engine;
 
 use clap::{Parser, Subcommand};
 

@@ -131,7 +131,7 @@ fn every_fake_quant_layer_equals_the_int8_kernel_on_the_same_input() {
             Some(layer) => layer.forward(x, Some(qin), &mut one),
             None => model.head.forward(x, Some(qin), &mut one),
         };
-        let y = y.expect("frozen layer").0.into_data().to_vec::<f32>().unwrap();
+        let y = y.expect("frozen layer").0.into_data().try_to_vec::<f32>().unwrap();
         let mut equal = 0;
         for (i, img) in want.iter().enumerate() {
             for (p, &v) in img.iter().enumerate() {
@@ -187,7 +187,7 @@ fn twin_check(model: &NanoU, qs: &mut QuantState, student: &StudentExport, bytes
     qs.begin(QuantMode::Frozen);
     let twin = model.forward(nchw(test, device), qs).expect("frozen forward");
     let out_q = logit_params(student).unwrap();
-    let twin: Vec<i8> = twin.into_data().to_vec::<f32>().unwrap().iter().map(|&v| quantize_f32(v, out_q)).collect();
+    let twin: Vec<i8> = twin.into_data().try_to_vec::<f32>().unwrap().iter().map(|&v| quantize_f32(v, out_q)).collect();
     let mut engine = Model::from_bytes(bytes).expect("engine loads the export");
     let mut ours = Vec::new();
     for img in test {

@@ -82,8 +82,8 @@ pub fn quantize_weights(folded: &FoldedConv) -> (Vec<i8>, Vec<f32>) {
     let scales = weight_scales(w.clone());
     let s4 = scales.clone().reshape([folded.weight_shape[0], 1, 1, 1]);
     let q = round_half_away(w / s4).clamp(-127.0, 127.0);
-    let q = q.into_data().to_vec::<f32>().unwrap_or_default().into_iter().map(|v| v as i8).collect();
-    (q, scales.into_data().to_vec::<f32>().unwrap_or_default())
+    let q = q.into_data().try_to_vec::<f32>().unwrap_or_default().into_iter().map(|v| v as i8).collect();
+    (q, scales.into_data().try_to_vec::<f32>().unwrap_or_default())
 }
 
 /// Int32 bias at scale `input_scale · weight_scale[c]`, zero point 0 (round half away).

@@ -155,7 +155,7 @@ mod tests {
     }
 
     fn to_vec<const D: usize>(t: Tensor<D>) -> Vec<f32> {
-        t.into_data().to_vec::<f32>().expect("f32 data")
+        t.into_data().try_to_vec::<f32>().expect("f32 data")
     }
 
     #[test]

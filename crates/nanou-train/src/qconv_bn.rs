@@ -163,9 +163,9 @@ impl QConvBn {
         let (w, b) = self.fold(mean, var);
         let weight_shape = w.dims();
         FoldedConv {
-            weight: w.without_autodiff().into_data().to_vec::<f32>().unwrap_or_default(),
+            weight: w.without_autodiff().into_data().try_to_vec::<f32>().unwrap_or_default(),
             weight_shape,
-            bias: b.without_autodiff().into_data().to_vec::<f32>().unwrap_or_default(),
+            bias: b.without_autodiff().into_data().try_to_vec::<f32>().unwrap_or_default(),
             groups: self.groups,
         }
     }
@@ -217,7 +217,7 @@ mod tests {
         device.seed(8);
         let l = layer(&device, false);
         let x = Tensor::<4>::random([3, 5, 6, 7], Distribution::Uniform(-1.0, 1.0), &device);
-        let before = l.running_mean.value().into_data().to_vec::<f32>().unwrap();
+        let before = l.running_mean.value().into_data().try_to_vec::<f32>().unwrap();
         let mut qs = QuantState::new(1, 0.01, QuantMode::Float);
         qs.begin(QuantMode::Float);
         let (got, _) = l.forward(x.clone(), None, &mut qs).unwrap();
@@ -226,8 +226,8 @@ mod tests {
         let want = burn::tensor::activation::relu(reference.output);
         let d = max_abs_diff(got, want);
         assert!(d < 1e-5, "{d}");
-        let after = l.running_mean.value_sync().into_data().to_vec::<f32>().unwrap();
-        let batch_mean = reference.mean.into_data().to_vec::<f32>().unwrap();
+        let after = l.running_mean.value_sync().into_data().try_to_vec::<f32>().unwrap();
+        let batch_mean = reference.mean.into_data().try_to_vec::<f32>().unwrap();
         for ((a, b), m) in after.iter().zip(&before).zip(&batch_mean) {
             assert!((a - (0.99 * b + 0.01 * m)).abs() < 1e-6);
         }

@@ -69,8 +69,8 @@ impl QConvHead {
         let w = self.weight.val().without_autodiff();
         FoldedConv {
             weight_shape: w.dims(),
-            weight: w.into_data().to_vec::<f32>().unwrap_or_default(),
-            bias: self.bias.val().without_autodiff().into_data().to_vec::<f32>().unwrap_or_default(),
+            weight: w.into_data().try_to_vec::<f32>().unwrap_or_default(),
+            bias: self.bias.val().without_autodiff().into_data().try_to_vec::<f32>().unwrap_or_default(),
             groups: 1,
         }
     }

@@ -39,7 +39,7 @@ pub fn quantize_activation(
     let q = qs.observers[index].qparams().ok_or(TrainError::UncalibratedObserver { index })?;
     let Some(r) = requant else { return Ok((fake_quant(x, q), Some(q))) };
     let [_, c, _, _] = x.dims();
-    let scales = r.weight_scales.into_data().to_vec::<f32>().unwrap_or_default();
+    let scales = r.weight_scales.into_data().try_to_vec::<f32>().unwrap_or_default();
     let factors = requant_factors(r.input_scale, &scales, q.scale);
     let factors = Tensor::<1>::from_data(TensorData::new(factors, [c]), &x.device()).reshape([1, c, 1, 1]);
     let fq = fake_requant_value(x.clone().detach(), q, factors);
@@ -50,6 +50,6 @@ pub fn quantize_activation(
 fn batch_range(x: &Tensor<4>) -> (f32, f32) {
     let flat = x.clone().detach().flatten::<1>(0, 3);
     let both = Tensor::cat(vec![flat.clone().min(), flat.max()], 0);
-    let v = both.into_data().to_vec::<f32>().unwrap_or_default();
+    let v = both.into_data().try_to_vec::<f32>().unwrap_or_default();
     (v.first().copied().unwrap_or(0.0), v.get(1).copied().unwrap_or(0.0))
 }

@@ -404,7 +404,7 @@ fn validate<T: Task>(task: &mut T, model: &T::Model, val: &[Sample]) -> Result<(
         let loss = bce_with_logits(logits.clone(), batch.labels, batch.valid).into_scalar::<f32>();
         loss_sum += f64::from(loss) * valid_count;
         pixels += valid_count;
-        let values = logits.into_data().to_vec::<f32>().unwrap_or_default();
+        let values = logits.into_data().try_to_vec::<f32>().unwrap_or_default();
         let per = values.len() / chunk.len().max(1);
         for (s, z) in chunk.iter().zip(values.chunks(per)) {
             confusion += Confusion::from_logits(z, &s.mask, 0.5).map_err(|e| TrainError::Sample {

@@ -169,6 +169,20 @@ pub fn run_engine(model: &Path, samples: &[Sample]) -> anyhow::Result<(Vec<i8>, 
 
 fn evaluate_tflite(model: &Path, samples: &[Sample], threshold: f32, oracle: bool) -> anyhow::Result<Outcome> {
     let (xs, ys, _, out_q) = run_engine(model, samples)?;
+    let mut outcome = score_int8("INT8 host engine", model, samples, &ys, out_q, threshold)?;
+    if oracle {
+        match litert_agreement(model, &xs, &ys, samples.len())? {
+            Ok(a) => outcome.litert = Some(a),
+            Err(note) => outcome.litert_note = Some(note),
+        }
+    } else {
+        outcome.litert_note = Some("--no-oracle".into());
+    }
+    Ok(outcome)
+}
+
+/// Scores the int8 outputs `ys` of `model` (one 60×80 mask per sample, in order).
+pub fn score_int8(kind: &str, model: &Path, samples: &[Sample], ys: &[i8], out_q: QuantParams, threshold: f32) -> anyhow::Result<Outcome> {
     let domain = output_domain(model, out_q)?;
     let mut ev = Evaluator::new(threshold)?;
     let cut = Int8Threshold::new(threshold, out_q, domain)?;
@@ -179,15 +193,7 @@ fn evaluate_tflite(model: &Path, samples: &[Sample], threshold: f32, oracle: boo
             first_preds.push(y.iter().map(|&q| cut.is_positive(q)).collect());
         }
     }
-    let (litert, litert_note) = if oracle {
-        match litert_agreement(model, &xs, &ys, samples.len())? {
-            Ok(a) => (Some(a), None),
-            Err(note) => (None, Some(note)),
-        }
-    } else {
-        (None, Some("--no-oracle".into()))
-    };
-    Ok(Outcome { kind: "INT8 host engine".into(), images: samples.len(), summary: ev.summary(), litert, litert_note, first_preds })
+    Ok(Outcome { kind: kind.into(), images: samples.len(), summary: ev.summary(), litert: None, litert_note: None, first_preds })
 }
 
 fn evaluate_checkpoint(path: &Path, samples: &[Sample], threshold: f32) -> anyhow::Result<Outcome> {
@@ -220,7 +226,7 @@ fn evaluate_checkpoint(path: &Path, samples: &[Sample], threshold: f32) -> anyho
     for chunk in samples.chunks(32) {
         let refs: Vec<&Sample> = chunk.iter().collect();
         let batch = make_batch(&refs, None, &device)?;
-        let logits = forward(batch.images)?.into_data().to_vec::<f32>().map_err(|e| anyhow::anyhow!("{e:?}"))?;
+        let logits = forward(batch.images)?.into_data().try_to_vec::<f32>().map_err(|e| anyhow::anyhow!("{e:?}"))?;
         for (s, z) in chunk.iter().zip(logits.chunks(INPUT_H * INPUT_W)) {
             ev.add_logits(&s.sequence, z, &s.mask)?;
             if first_preds.len() < KEEP_PREDICTIONS {

@@ -18,11 +18,11 @@ use nanou_data::synth::{SynthConfig, generate};
 use nanou_data::{Dataset, INPUT_H, INPUT_W, Split};
 use nanou_eval::plot::{ModelSweep, QualitativeSample};
 use nanou_eval::report::{AgreementEntry, CurvesSource, ModelRow, row_labels};
-use nanou_eval::{ReportInput, write_report};
+use nanou_eval::{Agreement, ReportInput, write_report};
 use nanou_export::{ExportRequest, export_checkpoint, write_model};
 use nanou_train::{Checkpoint, Event, RunSpec, TrainConfig, train_student, train_teacher};
 
-use crate::cmd::eval::{Outcome, evaluate, load_split};
+use crate::cmd::eval::{Outcome, evaluate, load_split, run_engine, score_int8};
 
 /// Training schedule.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -106,13 +106,17 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         std::fs::rename(&tmp, &model)?;
     }
 
-    stage(5, "eval", &format!("{} test images: teacher FP32, student QAT-float, student INT8 host engine", test.len()));
+    stage(5, "eval", &format!("{} test images: teacher FP32, student QAT-float, student INT8 host and compiled engines", test.len()));
     let oracle = !args.no_oracle;
-    let rows = [
+    let mut rows = vec![
         (row_labels::TEACHER_FP32, evaluate(&teacher, test.samples(), 0.5, false)?),
         (row_labels::STUDENT_QAT_FLOAT, evaluate(&student, test.samples(), 0.5, false)?),
         (row_labels::STUDENT_INT8_HOST, evaluate(&model, test.samples(), 0.5, oracle)?),
     ];
+    let compiled = compiled_row(&model, &test)?;
+    if let Ok((outcome, _)) = &compiled {
+        rows.push((row_labels::STUDENT_INT8_COMPILED, outcome.clone()));
+    }
     for (label, o) in &rows {
         eprintln!("  {}", crate::cmd::eval::one_line("test", o).replacen(&o.kind, label, 1));
     }
@@ -122,7 +126,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
 
     stage(6, "report", "report.md + report.html, deploy copy");
     let report_dir = args.out.join("report");
-    let input = report_input(&args, &config, &data_root, &test, &rows, &model)?;
+    let input = report_input(&args, &config, &data_root, &test, &rows, &compiled, &model)?;
     let files = write_report(&input, &report_dir)?;
     let deploy = args.out.join("deploy");
     std::fs::create_dir_all(&deploy)?;
@@ -132,9 +136,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let qat = rows[1].1.summary.metrics.miou;
     let int8 = &rows[2].1;
     let gap = (int8.summary.metrics.miou - qat).abs() * 100.0;
+    let compiled_note = match &compiled {
+        Ok((_, a)) if a.equal == a.total => "byte-identical to the host engine".to_string(),
+        Ok((_, a)) => format!("{} of {} bytes differ from the host engine", a.total - a.equal, a.total),
+        Err(note) => format!("not run: {note}"),
+    };
     println!(
-        "pipeline done in {:.0} s: INT8 mIoU {:.4} vs QAT-float {:.4} ({gap:.2} points, {}), LiteRT: {}; report {}; flash {} \
-         (firmware: scripts/mcu-measure.sh {} --target cortex-m)",
+        "pipeline done in {:.0} s: INT8 mIoU {:.4} vs QAT-float {:.4} ({gap:.2} points, {}), LiteRT: {}; compiled engine: {compiled_note}; \
+         report {}; flash {} (firmware: scripts/mcu-measure.sh {} --target cortex-m)",
         started.elapsed().as_secs_f64(),
         int8.summary.metrics.miou,
         qat,
@@ -149,6 +158,19 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         flash.display(),
     );
     Ok(())
+}
+
+/// The compiled-engine row and its agreement with the host engine, or why it did not run.
+fn compiled_row(model: &Path, test: &Dataset) -> anyhow::Result<Result<(Outcome, Agreement), String>> {
+    eprintln!("  compiling {} into the compile-time engine (nanou-compiled, first build takes a minute)", model.display());
+    let (xs, host, _, out_q) = run_engine(model, test.samples())?;
+    let ys = match crate::compiled_engine::run(model, &xs, test.len())? {
+        Ok(ys) => ys,
+        Err(note) => return Ok(Err(note)),
+    };
+    let agreement = Agreement::compare(&ys, &host)?;
+    let outcome = score_int8(row_labels::STUDENT_INT8_COMPILED, model, test.samples(), &ys, out_q, 0.5)?;
+    Ok(Ok((outcome, agreement)))
 }
 
 /// The dataset root: `--data`, or a synthetic set in OUT/data (generated once).
@@ -233,6 +255,7 @@ fn report_input(
     data_root: &Path,
     test: &Dataset,
     rows: &[(&str, Outcome)],
+    compiled: &Result<(Outcome, Agreement), String>,
     model: &Path,
 ) -> anyhow::Result<ReportInput> {
     let mut input = ReportInput::new(&format!("Nano-U pipeline ({})", config.name), &data_root.display().to_string());
@@ -249,9 +272,16 @@ fn report_input(
     if let Some(a) = rows[2].1.litert {
         input.agreement.push(AgreementEntry { engine: "nanou host engine".into(), reference: "LiteRT BUILTIN_REF".into(), agreement: a });
     }
+    match compiled {
+        Ok((_, a)) => input.agreement.push(AgreementEntry {
+            engine: "nanou compiled engine (nanou_macros::model!)".into(),
+            reference: "nanou host engine".into(),
+            agreement: *a,
+        }),
+        Err(note) => input.notes.push(format!("{}: not run ({note}).", row_labels::STUDENT_INT8_COMPILED)),
+    }
     input.notes.push(format!(
-        "{}: not run by this pipeline (the compiled engine runs in firmware: scripts/mcu-measure.sh {} --target cortex-m).",
-        row_labels::STUDENT_INT8_COMPILED,
+        "The same compiled engine runs on the MCU: scripts/mcu-measure.sh {} --target cortex-m.",
         args.out.join("deploy/nano_u_int8.tflite").display()
     ));
     if let Some(note) = &rows[2].1.litert_note {

@@ -1,0 +1,44 @@
+//! The "student INT8 compiled engine" evaluation row: builds the `nanou-compiled` host binary
+//! with the exported model compiled in by `nanou_macros::model!` (the expansion the firmware
+//! uses) and runs it over the same int8 inputs as the host engine.
+
+use std::path::Path;
+use std::process::Command;
+
+use anyhow::{Context, bail};
+use nanou_engine::npy::NpyArray;
+
+use crate::cmd::eval::workspace_root;
+
+/// Outputs of the compiled engine for `n` stacked inputs `xs`, or `Err(note)` when it cannot
+/// be built here (no source checkout or no cargo: an installed binary on its own).
+pub fn run(model: &Path, xs: &[i8], n: usize) -> anyhow::Result<Result<Vec<i8>, String>> {
+    let manifest = workspace_root().join("Cargo.toml");
+    if !workspace_root().join("crates/nanou-compiled/Cargo.toml").is_file() {
+        return Ok(Err(format!("no source checkout at {} to compile the model into", workspace_root().display())));
+    }
+    let model = model.canonicalize().with_context(|| format!("resolving {}", model.display()))?;
+    let dir = std::env::temp_dir().join(format!("nanou-compiled-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+    let (input, output) = (dir.join("x.npy"), dir.join("y.npy"));
+    NpyArray::from_i8(vec![n, xs.len() / n.max(1)], xs).write(&input)?;
+    // `cargo run` recompiles only the small crate whose macro expansion changed.
+    let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
+    let status = Command::new(&cargo)
+        .args(["run", "--release", "--quiet", "-p", "nanou-compiled", "--manifest-path"])
+        .arg(&manifest)
+        .arg("--")
+        .args([&input, &output])
+        .env("NANOU_MODEL", &model)
+        .status();
+    let status = match status {
+        Ok(s) => s,
+        Err(e) => return Ok(Err(format!("cannot start cargo ({e}) to build the compiled engine"))),
+    };
+    if !status.success() {
+        bail!("building or running the compiled engine for {} failed ({status})", model.display());
+    }
+    let ys = NpyArray::read(&output)?.as_i8().context("compiled engine output is not int8")?;
+    let _ = std::fs::remove_dir_all(&dir);
+    Ok(Ok(ys))
+}
