@@ -24,6 +24,7 @@ use crate::bunet::{BuNet, BuNetConfig};
 use crate::checkpoint::{Checkpoint, CheckpointState, EpochRecord, EpochSums, ModelKind, Position};
 use crate::config::{PhaseConfig, SelectBy, TrainConfig};
 use crate::early_stop::{EarlyStopping, Goal, Verdict};
+use crate::init::seeded_init;
 use crate::error::{Result, TrainError};
 use crate::loss::{bce_with_logits, DistillLoss};
 use crate::manifest::{dataset_hash, RunManifest};
@@ -157,8 +158,7 @@ impl Task for StudentTask {
 pub fn train_teacher(spec: &RunSpec<'_>, events: &mut dyn FnMut(&Event)) -> Result<TrainSummary> {
     spec.config.validate()?;
     let device = spec.device.clone().autodiff();
-    device.seed(spec.config.seed);
-    let model = teacher_config(spec.config).init(&device)?;
+    let model = seeded_init(&device, spec.config.seed, || teacher_config(spec.config).init(&device))?;
     run(spec, ModelKind::Teacher, &spec.config.teacher, model, &mut TeacherTask, events)
 }
 
@@ -166,9 +166,8 @@ pub fn train_teacher(spec: &RunSpec<'_>, events: &mut dyn FnMut(&Event)) -> Resu
 pub fn train_student(spec: &RunSpec<'_>, teacher_ckpt: &Path, events: &mut dyn FnMut(&Event)) -> Result<TrainSummary> {
     spec.config.validate()?;
     let device = spec.device.clone().autodiff();
-    device.seed(spec.config.seed);
     let teacher = load_teacher(teacher_ckpt, &spec.device)?;
-    let model = NanoUConfig::new().init(&device);
+    let model = seeded_init(&device, spec.config.seed, || Ok::<_, TrainError>(NanoUConfig::new().init(&device)))?;
     let quant = model.new_quant_state(spec.config.observer_momentum);
     let mut task = StudentTask { teacher, loss: spec.config.distill, quant };
     run(spec, ModelKind::Student, &spec.config.student, model, &mut task, events)
@@ -373,6 +372,10 @@ fn run<T: Task>(
 }
 
 fn save<M: Module + Clone>(path: &Path, state: &CheckpointState, model: &M, optim: Option<&ModuleOptimizer>) -> Result<()> {
+    // burn keeps each BN running-statistics update pending per thread until a sync, and a
+    // record reads the synced value: without this, a mid-epoch checkpoint would miss the last
+    // batch's update (an epoch-end one is synced by validation already).
+    let _ = model.valid();
     let optimizer = match optim {
         Some(o) => o
             .into_bytes()

@@ -53,10 +53,7 @@ fn resume_after_an_epoch_equals_the_uninterrupted_run() {
     resumed_runs_equal_the_uninterrupted_run(&[("after_epoch", (0, 2))]);
 }
 
-/// Known gap: a checkpoint written by Ctrl-C in the middle of an epoch resumes with a small
-/// drift (epoch-1 train loss 0.692963 vs 0.692874 on this fixture), so it is not yet exact.
 #[test]
-#[ignore = "known gap: mid-epoch resume drifts by ~9e-5 in the epoch loss"]
 fn resume_mid_epoch_equals_the_uninterrupted_run() {
     resumed_runs_equal_the_uninterrupted_run(&[("mid_epoch", (1, 0))]);
 }
