@@ -22,6 +22,9 @@ pub struct BuNetConfig {
     /// Input channels.
     #[config(default = 3)]
     pub channels_in: usize,
+    /// Batch-norm running-statistics momentum of every block.
+    #[config(default = 0.01)]
+    pub bn_momentum: f64,
 }
 
 /// A block of `convs_per_block` depthwise-separable convs.
@@ -93,7 +96,7 @@ impl BuNetConfig {
 
     fn block_config(&self, (ci, co): (usize, usize)) -> Vec<TeacherDwSepConfig> {
         (0..self.convs_per_block)
-            .map(|i| TeacherDwSepConfig::new(if i == 0 { ci } else { co }, co))
+            .map(|i| TeacherDwSepConfig::new(if i == 0 { ci } else { co }, co).with_bn_momentum(self.bn_momentum))
             .collect()
     }
 

@@ -132,6 +132,10 @@ pub struct TrainConfig {
     pub select_by: SelectBy,
     /// EMA momentum of the activation observers.
     pub observer_momentum: f32,
+    /// Batch-norm running-statistics momentum of both networks (0.01 = Keras' 0.99, the
+    /// paper's). Short runs need more: the running statistics that evaluation and the INT8
+    /// export fold in take about `1 / bn_momentum` steps to settle.
+    pub bn_momentum: f64,
     /// Use only the first N training samples (quick runs); 0 = all.
     pub max_train_samples: usize,
 }
@@ -149,6 +153,7 @@ impl Default for TrainConfig {
             augment: AugmentConfig::default(),
             select_by: SelectBy::ValMiou,
             observer_momentum: 0.01,
+            bn_momentum: 0.01,
             max_train_samples: 0,
         }
     }
@@ -193,6 +198,9 @@ impl TrainConfig {
         }
         if !(self.observer_momentum > 0.0 && self.observer_momentum <= 1.0) {
             return bad("observer_momentum", format!("{} is outside (0, 1]", self.observer_momentum));
+        }
+        if !(self.bn_momentum > 0.0 && self.bn_momentum <= 1.0) {
+            return bad("bn_momentum", format!("{} is outside (0, 1]", self.bn_momentum));
         }
         if !(self.plateau.factor > 0.0 && self.plateau.factor < 1.0) {
             return bad("plateau.factor", format!("{} is outside (0, 1)", self.plateau.factor));

@@ -11,6 +11,9 @@ pub struct TeacherDwSepConfig {
     pub channels_in: usize,
     /// Output channels.
     pub channels_out: usize,
+    /// Batch-norm running-statistics momentum (Keras momentum 0.99).
+    #[config(default = 0.01)]
+    pub bn_momentum: f64,
 }
 
 /// Float depthwise-separable conv of the teacher (no conv biases: BN follows each conv).
@@ -36,9 +39,9 @@ impl TeacherDwSepConfig {
                 .with_padding(PaddingConfig2d::Explicit(1, 1, 1, 1))
                 .with_bias(false)
                 .init(device),
-            bn_depthwise: BatchNormConfig::new(ci).with_epsilon(1e-3).with_momentum(0.01).init(device),
+            bn_depthwise: BatchNormConfig::new(ci).with_epsilon(1e-3).with_momentum(self.bn_momentum).init(device),
             pointwise: Conv2dConfig::new([ci, co], [1, 1]).with_bias(false).init(device),
-            bn_pointwise: BatchNormConfig::new(co).with_epsilon(1e-3).with_momentum(0.01).init(device),
+            bn_pointwise: BatchNormConfig::new(co).with_epsilon(1e-3).with_momentum(self.bn_momentum).init(device),
         }
     }
 

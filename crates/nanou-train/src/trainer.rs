@@ -167,7 +167,7 @@ pub fn train_student(spec: &RunSpec<'_>, teacher_ckpt: &Path, events: &mut dyn F
     spec.config.validate()?;
     let device = spec.device.clone().autodiff();
     let teacher = load_teacher(teacher_ckpt, &spec.device)?;
-    let model = seeded_init(&device, spec.config.seed, || Ok::<_, TrainError>(NanoUConfig::new().init(&device)))?;
+    let model = seeded_init(&device, spec.config.seed, || Ok::<_, TrainError>(student_config(spec.config).init(&device)))?;
     let quant = model.new_quant_state(spec.config.observer_momentum);
     let mut task = StudentTask { teacher, loss: spec.config.distill, quant };
     run(spec, ModelKind::Student, &spec.config.student, model, &mut task, events)
@@ -175,7 +175,12 @@ pub fn train_student(spec: &RunSpec<'_>, teacher_ckpt: &Path, events: &mut dyn F
 
 /// The teacher architecture of a configuration.
 pub fn teacher_config(config: &TrainConfig) -> BuNetConfig {
-    BuNetConfig::new().with_width_multiplier(config.teacher_width)
+    BuNetConfig::new().with_width_multiplier(config.teacher_width).with_bn_momentum(config.bn_momentum)
+}
+
+/// The student architecture of a configuration (only BN momentum is configurable).
+pub fn student_config(config: &TrainConfig) -> NanoUConfig {
+    NanoUConfig::new().with_momentum(config.bn_momentum)
 }
 
 /// Loads a trained teacher checkpoint in inference mode on `device`.
