@@ -32,6 +32,8 @@ enum Command {
     Run(cmd::run::Args),
     /// Show ops, tensors, quantization, parameters and the static memory plan.
     Inspect(cmd::inspect::Args),
+    /// Grouped K-fold cross-validation of the distillation settings (T, α), resumable, parallel.
+    Cv(cmd::cv::Args),
 }
 
 fn main() -> std::process::ExitCode {
@@ -46,6 +48,7 @@ fn main() -> std::process::ExitCode {
         Command::Pipeline(a) => cmd::pipeline::run(a),
         Command::Run(a) => cmd::run::run(a),
         Command::Inspect(a) => cmd::inspect::run(a),
+        Command::Cv(a) => cmd::cv::run(a),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

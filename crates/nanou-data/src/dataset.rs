@@ -6,6 +6,7 @@ use std::path::Path;
 use rayon::prelude::*;
 
 use crate::error::DataError;
+use crate::ignore_value::effective_ignore_value;
 use crate::layout::{IMG_DIR, MANIFEST_FILE, MASK_DIR, Pair, pair_folders};
 use crate::manifest::{SplitManifest, sha256_file};
 use crate::mask::binarize;
@@ -32,7 +33,8 @@ pub struct Sample {
 pub struct LoadOptions {
     /// Reject non-binary masks instead of thresholding them at 128 with a warning.
     pub strict: bool,
-    /// A raw mask value that means "ignore" (label 255 in `Sample::mask`). `None`: no ignore.
+    /// A raw mask value that means "ignore" (label 255 in `Sample::mask`). `None`: the value
+    /// `ROOT/prepare.json` declares (`nanou prepare --ignore-value`), else no ignore.
     pub ignore_value: Option<u8>,
     /// Check image and mask sha256 against `split.json` when a manifest is present.
     pub verify_checksums: bool,
@@ -140,6 +142,8 @@ impl Dataset {
         }
         let pairs = pair_folders(&dir, &dir.join(IMG_DIR), &dir.join(MASK_DIR))?;
         let seqs = manifest_sequences(root, split, &pairs, opts)?;
+        // `prepare.json` may declare the raw value its masks use for ignored pixels.
+        let opts = &LoadOptions { ignore_value: effective_ignore_value(root, opts.ignore_value)?, ..opts.clone() };
         let sequence_of = |p: &Pair| match &seqs {
             Some(m) => m[&p.name()].clone(),
             None => sequence_from_name(&p.name()),

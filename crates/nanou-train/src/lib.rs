@@ -9,18 +9,22 @@
 //!   float weights + observed ranges for the exporter).
 //! * Training: [`DistillLoss`], [`ReduceLrOnPlateau`], [`EarlyStopping`], [`TrainConfig`]
 //!   (TOML presets), [`train_teacher`]/[`train_student`], [`Checkpoint`], [`RunManifest`].
+//! * Transfer: [`train_student_from`] with a [`StudentInit`] (init checkpoint + [`Freeze`]).
+//! * Cross-validation: [`cv`] (grid points, job list, persisted fold results, ranking).
 
 pub mod atomic_write;
 pub mod batch;
 pub mod bunet;
 pub mod checkpoint;
 pub mod config;
+pub mod cv;
 pub mod dwsep;
 pub mod early_stop;
 pub mod error;
 pub mod export;
 pub mod fake_quant;
 pub mod init;
+pub mod freeze;
 pub mod loss;
 pub mod manifest;
 pub mod metrics_csv;
@@ -45,4 +49,5 @@ pub use manifest::RunManifest;
 pub use nano_u::{INPUT_QPARAMS, NanoU, NanoUConfig};
 pub use observer::{MinMaxObserver, QuantMode, QuantState};
 pub use plateau::ReduceLrOnPlateau;
-pub use trainer::{Event, RunSpec, TrainSummary, load_student, load_teacher, train_student, train_teacher};
+pub use freeze::{Freeze, StudentInit};
+pub use trainer::{Event, RunSpec, TrainSummary, load_student, load_teacher, train_student, train_student_from, train_teacher};

@@ -129,6 +129,8 @@ struct StudentTask {
     teacher: BuNet,
     loss: DistillLoss,
     quant: QuantState,
+    /// Leading stages kept fixed (decoder-only transfer, [`crate::freeze`]); 0 = none.
+    frozen_stages: usize,
 }
 
 impl Task for StudentTask {
@@ -138,7 +140,10 @@ impl Task for StudentTask {
         let plain = batch.images.clone().detach().without_autodiff();
         let teacher_logits = self.teacher.forward(plain).to_device(&batch.images.device());
         self.quant.begin(QuantMode::Observe);
-        let student_logits = model.forward(batch.images.clone(), &mut self.quant)?;
+        let student_logits = match self.frozen_stages {
+            0 => model.forward(batch.images.clone(), &mut self.quant)?,
+            n => crate::freeze::forward_frozen_prefix(model, batch.images.clone(), &mut self.quant, n)?,
+        };
         Ok(self.loss.forward(student_logits, teacher_logits.detach(), batch.labels.clone(), batch.valid.clone()))
     }
     fn val_logits(&mut self, model: &NanoU, images: Tensor<4>) -> Result<Tensor<4>> {
@@ -164,12 +169,33 @@ pub fn train_teacher(spec: &RunSpec<'_>, events: &mut dyn FnMut(&Event)) -> Resu
 
 /// Trains the Nano-U student by QAD from a trained teacher (loaded from `teacher_ckpt`).
 pub fn train_student(spec: &RunSpec<'_>, teacher_ckpt: &Path, events: &mut dyn FnMut(&Event)) -> Result<TrainSummary> {
+    train_student_from(spec, teacher_ckpt, None, events)
+}
+
+/// [`train_student`], starting from `init` (a trained student's weights and observers, with
+/// its leading stages frozen as `init.freeze` says) instead of a fresh model. On `resume` the
+/// weights come from `last.ckpt`; pass the same `init` so the same stages stay frozen.
+pub fn train_student_from(
+    spec: &RunSpec<'_>,
+    teacher_ckpt: &Path,
+    init: Option<&crate::freeze::StudentInit<'_>>,
+    events: &mut dyn FnMut(&Event),
+) -> Result<TrainSummary> {
     spec.config.validate()?;
     let device = spec.device.clone().autodiff();
     let teacher = load_teacher(teacher_ckpt, &spec.device)?;
-    let model = seeded_init(&device, spec.config.seed, || Ok::<_, TrainError>(student_config(spec.config).init(&device)))?;
-    let quant = model.new_quant_state(spec.config.observer_momentum);
-    let mut task = StudentTask { teacher, loss: spec.config.distill, quant };
+    let (model, quant, frozen_stages) = match init {
+        None => {
+            let model = seeded_init(&device, spec.config.seed, || Ok::<_, TrainError>(student_config(spec.config).init(&device)))?;
+            let quant = model.new_quant_state(spec.config.observer_momentum);
+            (model, quant, 0)
+        }
+        Some(i) => {
+            let (model, quant) = crate::freeze::load_init(i.checkpoint, &device, spec.config.observer_momentum)?;
+            (model, quant, i.freeze.frozen_stages())
+        }
+    };
+    let mut task = StudentTask { teacher, loss: spec.config.distill, quant, frozen_stages };
     run(spec, ModelKind::Student, &spec.config.student, model, &mut task, events)
 }
 
@@ -206,7 +232,7 @@ pub fn load_student(path: &Path, device: &Device) -> Result<(NanoU, QuantState)>
     Ok((model.valid(), quant))
 }
 
-fn load_model<M: Module>(model: M, bytes: Vec<u8>, path: &Path) -> Result<M> {
+pub(crate) fn load_model<M: Module>(model: M, bytes: Vec<u8>, path: &Path) -> Result<M> {
     let corrupt = |e: burn::store::RecordError| TrainError::Corrupt { what: "model record", path: path.into(), reason: e.to_string() };
     let record = ModuleRecord::from_bytes(Bytes::from_bytes_vec(bytes)).map_err(corrupt)?;
     model.try_load_record(record).map_err(corrupt)

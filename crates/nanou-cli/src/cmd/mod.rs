@@ -1,6 +1,7 @@
 //! One module per verb; each exposes `Args` (clap) and `run(args) -> anyhow::Result<()>`.
 pub mod inspect;
 pub mod run;
+pub mod cv;
 pub mod eval;
 pub mod export;
 pub mod pipeline;

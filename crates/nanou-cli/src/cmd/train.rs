@@ -1,5 +1,10 @@
 //! `nanou train teacher|student`: BU-Net on hard labels, Nano-U by quantization-aware
 //! distillation; checkpoints every epoch, `--resume`, Ctrl-C saves and exits.
+//!
+//! Decoder-only transfer: `nanou train student --init SRC/best.ckpt --freeze encoder --data NEW`
+//! starts from a trained student and keeps enc1..enc3 and the bottleneck fixed
+//! (`nanou_train::freeze`). `--score-out FILE` scores the selected checkpoint on the data's
+//! `test` split afterwards and writes the scores atomically (what `nanou cv` jobs do).
 
 use std::io::IsTerminal;
 use std::path::PathBuf;
@@ -11,7 +16,8 @@ use burn::prelude::Device;
 use clap::ValueEnum;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use nanou_data::{Dataset, LoadOptions, Split};
-use nanou_train::{Event, RunSpec, TrainConfig, TrainSummary, train_student, train_teacher};
+use nanou_train::cv::FoldResult;
+use nanou_train::{Event, Freeze, RunSpec, StudentInit, TrainConfig, TrainSummary, train_student_from, train_teacher};
 
 /// Which network to train.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -58,12 +64,34 @@ pub struct Args {
     /// Override the seed.
     #[arg(long)]
     pub seed: Option<u64>,
+    /// Override the distillation temperature T (student only).
+    #[arg(long)]
+    pub temperature: Option<f32>,
+    /// Override the distillation weight α (student only).
+    #[arg(long)]
+    pub alpha: Option<f32>,
+    /// Start the student from this student checkpoint (weights and observers), e.g. a model
+    /// trained on another terrain.
+    #[arg(long)]
+    pub init: Option<PathBuf>,
+    /// With --init, keep part of the student fixed: `encoder` (enc1..enc3 and the bottleneck:
+    /// only the decoder dec1..dec3 + head trains), `encoder-except-bottleneck`, or `none`.
+    #[arg(long, value_parser = parse_freeze)]
+    pub freeze: Option<Freeze>,
+    /// After training, score the selected checkpoint on the data's `test` split and write the
+    /// scores to this JSON file (atomically; student only).
+    #[arg(long)]
+    pub score_out: Option<PathBuf>,
     /// Compute device.
     #[arg(long, value_enum, default_value = "cpu")]
     pub device: DeviceArg,
     /// Print the summary as JSON.
     #[arg(long)]
     pub json: bool,
+}
+
+fn parse_freeze(s: &str) -> Result<Freeze, String> {
+    s.parse().map_err(|e: nanou_train::TrainError| e.to_string())
 }
 
 fn device(arg: DeviceArg) -> anyhow::Result<Device> {
@@ -91,7 +119,31 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             Phase::Student => config.student.epochs = epochs,
         }
     }
+    if args.phase == Phase::Teacher
+        && let Some(flag) = [
+            (args.temperature.is_some(), "--temperature"),
+            (args.alpha.is_some(), "--alpha"),
+            (args.init.is_some(), "--init"),
+            (args.freeze.is_some(), "--freeze"),
+            (args.score_out.is_some(), "--score-out"),
+        ]
+        .iter()
+        .find_map(|(set, name)| set.then_some(*name))
+    {
+        bail!("{flag} only applies to `nanou train student`");
+    }
+    if let Some(t) = args.temperature {
+        config.distill.temperature = t;
+    }
+    if let Some(a) = args.alpha {
+        config.distill.alpha = a;
+    }
     config.validate()?;
+    if args.freeze.is_some() && args.init.is_none() {
+        bail!("--freeze needs --init CKPT (the student whose encoder is kept)");
+    }
+    let init = args.init.as_deref().map(|checkpoint| StudentInit { checkpoint, freeze: args.freeze.unwrap_or(Freeze::None) });
+    check_transfer_record(&args.out, init.as_ref(), args.resume)?;
     let teacher_ckpt = match (args.phase, &args.teacher) {
         (Phase::Student, None) => bail!("`nanou train student` needs --teacher CKPT (e.g. OUT_TEACHER/best.ckpt)"),
         (Phase::Student, Some(p)) => Some(p.clone()),
@@ -130,11 +182,71 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let mut on_event = |e: &Event| report(&bar, e);
     let summary = match args.phase {
         Phase::Teacher => train_teacher(&spec, &mut on_event),
-        Phase::Student => train_student(&spec, teacher_ckpt.as_deref().expect("checked above"), &mut on_event),
+        Phase::Student => train_student_from(&spec, teacher_ckpt.as_deref().expect("checked above"), init.as_ref(), &mut on_event),
     }?;
     bar.finish_and_clear();
     write_curves(&args.out, args.phase)?;
-    print_summary(args.phase, &summary, args.json)
+    print_summary(args.phase, &summary, args.json)?;
+    match (&args.score_out, summary.interrupted) {
+        (Some(path), false) => score(&args.data, &config, &summary, path),
+        _ => Ok(()),
+    }
+}
+
+/// `OUT/transfer.json` records `--init`/`--freeze` of a transfer run, so that `--resume`
+/// cannot silently continue it with a different (or no) frozen part.
+fn check_transfer_record(out: &std::path::Path, init: Option<&StudentInit<'_>>, resume: bool) -> anyhow::Result<()> {
+    let path = out.join("transfer.json");
+    let now = init.map(|i| serde_json::json!({ "init": i.checkpoint, "freeze": i.freeze.name() }));
+    if resume {
+        let before: Option<serde_json::Value> = match std::fs::read(&path) {
+            Ok(b) => Some(serde_json::from_slice(&b).with_context(|| format!("reading {}", path.display()))?),
+            Err(_) => None,
+        };
+        if before != now {
+            bail!(
+                "--resume with different transfer options than the run in {}: it used {}, now {} (pass the same --init/--freeze)",
+                out.display(),
+                before.map_or("no --init".to_string(), |v| v.to_string()),
+                now.map_or("no --init".to_string(), |v| v.to_string())
+            );
+        }
+        return Ok(());
+    }
+    match now {
+        Some(v) => {
+            std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+            nanou_train::atomic_write::write_atomic(&path, v.to_string().as_bytes())?;
+        }
+        None if path.is_file() => std::fs::remove_file(&path).with_context(|| format!("removing {}", path.display()))?,
+        None => {}
+    }
+    Ok(())
+}
+
+/// Scores the selected checkpoint on `data`'s test split (the QAT fake-quantized twin, which
+/// equals the INT8 export) and writes a [`FoldResult`].
+fn score(data: &std::path::Path, config: &TrainConfig, summary: &TrainSummary, path: &std::path::Path) -> anyhow::Result<()> {
+    let test = crate::cmd::eval::load_split(data, Split::Test)?;
+    let o = crate::cmd::eval::evaluate(&summary.best_checkpoint, test.samples(), 0.5, false)?;
+    let point = nanou_train::cv::GridPoint::new(config.distill.temperature, config.distill.alpha)?;
+    let m = o.summary.metrics;
+    let result = FoldResult {
+        point: point.id(),
+        temperature: point.temperature,
+        alpha: point.alpha,
+        data: data.display().to_string(),
+        images: o.images,
+        f05: m.f05,
+        miou: m.miou,
+        metrics: m,
+        best_epoch: summary.best_epoch,
+        epochs: summary.epochs_done,
+        checkpoint: summary.best_checkpoint.display().to_string(),
+    };
+    result.write(path)?;
+    println!("score on {}/test ({} images): F0.5 {:.4} mIoU {:.4} → {}", data.display(), o.images, m.f05, m.miou, path.display());
+    Ok(())
 }
 
 fn progress_bar(epochs: usize) -> ProgressBar {
@@ -155,10 +267,16 @@ fn report(bar: &ProgressBar, e: &Event) {
         Event::Batch { batch, batches, loss, .. } => bar.set_message(format!("batch {}/{batches} loss {loss:.4}", batch + 1)),
         Event::Epoch(r) => {
             bar.set_position(r.epoch as u64 + 1);
-            bar.println(format!(
+            let line = format!(
                 "epoch {:>3}  train_loss {:.4}  val_loss {:.4}  val_mIoU {:.4}  lr {:.1e}  {:.1}s",
                 r.epoch, r.train_loss, r.val_loss, r.val_miou, r.lr, r.seconds
-            ));
+            );
+            // A hidden bar drops println: off a TTY (logs, `nanou cv` jobs) print plainly.
+            if bar.is_hidden() {
+                eprintln!("{line}");
+            } else {
+                bar.println(line);
+            }
         }
     }
 }

@@ -1,0 +1,334 @@
+//! `nanou cv --data DIR --out DIR --k 4 --temperatures 2 4 8 --alphas 0.3 0.5 0.7 [--jobs N] [--plan]`:
+//! grouped K-fold cross-validation of the distillation settings (T, α).
+//!
+//! The folds are made of whole sequences of the dataset's train and val splits (its test split
+//! is never read) and written once as fold datasets under `OUT/folds` (`nanou_data::folds`).
+//! One teacher is trained per fold and shared by every (T, α); each student job scores itself
+//! on its fold and writes `OUT/results/<T_a>_fold<i>.json` last, atomically. A rerun skips
+//! finished jobs and resumes unfinished training from `last.ckpt`, so killing `nanou cv` at any
+//! point loses at most the epoch in progress. Every job is one `nanou train` command, run here
+//! as a child process (`--jobs N` at a time) or, with `--plan`, printed as JSON for a cluster
+//! scheduler; rerunning `nanou cv` afterwards finds the results and ranks them.
+
+use std::collections::BTreeMap;
+use std::io::{BufRead, BufReader};
+use std::path::PathBuf;
+use std::process::{Child, Command, Stdio};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, bail};
+use nanou_data::fold_layout::{list_frames, sequence_sizes, write_folds};
+use nanou_data::folds::{DEFAULT_EARLY_STOP_FRACTION, Fold, grouped_k_fold};
+use nanou_data::Split;
+use nanou_train::cv::{CvLayout, FoldResult, GridPoint, Job, RankedPoint, plan_jobs, rank, ranking_table};
+use nanou_train::Checkpoint;
+
+use crate::cmd::train::DeviceArg;
+
+/// Arguments of `nanou cv`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// Dataset root (canonical layout); only its train and val splits are used.
+    #[arg(long)]
+    pub data: PathBuf,
+    /// Output folder (resumable: rerun with the same arguments to continue).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Number of folds.
+    #[arg(long, default_value_t = 4)]
+    pub k: usize,
+    /// Distillation temperatures to try.
+    #[arg(long, num_args = 1.., default_values_t = [2.0f32, 4.0, 8.0])]
+    pub temperatures: Vec<f32>,
+    /// Distillation weights α to try.
+    #[arg(long, num_args = 1.., default_values_t = [0.3f32, 0.5, 0.7])]
+    pub alphas: Vec<f32>,
+    /// Jobs to run at once (separate processes).
+    #[arg(long, default_value_t = 1)]
+    pub jobs: usize,
+    /// Print the job list as JSON (each job one `nanou train` command) instead of running it.
+    #[arg(long)]
+    pub plan: bool,
+    /// Training preset TOML passed to every job.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Override both phases' epoch counts in every job.
+    #[arg(long)]
+    pub epochs: Option<usize>,
+    /// Share of each fold's training frames held apart (whole sequences) for early stopping.
+    #[arg(long, default_value_t = DEFAULT_EARLY_STOP_FRACTION)]
+    pub early_stop_fraction: f64,
+    /// Compute device of every job.
+    #[arg(long, value_enum, default_value = "cpu")]
+    pub device: DeviceArg,
+}
+
+/// What `OUT/cv.json` records: a rerun must describe the same folds.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+struct RunRecord {
+    data: String,
+    k: usize,
+    early_stop_fraction: f64,
+    folds: Vec<Fold>,
+}
+
+/// Runs the verb.
+pub fn run(args: Args) -> anyhow::Result<()> {
+    if args.jobs == 0 {
+        bail!("--jobs must be ≥ 1");
+    }
+    let grid = GridPoint::grid(&args.temperatures, &args.alphas)?;
+    std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
+    let out = std::fs::canonicalize(&args.out).with_context(|| format!("resolving {}", args.out.display()))?;
+    let layout = CvLayout::new(&out);
+    let record = ensure_folds(&args, &layout)?;
+    let jobs = plan_jobs(&layout, args.k, &grid, &train_args(&args)?);
+    if args.plan {
+        let program = "nanou";
+        let json = serde_json::json!({
+            "folds": record.folds,
+            "jobs": jobs.iter().map(|j| j.to_json(program)).collect::<Vec<_>>(),
+            "then": "rerun this `nanou cv` command without --plan: it finds the results and writes the ranking",
+        });
+        println!("{}", serde_json::to_string_pretty(&json)?);
+        return Ok(());
+    }
+    let started = Instant::now();
+    run_jobs(&jobs, args.jobs)?;
+    let ranked = rank_results(&layout, &grid, args.k)?;
+    let json = serde_json::to_vec_pretty(&serde_json::json!({ "k": args.k, "metric": "mean F0.5 over folds, tie-break mean mIoU", "ranking": ranked }))?;
+    nanou_train::atomic_write::write_atomic(&layout.ranking(), &json)?;
+    print!("{}", ranking_table(&ranked));
+    let best = &ranked[0];
+    println!(
+        "cv done in {:.0} s: best T={} α={} (mean F0.5 {:.4}, mean mIoU {:.4}) over {} folds → {}",
+        started.elapsed().as_secs_f64(),
+        best.temperature,
+        best.alpha,
+        best.mean_f05,
+        best.mean_miou,
+        args.k,
+        layout.ranking().display()
+    );
+    Ok(())
+}
+
+/// Extra `nanou train` arguments shared by every job.
+fn train_args(args: &Args) -> anyhow::Result<Vec<String>> {
+    let mut v = Vec::new();
+    if let Some(c) = &args.config {
+        let abs = std::fs::canonicalize(c).with_context(|| format!("reading --config {}", c.display()))?;
+        v.extend(["--config".to_string(), abs.display().to_string()]);
+    }
+    if let Some(e) = args.epochs {
+        v.extend(["--epochs".to_string(), e.to_string()]);
+    }
+    if args.device == DeviceArg::Cuda {
+        v.extend(["--device".to_string(), "cuda".to_string()]);
+    }
+    Ok(v)
+}
+
+/// Makes the fold datasets once; on a rerun checks that they describe the same split.
+fn ensure_folds(args: &Args, layout: &CvLayout) -> anyhow::Result<RunRecord> {
+    let data = std::fs::canonicalize(&args.data).with_context(|| format!("reading --data {}", args.data.display()))?;
+    let frames = list_frames(&data, &[Split::Train, Split::Val]).with_context(|| format!("listing {}", data.display()))?;
+    let folds = grouped_k_fold(&sequence_sizes(&frames), args.k, args.early_stop_fraction)?;
+    let record = RunRecord { data: data.display().to_string(), k: args.k, early_stop_fraction: args.early_stop_fraction, folds };
+    let run_file = layout.run_file();
+    if run_file.is_file() {
+        let before: RunRecord = serde_json::from_slice(&std::fs::read(&run_file)?).with_context(|| format!("reading {}", run_file.display()))?;
+        if before != record {
+            bail!(
+                "{} holds a CV run over other folds (data {}, k {}, early-stop fraction {}); use a new --out or the same arguments",
+                layout.root.display(),
+                before.data,
+                before.k,
+                before.early_stop_fraction
+            );
+        }
+        return Ok(record);
+    }
+    if layout.folds().exists() {
+        // Folds without cv.json: an earlier start died before recording them.
+        std::fs::remove_dir_all(layout.folds()).with_context(|| format!("removing {}", layout.folds().display()))?;
+    }
+    for f in &record.folds {
+        eprintln!(
+            "fold {}: scored {} | early stop {} | train {} sequences",
+            f.index,
+            f.scored.join(" "),
+            f.early_stop.join(" "),
+            f.train.len()
+        );
+    }
+    write_folds(&layout.folds(), &data, &record.folds, &frames, &format!("nanou cv --k {} from {}", args.k, data.display()))?;
+    nanou_train::atomic_write::write_atomic(&run_file, &serde_json::to_vec_pretty(&record)?)?;
+    Ok(record)
+}
+
+/// Whether a job's output says it is complete.
+fn is_done(job: &Job) -> anyhow::Result<bool> {
+    match &job.result {
+        Some(r) => Ok(r.is_file()),
+        None => {
+            let last = job.out_dir.join("last.ckpt");
+            Ok(last.is_file() && job.out_dir.join("best.ckpt").is_file() && Checkpoint::load(&last)?.state.finished)
+        }
+    }
+}
+
+/// Jobs still to run: unfinished students, and teachers that an unfinished student needs.
+fn pending(jobs: &[Job]) -> anyhow::Result<Vec<&Job>> {
+    let mut todo: Vec<&Job> = Vec::new();
+    for j in jobs.iter().filter(|j| j.result.is_some()) {
+        if !is_done(j)? {
+            todo.push(j);
+        }
+    }
+    let needed: Vec<&String> = todo.iter().flat_map(|j| &j.depends_on).collect();
+    let mut teachers = Vec::new();
+    for t in jobs.iter().filter(|j| j.result.is_none() && needed.contains(&&j.id)) {
+        if !is_done(t)? {
+            teachers.push(t);
+        }
+    }
+    teachers.extend(todo);
+    Ok(teachers)
+}
+
+/// Copies a child's output to stderr, each line prefixed with the job id.
+fn relay(id: String, stream: impl std::io::Read + Send + 'static) -> std::thread::JoinHandle<()> {
+    std::thread::spawn(move || {
+        for line in BufReader::new(stream).lines().map_while(Result::ok) {
+            eprintln!("[{id}] {line}");
+        }
+    })
+}
+
+fn spawn(job: &Job) -> anyhow::Result<(Child, Vec<std::thread::JoinHandle<()>>)> {
+    let exe = std::env::current_exe().context("locating the nanou executable")?;
+    let mut args = job.args.clone();
+    if job.out_dir.join("last.ckpt").is_file() {
+        args.push("--resume".into());
+    }
+    let mut child = Command::new(exe)
+        .args(&args)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .with_context(|| format!("starting job {}", job.id))?;
+    let mut relays = Vec::new();
+    if let Some(o) = child.stdout.take() {
+        relays.push(relay(job.id.clone(), o));
+    }
+    if let Some(e) = child.stderr.take() {
+        relays.push(relay(job.id.clone(), e));
+    }
+    Ok((child, relays))
+}
+
+struct Running<'a> {
+    job: &'a Job,
+    child: Child,
+    relays: Vec<std::thread::JoinHandle<()>>,
+    started: Instant,
+}
+
+/// Runs the pending jobs, at most `parallel` at once, each after its dependencies.
+fn run_jobs(jobs: &[Job], parallel: usize) -> anyhow::Result<()> {
+    let todo = pending(jobs)?;
+    let skipped = jobs.len() - todo.len();
+    if skipped > 0 {
+        eprintln!("{skipped} of {} jobs already done, skipped", jobs.len());
+    }
+    let stop = Arc::new(AtomicBool::new(false));
+    let flag = stop.clone();
+    // Children get the same Ctrl-C and checkpoint themselves; this process stops starting jobs.
+    let _ = ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst));
+    let ids: Vec<&str> = todo.iter().map(|j| j.id.as_str()).collect();
+    let mut state: BTreeMap<&str, &str> = BTreeMap::new(); // id → "done" | "failed"
+    let mut queue: Vec<&Job> = todo.clone();
+    let mut running: Vec<Running> = Vec::new();
+    let total = todo.len();
+    let mut failed = Vec::new();
+    while !queue.is_empty() || !running.is_empty() {
+        while running.len() < parallel && !stop.load(Ordering::SeqCst) {
+            let ready = queue.iter().position(|j| {
+                j.depends_on.iter().all(|d| !ids.contains(&d.as_str()) || state.get(d.as_str()) == Some(&"done"))
+            });
+            let Some(pos) = ready else { break };
+            let job = queue.remove(pos);
+            let resuming = job.out_dir.join("last.ckpt").is_file();
+            eprintln!("[start {}/{total}] {}{}", total - queue.len() - running.len(), job.id, if resuming { " (resuming)" } else { "" });
+            let (child, relays) = spawn(job)?;
+            running.push(Running { job, child, relays, started: Instant::now() });
+        }
+        // Jobs whose dependency failed can never start.
+        queue.retain(|j| {
+            let blocked = j.depends_on.iter().any(|d| state.get(d.as_str()) == Some(&"failed"));
+            if blocked {
+                eprintln!("[skip] {}: a job it depends on failed", j.id);
+                failed.push(j.id.clone());
+            }
+            !blocked
+        });
+        if stop.load(Ordering::SeqCst) && running.is_empty() {
+            break;
+        }
+        if running.is_empty() && !queue.is_empty() {
+            bail!("jobs {:?} wait on dependencies that never run", queue.iter().map(|j| &j.id).collect::<Vec<_>>());
+        }
+        std::thread::sleep(Duration::from_millis(100));
+        let mut i = 0;
+        while i < running.len() {
+            match running[i].child.try_wait()? {
+                None => i += 1,
+                Some(status) => {
+                    let r = running.remove(i);
+                    for h in r.relays {
+                        let _ = h.join();
+                    }
+                    let secs = r.started.elapsed().as_secs_f64();
+                    if status.success() && is_done(r.job)? {
+                        eprintln!("[done] {} in {secs:.1} s", r.job.id);
+                        state.insert(&r.job.id, "done");
+                    } else {
+                        eprintln!("[failed] {} after {secs:.1} s ({status})", r.job.id);
+                        state.insert(&r.job.id, "failed");
+                        failed.push(r.job.id.clone());
+                    }
+                }
+            }
+        }
+    }
+    if stop.load(Ordering::SeqCst) {
+        bail!("interrupted: rerun the same `nanou cv` command to resume");
+    }
+    if !failed.is_empty() {
+        bail!("{} job(s) failed or were skipped: {}; fix the cause and rerun to resume", failed.len(), failed.join(", "));
+    }
+    Ok(())
+}
+
+/// Reads every (point, fold) result and ranks the points.
+fn rank_results(layout: &CvLayout, grid: &[GridPoint], k: usize) -> anyhow::Result<Vec<RankedPoint>> {
+    let mut scores: BTreeMap<(String, usize), (f64, f64)> = BTreeMap::new();
+    for p in grid {
+        for fold in 0..k {
+            let path = layout.result(p, fold);
+            if !path.is_file() {
+                continue;
+            }
+            let r = FoldResult::read(&path)?;
+            if r.point != p.id() {
+                bail!("{} holds the result of {}, not {}", path.display(), r.point, p.id());
+            }
+            scores.insert((p.id(), fold), (r.f05, r.miou));
+        }
+    }
+    Ok(rank(grid, k, |p, fold| scores.get(&(p.id(), fold)).copied())?)
+}
