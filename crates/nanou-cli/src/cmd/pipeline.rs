@@ -49,10 +49,10 @@ pub struct Args {
     #[arg(long)]
     pub epochs: Option<usize>,
     /// Synthetic set size when no --data: sequences × frames.
-    #[arg(long, default_value_t = 12)]
+    #[arg(long, default_value_t = 20)]
     pub sequences: usize,
     /// Frames per synthetic sequence.
-    #[arg(long, default_value_t = 30)]
+    #[arg(long, default_value_t = 20)]
     pub frames: usize,
     /// Skip the LiteRT comparison.
     #[arg(long)]
