@@ -35,8 +35,9 @@ pub struct Fold {
 /// until it holds `early_stop_fraction` of their frames (at least one sequence, and at least
 /// one sequence is left to train on).
 ///
-/// Errors: `k < 2`, a fraction outside (0, 1), or fewer than `k + 1` sequences (a fold's
-/// training part needs one sequence to train on and one to stop on).
+/// Errors: `k < 2`, a fraction outside (0, 1), or too few sequences: a fold's training part
+/// needs one sequence to train on and one to stop on, so `k + 1` at least (4 for k = 2). A fold
+/// never scores more than `n − 2` of the `n` sequences.
 pub fn grouped_k_fold(sizes: &BTreeMap<String, usize>, k: usize, early_stop_fraction: f64) -> Result<Vec<Fold>, DataError> {
     if k < 2 {
         return Err(DataError::InvalidParameter { field: "k", reason: format!("{k} folds; cross-validation needs k ≥ 2") });
@@ -70,18 +71,26 @@ pub fn grouped_k_fold(sizes: &BTreeMap<String, usize>, k: usize, early_stop_frac
 
 /// The scored sequences of each fold (balanced by frames).
 fn assign_folds(sizes: &BTreeMap<String, usize>, k: usize) -> Result<Vec<Vec<String>>, DataError> {
-    if sizes.len() < k + 1 {
+    let n = sizes.len();
+    // A fold may score at most n − 2 sequences (two stay outside it), so k folds hold all n
+    // only if k·(n − 2) ≥ n; with n ≥ k + 1 that is n ≥ 4 for k = 2 and n ≥ k + 1 beyond.
+    let need = (k + 1..).find(|&m| k * (m - 2) >= m).expect("exists for k ≥ 2");
+    if n < need {
         return Err(DataError::InvalidParameter {
             field: "k",
-            reason: format!("{} sequences cannot make {k} folds with a training part (need ≥ {})", sizes.len(), k + 1),
+            reason: format!("{n} sequences cannot make {k} folds that each leave a training part (need ≥ {need})"),
         });
     }
+    let cap = n - 2;
     let mut order: Vec<(&String, usize)> = sizes.iter().map(|(s, &n)| (s, n)).collect();
     order.sort_by(|a, b| b.1.cmp(&a.1).then(a.0.cmp(b.0)));
     let mut folds: Vec<(usize, Vec<String>)> = vec![(0, Vec::new()); k];
     for (seq, n) in order {
         // Fewest frames first; among equals, fewest sequences, so k equal sequences spread out.
-        let target = (0..k).min_by_key(|&i| (folds[i].0, folds[i].1.len(), i)).expect("k ≥ 2");
+        let target = (0..k)
+            .filter(|&i| folds[i].1.len() < cap)
+            .min_by_key(|&i| (folds[i].0, folds[i].1.len(), i))
+            .expect("k·cap ≥ n leaves a fold with room");
         folds[target].0 += n;
         folds[target].1.push(seq.clone());
     }
@@ -140,7 +149,11 @@ mod tests {
     #[test]
     fn too_few_sequences_and_bad_k_are_named_errors() {
         let s = sizes(&[("a", 1), ("b", 1)]);
-        assert!(grouped_k_fold(&s, 2, 0.2).unwrap_err().to_string().contains("need ≥ 3"));
+        assert!(grouped_k_fold(&s, 3, 0.2).unwrap_err().to_string().contains("need ≥ 4"));
+        // k = 2 with 3 sequences: one fold would score two and train on a single one.
+        let three = sizes(&[("a", 1), ("b", 1), ("c", 1)]);
+        assert!(grouped_k_fold(&three, 2, 0.2).unwrap_err().to_string().contains("need ≥ 4"));
+        assert!(grouped_k_fold(&sizes(&[("a", 1), ("b", 1), ("c", 1), ("d", 1)]), 3, 0.2).is_ok());
         assert!(grouped_k_fold(&s, 1, 0.2).unwrap_err().to_string().contains("k ≥ 2"));
         assert!(grouped_k_fold(&s, 2, 1.0).unwrap_err().to_string().contains("early_stop_fraction"));
     }
@@ -151,7 +164,8 @@ mod tests {
             counts in proptest::collection::vec(1usize..50, 3..30),
             k in 2usize..6,
         ) {
-            prop_assume!(counts.len() > k);
+            // Enough sequences for every fold to keep two outside it (see `assign_folds`).
+            prop_assume!(k * (counts.len() - 2) >= counts.len() && counts.len() > k);
             let s: BTreeMap<String, usize> = counts.iter().enumerate().map(|(i, &n)| (format!("seq{i:02}"), n)).collect();
             let folds = grouped_k_fold(&s, k, DEFAULT_EARLY_STOP_FRACTION).unwrap();
             prop_assert_eq!(folds.len(), k);

@@ -263,7 +263,7 @@ fn run_jobs(jobs: &[Job], parallel: usize) -> anyhow::Result<()> {
             let Some(pos) = ready else { break };
             let job = queue.remove(pos);
             let resuming = job.out_dir.join("last.ckpt").is_file();
-            eprintln!("[start {}/{total}] {}{}", total - queue.len() - running.len(), job.id, if resuming { " (resuming)" } else { "" });
+            eprintln!("[start {}/{total}] {}{}", total - queue.len(), job.id, if resuming { " (resuming)" } else { "" });
             let (child, relays) = spawn(job)?;
             running.push(Running { job, child, relays, started: Instant::now() });
         }
