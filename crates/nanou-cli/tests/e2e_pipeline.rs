@@ -55,7 +55,11 @@ fn tiny_pipeline_exports_evaluates_predicts_and_resumes() {
         assert!(out.join(f).is_file(), "{f} missing after the pipeline\n{log}");
     }
     let eval: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("eval.json")).unwrap()).unwrap();
-    assert_eq!(eval.as_object().unwrap().len(), 3, "{eval}");
+    // Teacher FP32, student QAT-float, INT8 host engine, INT8 compiled engine (macro path).
+    assert_eq!(eval.as_object().unwrap().len(), 4, "{eval}");
+    let (host, compiled) = (&eval["student INT8 host engine"]["summary"], &eval["student INT8 compiled engine"]["summary"]);
+    assert_eq!(host["confusion"], compiled["confusion"], "compiled engine scores differ from the host engine's");
+    assert!(log.contains("compiled engine: byte-identical to the host engine"), "{log}");
     if oracle {
         let a = &eval["student INT8 host engine"]["litert"];
         assert_eq!(a["equal"], a["total"], "engine differs from LiteRT on the test split: {a}");
