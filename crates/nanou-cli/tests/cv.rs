@@ -3,6 +3,7 @@
 //! results, a deleted result is the only job recomputed (to the same bytes), the ranking follows
 //! the persisted scores, `--plan` lists `nanou train` commands; and the transfer flags of
 //! `nanou train student` (--init/--freeze) work and fail clearly.
+#![cfg(unix)]
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::os::unix::process::CommandExt;
@@ -191,4 +192,8 @@ fn cv_resumes_after_a_kill_recomputes_only_missing_results_and_ranks_by_them() {
     assert!(err.contains("decoder") && err.contains("encoder-except-bottleneck"), "{err}");
     let err = fails(&[&base[..], &["--freeze", "encoder"]].concat());
     assert!(err.contains("--freeze needs --init"), "{err}");
+
+    // A rerun into the same folder with another schedule is refused, not mixed in.
+    let err = fails(&[&args[..], &["--epochs", "3"]].concat());
+    assert!(err.contains("another training schedule"), "{err}");
 }

@@ -11,6 +11,10 @@
 //! * [`split_flat_folder`], [`assign_files`], [`SplitManifest`]: sequence-aware 70/20/10
 //!   splits recorded in `split.json` with sha256 of every file.
 //! * [`synth`]: procedural terrain (presets `garden`, `field`) in the canonical layout.
+//! * [`folds::grouped_k_fold`]: grouped K-fold over sequences with an early-stopping subset;
+//!   [`fold_layout::write_folds`] writes each fold as a dataset (train / val = early stop /
+//!   test = scored) of links to the source frames.
+//! * [`ignore_value`]: the ignore value `prepare.json` declares, which [`Dataset::open`] honours.
 //!
 //! # On-disk layout
 //! `ROOT/{train,val,test}/{img,mask}/` with images (PNG/JPEG) and grey masks paired by basename

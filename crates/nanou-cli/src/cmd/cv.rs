@@ -65,12 +65,17 @@ pub struct Args {
     pub device: DeviceArg,
 }
 
-/// What `OUT/cv.json` records: a rerun must describe the same folds.
+/// What `OUT/cv.json` records: a rerun must describe the same folds and training schedule,
+/// or finished results of another setting would be mixed into the ranking.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 struct RunRecord {
     data: String,
     k: usize,
     early_stop_fraction: f64,
+    /// sha256 of the `--config` file's bytes.
+    config_sha256: Option<String>,
+    /// `--epochs`.
+    epochs: Option<usize>,
     folds: Vec<Fold>,
 }
 
@@ -136,18 +141,28 @@ fn ensure_folds(args: &Args, layout: &CvLayout) -> anyhow::Result<RunRecord> {
     let data = std::fs::canonicalize(&args.data).with_context(|| format!("reading --data {}", args.data.display()))?;
     let frames = list_frames(&data, &[Split::Train, Split::Val]).with_context(|| format!("listing {}", data.display()))?;
     let folds = grouped_k_fold(&sequence_sizes(&frames), args.k, args.early_stop_fraction)?;
-    let record = RunRecord { data: data.display().to_string(), k: args.k, early_stop_fraction: args.early_stop_fraction, folds };
+    let config_sha256 = match &args.config {
+        Some(c) => Some(nanou_data::manifest::sha256_file(c).with_context(|| format!("reading --config {}", c.display()))?),
+        None => None,
+    };
+    let record = RunRecord {
+        data: data.display().to_string(),
+        k: args.k,
+        early_stop_fraction: args.early_stop_fraction,
+        config_sha256,
+        epochs: args.epochs,
+        folds,
+    };
     let run_file = layout.run_file();
     if run_file.is_file() {
         let before: RunRecord = serde_json::from_slice(&std::fs::read(&run_file)?).with_context(|| format!("reading {}", run_file.display()))?;
         if before != record {
-            bail!(
-                "{} holds a CV run over other folds (data {}, k {}, early-stop fraction {}); use a new --out or the same arguments",
-                layout.root.display(),
-                before.data,
-                before.k,
-                before.early_stop_fraction
-            );
+            let what = if before.folds != record.folds || before.data != record.data {
+                format!("other folds (data {}, k {}, early-stop fraction {})", before.data, before.k, before.early_stop_fraction)
+            } else {
+                "another training schedule (--config contents or --epochs differ)".to_string()
+            };
+            bail!("{} holds a CV run over {what}; use a new --out or the same arguments", layout.root.display());
         }
         return Ok(record);
     }
