@@ -1,0 +1,43 @@
+#!/usr/bin/env bash
+# Training quality benchmark (issue "Training in Rust", not a test): the default synthetic
+# terrain, 2,000 frames in 20 sequences, the cpu-quick preset on this machine's cores:
+#   teacher → student by QAD + KD → the same student by QAD without KD (alpha = 0)
+# then each is scored on the test split. Prints per-phase wall time and a result table.
+#
+#   bench/quality.sh [OUT_DIR]        (default runs/quality; rerun to resume)
+set -euo pipefail
+
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+out="${1:-$root/runs/quality}"
+mkdir -p "$out"
+cd "$root"
+cargo build --release --quiet -p nanou-cli
+nanou="${CARGO_TARGET_DIR:-$root/target}/release/nanou"
+preset="$root/presets/cpu-quick.toml"
+# The no-KD control: the same preset with the distillation weight at 0.
+sed 's/^alpha = .*/alpha = 0.0/' "$preset" > "$out/cpu-quick-no-kd.toml"
+
+phase() { # name, command...
+    local name="$1" t0; shift
+    t0=$(date +%s)
+    "$@" 2>&1 | tr '\r' '\n' | grep -v '^\s*$' | tail -n 3
+    echo "phase $name: $(( $(date +%s) - t0 )) s" | tee -a "$out/times.txt"
+}
+
+: > "$out/times.txt"
+echo "machine: $(nproc) CPUs, load $(cut -d' ' -f1-3 /proc/loadavg), $(date -u +%FT%TZ)" | tee -a "$out/times.txt"
+[[ -f "$out/data/split.json" ]] || phase synth "$nanou" synth --out "$out/data" --sequences 20 --frames 100 --seed 1
+resume() { [[ -f "$1/last.ckpt" ]] && echo --resume || true; }
+phase teacher "$nanou" train teacher --data "$out/data" --out "$out/teacher" --config "$preset" $(resume "$out/teacher")
+phase student_kd "$nanou" train student --data "$out/data" --out "$out/student-kd" --config "$preset" \
+    --teacher "$out/teacher/best.ckpt" $(resume "$out/student-kd")
+phase student_no_kd "$nanou" train student --data "$out/data" --out "$out/student-no-kd" --config "$out/cpu-quick-no-kd.toml" \
+    --teacher "$out/teacher/best.ckpt" $(resume "$out/student-no-kd")
+
+echo "| model | test mIoU | F1 |"
+echo "|---|---|---|"
+for m in teacher student-kd student-no-kd; do
+    "$nanou" eval --model "$out/$m/best.ckpt" --data "$out/data" --split test --json > "$out/$m.eval.json"
+    python3 -c 'import json,sys; d=json.load(open(sys.argv[1])); m=d["summary"]["metrics"]; print(f"| {sys.argv[2]} ({d["kind"]}) | {m["miou"]:.4f} | {m["f1"]:.4f} |")' "$out/$m.eval.json" "$m"
+done
+awk '/^phase/ {s += $3} END {print "total training + synth wall time: " s " s"}' "$out/times.txt"
