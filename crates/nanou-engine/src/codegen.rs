@@ -1,6 +1,17 @@
 //! Code generation for the compile-time engine (`nanou-macros`): a lowered, planned program
 //! becomes the Rust source of a `no_std`, heap-free, fully unrolled inference function.
 //!
+//! Two forms, chosen per model:
+//! - **row pipeline** ([`rows`]) when the whole program is one streamable chain
+//!   ([`crate::stream_plan::row_pipeline`], e.g. Nano-U): every tensor lives only as a line
+//!   buffer and the arena is their sum;
+//! - **whole tensors** otherwise (skips, joins, ops without a row stage): one kernel call per
+//!   step over the static arena plan ([`crate::plan`]).
+//!
+//! Both expose the same items (`ARENA_BYTES`, `predict`, `predict_rows`, `predict_rgb8`, …);
+//! the whole-tensor form adds `predict_in_arena`, since only there the output exists whole in
+//! the arena.
+//!
 //! The emitted code calls the `nanou_kernels` functions (the one INT8 semantics) with constant
 //! parameter structs; weights, biases and multipliers become `static` arrays (flash). The
 //! activation arena is passed in by the caller as an `Arena` value whose size is the plan's
@@ -13,10 +24,13 @@
 
 use std::fmt::Write as _;
 
+mod rows;
+
 use crate::exec::check_disjoint;
 use crate::lower::lower;
 use crate::plan::{ArenaPlan, plan};
 use crate::program::{Program, Step, StepKind};
+use crate::stream_plan::{RowPipeline, row_pipeline};
 use nanou_kernels::quant::{ActivationRange, FixedMultiplier, QuantParams};
 use nanou_tflite::{DType, Graph, OpKind};
 
@@ -40,7 +54,8 @@ pub fn generate(graph: &Graph, options: &CodegenOptions) -> String {
     if let Err(e) = check_disjoint(&program, &plan) {
         return compile_error(&e.to_string());
     }
-    match emit(graph, &program, &plan, options) {
+    let pipeline = row_pipeline(&program);
+    match emit(graph, &program, &plan, pipeline.as_ref(), options) {
         Ok(src) => src,
         Err(msg) => compile_error(&msg),
     }
@@ -73,15 +88,23 @@ fn emit(
     graph: &Graph,
     program: &Program,
     plan: &ArenaPlan,
+    pipeline: Option<&RowPipeline>,
     options: &CodegenOptions,
 ) -> Result<String, String> {
     let (input, output) = io_buffers(program)?;
     let mut s = String::new();
-    header(&mut s, program, plan, input, output, options);
+    let arena = pipeline.map_or(plan.peak_bytes, |p| p.arena_bytes);
+    header(&mut s, program, arena, pipeline.is_some(), input, output, options);
     for (k, step) in program.steps.iter().enumerate() {
         constants(&mut s, graph, k, step)?;
     }
-    predict(&mut s, program, plan, input, output);
+    match pipeline {
+        Some(rp) => {
+            rows::pipeline(&mut s, program, rp);
+            entry_points_streamed(&mut s);
+        }
+        None => predict(&mut s, program, plan, input, output),
+    }
     Ok(s)
 }
 
@@ -106,25 +129,34 @@ fn float_lit(x: f32) -> String {
 fn header(
     s: &mut String,
     program: &Program,
-    plan: &ArenaPlan,
+    arena_bytes: usize,
+    streamed: bool,
     input: usize,
     output: usize,
     options: &CodegenOptions,
 ) {
     let (bi, bo) = (&program.buffers[input], &program.buffers[output]);
+    let what = if streamed {
+        "the line buffers of the row pipeline"
+    } else {
+        "peak of the static whole-tensor plan"
+    };
+    let _ = writeln!(s, "/// Bytes of activation memory the model needs ({what}).");
+    let _ = writeln!(s, "pub const ARENA_BYTES: usize = {};", arena_bytes.max(1));
     let _ = writeln!(
         s,
-        "/// Bytes of activation memory the model needs (peak of the static plan)."
+        "/// Whether the model runs as one row pipeline (no tensor stored whole)."
     );
-    let _ = writeln!(
-        s,
-        "pub const ARENA_BYTES: usize = {};",
-        plan.peak_bytes.max(1)
-    );
+    let _ = writeln!(s, "pub const STREAMED: bool = {streamed};");
     let _ = writeln!(s, "/// Input values (NHWC {:?}).", bi.shape);
     let _ = writeln!(s, "pub const INPUT_LEN: usize = {};", bi.len());
     let _ = writeln!(s, "/// Output values (NHWC {:?}).", bo.shape);
     let _ = writeln!(s, "pub const OUTPUT_LEN: usize = {};", bo.len());
+    let row = nhwc(&bo.shape);
+    let _ = writeln!(s, "/// Bytes of one output row (`w · c`), as `predict_rows` hands it out.");
+    let _ = writeln!(s, "pub const OUTPUT_ROW_LEN: usize = {};", (row[2] * row[3]).max(1));
+    let _ = writeln!(s, "/// Output rows (`n · h`).");
+    let _ = writeln!(s, "pub const OUTPUT_ROWS: usize = {};", bo.len() / (row[2] * row[3]).max(1));
     let _ = writeln!(s, "/// Quantization of the int8 input.");
     let _ = writeln!(
         s,
@@ -163,8 +195,13 @@ fn header(
          }\n\
          impl ::core::default::Default for Arena {\n\
          \x20   fn default() -> Self { Self::new() }\n\
-         }\n\
-         /// Splits the arena into a read-only input range and a disjoint writable output range.\n\
+         }\n",
+    );
+    if streamed {
+        return;
+    }
+    s.push_str(
+        "/// Splits the arena into a read-only input range and a disjoint writable output range.\n\
          #[inline(always)]\n\
          fn io(arena: &mut [i8], input: (usize, usize), output: (usize, usize)) -> (&[i8], &mut [i8]) {\n\
          \x20   // The plan was proven disjoint at build time; split_at_mut keeps it safe code.\n\
@@ -234,7 +271,7 @@ macro_rules! window_src {
     }};
 }
 
-fn shape_src(d: [usize; 4]) -> String {
+pub(crate) fn shape_src(d: [usize; 4]) -> String {
     format!(
         "::nanou_kernels::Shape4::new({}, {}, {}, {})",
         d[0], d[1], d[2], d[3]
@@ -366,6 +403,17 @@ fn predict(s: &mut String, program: &Program, plan: &ArenaPlan, input: usize, ou
          \x20   output.copy_from_slice(&arena.0[{o0}..{o1}]);\n\
          \x20   Ok(())\n\
          }}\n\
+         /// Runs one inference and hands the output to `sink` row by row (`OUTPUT_ROW_LEN`\n\
+         /// bytes each, in order), the same interface the row-pipeline form has.\n\
+         pub fn predict_rows(arena: &mut Arena, input: &[i8; INPUT_LEN], mut sink: impl FnMut(usize, &[i8])) \
+         -> ::core::result::Result<(), ::nanou_kernels::KernelError> {{\n\
+         \x20   arena.0[{i0}..{i1}].copy_from_slice(input);\n\
+         \x20   run(&mut arena.0)?;\n\
+         \x20   for (r, row) in arena.0[{o0}..{o1}].chunks_exact(OUTPUT_ROW_LEN).enumerate() {{\n\
+         \x20       sink(r, row);\n\
+         \x20   }}\n\
+         \x20   Ok(())\n\
+         }}\n\
          /// Like [`predict`], but returns the output where it lies in the arena instead of\n\
          /// copying it out: saves an output-sized buffer where RAM is tight.\n\
          pub fn predict_in_arena<'a>(arena: &'a mut Arena, input: &[i8; INPUT_LEN]) \
@@ -393,8 +441,38 @@ fn predict(s: &mut String, program: &Program, plan: &ArenaPlan, input: usize, ou
     );
 }
 
+/// The entry points of the row-pipeline form.
+fn entry_points_streamed(s: &mut String) {
+    s.push_str(
+        "/// Runs one inference: int8 `input` (quantized with [`INPUT_QUANT`]) to int8 `output`\n\
+         /// (logits quantized with [`OUTPUT_QUANT`]). `arena` holds the line buffers; its previous\n\
+         /// contents do not matter. Input rows are read from `input` where it lies (flash is fine).\n\
+         pub fn predict(arena: &mut Arena, input: &[i8; INPUT_LEN], output: &mut [i8; OUTPUT_LEN]) \
+         -> ::core::result::Result<(), ::nanou_kernels::KernelError> {\n\
+         \x20   run_rows(&mut arena.0, Source::I8(input), |r, row| {\n\
+         \x20       output[r * OUTPUT_ROW_LEN..][..OUTPUT_ROW_LEN].copy_from_slice(row)\n\
+         \x20   })\n\
+         }\n\
+         /// Runs one inference and hands the output to `sink` row by row (`OUTPUT_ROW_LEN` bytes\n\
+         /// each, in order) as each row is computed: the output tensor never exists whole.\n\
+         pub fn predict_rows(arena: &mut Arena, input: &[i8; INPUT_LEN], sink: impl FnMut(usize, &[i8])) \
+         -> ::core::result::Result<(), ::nanou_kernels::KernelError> {\n\
+         \x20   run_rows(&mut arena.0, Source::I8(input), sink)\n\
+         }\n\
+         /// Runs one inference on an RGB8 image (HWC, the model's input size): each byte is\n\
+         /// normalised as `(v/255 - 0.5)/0.5` and quantized with `nanou_kernels::quant::quantize_f32`\n\
+         /// and [`INPUT_QUANT`], the same rule the host preprocessing uses (row by row here).\n\
+         pub fn predict_rgb8(arena: &mut Arena, rgb: &[u8; INPUT_LEN], output: &mut [i8; OUTPUT_LEN]) \
+         -> ::core::result::Result<(), ::nanou_kernels::KernelError> {\n\
+         \x20   run_rows(&mut arena.0, Source::Rgb8(rgb), |r, row| {\n\
+         \x20       output[r * OUTPUT_ROW_LEN..][..OUTPUT_ROW_LEN].copy_from_slice(row)\n\
+         \x20   })\n\
+         }\n",
+    );
+}
+
 /// A shape as NHWC with leading 1s (TFLite's extended shape).
-fn nhwc(shape: &[usize]) -> [usize; 4] {
+pub(crate) fn nhwc(shape: &[usize]) -> [usize; 4] {
     let mut d = [1; 4];
     for (i, &v) in shape.iter().rev().take(4).enumerate() {
         d[3 - i] = v;

@@ -4,6 +4,7 @@
 //! `nanou_tflite::read` (parse + validate) → [`lower()`] (IR → [`Program`]) → [`plan()`]
 //! (→ [`ArenaPlan`]) → [`Model::run`].
 
+pub mod codegen;
 pub mod error;
 pub mod exec;
 pub mod lower;
@@ -11,6 +12,7 @@ pub mod npy;
 pub mod ops;
 pub mod plan;
 pub mod program;
+pub mod random_model;
 pub mod runtime;
 pub mod stream_plan;
 

@@ -8,11 +8,17 @@
 //! replaced by a line buffer of as many rows as its consumer's window reads (`kernel_h`
 //! dilated; 1 for a 1×1 conv or a resize); the chain's input and output stay whole tensors,
 //! planned by [`plan_io`] like every other buffer.
+//!
+//! When the *whole* program is one such chain from the graph input to the graph output (the
+//! Nano-U topology: no skips), it runs as one row pipeline ([`RowPipeline`]): the output row
+//! `r` pulls the rows it needs from its producer, recursively, and every tensor, the input and
+//! output included, exists only as a line buffer. The arena is then the sum of those line
+//! buffers; that is what the compile-time engine emits ([`StreamPlan::compiled_arena_bytes`]).
 
 use std::fmt;
 use std::ops::Range;
 
-use crate::plan::{ArenaPlan, StepIo, plan, plan_io};
+use crate::plan::{ArenaPlan, StepIo, align_up, plan, plan_io};
 use crate::program::{BufferId, Program, Step, StepKind};
 
 /// One line buffer replacing an intermediate tensor of a chain.
@@ -53,6 +59,105 @@ pub struct StreamPlan {
     pub arena: ArenaPlan,
     /// Peak of the ordinary whole-tensor plan ([`plan`]), for comparison.
     pub whole_tensor_peak_bytes: usize,
+    /// The whole program as one row pipeline, when it is a single streamable chain from the
+    /// graph input to the graph output.
+    pub pipeline: Option<RowPipeline>,
+}
+
+impl StreamPlan {
+    /// Arena bytes of the code `nanou_macros::model!` generates for this program: the row
+    /// pipeline's when there is one, else the whole-tensor plan's peak (at least 1, since the
+    /// generated `Arena` is an array of that length).
+    pub fn compiled_arena_bytes(&self) -> usize {
+        self.pipeline.as_ref().map_or(self.whole_tensor_peak_bytes, |p| p.arena_bytes).max(1)
+    }
+}
+
+/// A compiled model's arena does not fit the byte budget it was given.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("the compiled model needs an arena of {needed} B ({form}), over the budget of {budget} B by {} B", needed - budget)]
+pub struct ArenaBudgetExceeded {
+    /// Bytes the generated code's arena takes ([`StreamPlan::compiled_arena_bytes`]).
+    pub needed: usize,
+    /// The budget.
+    pub budget: usize,
+    /// "row pipeline" or "whole tensors".
+    pub form: &'static str,
+}
+
+impl StreamPlan {
+    /// Checks the compiled arena against `budget` bytes (`nanou inspect --arena-budget`).
+    pub fn check_budget(&self, budget: usize) -> Result<(), ArenaBudgetExceeded> {
+        let needed = self.compiled_arena_bytes();
+        if needed <= budget {
+            return Ok(());
+        }
+        let form = if self.pipeline.is_some() { "row pipeline" } else { "whole tensors" };
+        Err(ArenaBudgetExceeded { needed, budget, form })
+    }
+}
+
+/// One tensor of a [`RowPipeline`], held as a line buffer.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct PipelineBuffer {
+    /// The tensor it stands in for.
+    pub buffer: BufferId,
+    /// Rows held at once: the consumer's window height (clipped to the image), 1 for the output.
+    pub rows: usize,
+    /// Bytes per row (`w · c`, int8).
+    pub row_bytes: usize,
+    /// Rows of the whole tensor.
+    pub height: usize,
+    /// Byte offset in the arena (aligned to [`crate::plan::ARENA_ALIGN`]).
+    pub offset: usize,
+}
+
+impl PipelineBuffer {
+    /// Bytes of the line buffer.
+    pub fn bytes(&self) -> usize {
+        self.rows * self.row_bytes
+    }
+}
+
+/// The whole program streamed row by row: `buffers[k]` is the input of step `k`, the last one
+/// the graph output. All line buffers are live for the whole inference, so they simply follow
+/// each other in the arena.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct RowPipeline {
+    /// One line buffer per tensor, input first, output last (`steps + 1` of them).
+    pub buffers: Vec<PipelineBuffer>,
+    /// Arena bytes: the aligned sum of the line buffers.
+    pub arena_bytes: usize,
+}
+
+/// The row pipeline of `program`, or `None` when it is not one streamable chain of int8
+/// single-image tensors from its only input to its only output.
+pub fn row_pipeline(program: &Program) -> Option<RowPipeline> {
+    let ([input], [output], Some(last)) = (&program.inputs[..], &program.outputs[..], program.steps.last()) else {
+        return None;
+    };
+    if last.output != *output || program.steps[0].inputs[..] != [*input] {
+        return None;
+    }
+    let mut buffers = Vec::with_capacity(program.steps.len() + 1);
+    let mut offset = 0;
+    let mut push = |buffer: BufferId, rows: usize| {
+        let b = &program.buffers[buffer];
+        let lb = PipelineBuffer { buffer, rows: rows.min(b.shape[1]).max(1), row_bytes: row_bytes(program, buffer), height: b.shape[1], offset };
+        offset += align_up(lb.bytes());
+        buffers.push(lb);
+    };
+    for (k, step) in program.steps.iter().enumerate() {
+        let x = step.inputs[0];
+        let chained = k == 0 || program.steps[k - 1].output == x;
+        let int8 = program.buffers[x].dtype == nanou_tflite::DType::Int8 && program.buffers[step.output].dtype == nanou_tflite::DType::Int8;
+        if !streamable(program, step) || !chained || !int8 || !read_only_by(program, x, k) {
+            return None;
+        }
+        push(x, window_rows(step));
+    }
+    push(*output, 1);
+    Some(RowPipeline { buffers, arena_bytes: offset })
 }
 
 /// Finds the streamable chains of `program` and plans its arena with them streamed.
@@ -77,7 +182,7 @@ pub fn stream_plan(program: &Program) -> StreamPlan {
     }
     stages.extend(program.steps[next..].iter().map(Step::io));
     let arena = plan_io(&sizes, &stages, &program.inputs, &program.outputs);
-    StreamPlan { chains, arena, whole_tensor_peak_bytes: plan(program).peak_bytes }
+    StreamPlan { chains, arena, whole_tensor_peak_bytes: plan(program).peak_bytes, pipeline: row_pipeline(program) }
 }
 
 /// Maximal chains of two or more steps.
@@ -150,7 +255,15 @@ impl fmt::Display for StreamPlan {
             let total: usize = c.line_buffers.iter().map(LineBufferPlan::bytes).sum();
             writeln!(f, "  steps {}..{}: line buffers {} = {} B", c.steps.start, c.steps.end, bufs.join(" "), total)?;
         }
-        writeln!(f, "arena: {} B streamed, {} B whole-tensor", self.arena.peak_bytes, self.whole_tensor_peak_bytes)
+        writeln!(f, "arena: {} B streamed chains, {} B whole-tensor", self.arena.peak_bytes, self.whole_tensor_peak_bytes)?;
+        match &self.pipeline {
+            Some(p) => {
+                let bufs: Vec<String> = p.buffers.iter().map(|l| format!("b{}:{}×{}B", l.buffer, l.rows, l.row_bytes)).collect();
+                writeln!(f, "row pipeline (whole program, input and output streamed too): {}", bufs.join(" "))?;
+                writeln!(f, "compiled arena: {} B (row pipeline)", self.compiled_arena_bytes())
+            }
+            None => writeln!(f, "compiled arena: {} B (whole tensors: the program is not one streamable chain)", self.compiled_arena_bytes()),
+        }
     }
 }
 
@@ -211,9 +324,53 @@ mod tests {
         assert_eq!((lb.rows, lb.row_bytes), (3, out.shape[2] * out.shape[3]));
     }
 
+    /// The pipeline's line buffers follow each other without overlap, each holds its
+    /// consumer's window, and the graph input and output are its ends.
+    fn check_pipeline(p: &Program, rp: &RowPipeline) {
+        assert_eq!(rp.buffers.len(), p.steps.len() + 1);
+        assert_eq!(rp.buffers[0].buffer, p.inputs[0]);
+        assert_eq!(rp.buffers.last().unwrap().buffer, p.outputs[0]);
+        let mut end = 0;
+        for (k, lb) in rp.buffers.iter().enumerate() {
+            assert!(lb.offset >= end, "line buffer {k} overlaps its predecessor");
+            end = lb.offset + lb.bytes();
+            assert!(lb.rows >= 1 && lb.rows <= lb.height);
+            if k < p.steps.len() {
+                assert_eq!(p.steps[k].inputs, vec![lb.buffer]);
+            }
+        }
+        assert!(end <= rp.arena_bytes);
+    }
+
+    #[test]
+    fn tiny_agri_runs_as_one_row_pipeline_far_below_the_whole_tensor_peak() {
+        let p = program("TinyAgri");
+        let sp = stream_plan(&p);
+        let rp = sp.pipeline.as_ref().expect("Nano-U is one chain");
+        check_pipeline(&p, rp);
+        // Hand count: the input keeps 3 rows of 80×3 B for the first 3×3 depthwise conv, the
+        // output 1 row of 80 B. Nothing is whole, so the arena is under a third of the
+        // whole-tensor peak (two 60×80×8 tensors).
+        assert_eq!((rp.buffers[0].rows, rp.buffers[0].row_bytes), (3, 240));
+        assert_eq!((rp.buffers.last().unwrap().rows, rp.buffers.last().unwrap().row_bytes), (1, 80));
+        assert!(3 * rp.arena_bytes < 76_800, "{sp}");
+        // Alignment costs at most 15 B per line buffer.
+        let raw: usize = rp.buffers.iter().map(PipelineBuffer::bytes).sum();
+        assert!(rp.arena_bytes >= raw && rp.arena_bytes < raw + 16 * rp.buffers.len());
+        assert_eq!(sp.compiled_arena_bytes(), rp.arena_bytes);
+        // The budget check passes at exactly the compiled size and names both numbers above it.
+        assert_eq!(sp.check_budget(rp.arena_bytes), Ok(()));
+        let e = sp.check_budget(rp.arena_bytes - 1).unwrap_err();
+        assert_eq!((e.needed, e.budget), (rp.arena_bytes, rp.arena_bytes - 1));
+        let msg = e.to_string();
+        assert!(msg.contains(&rp.arena_bytes.to_string()) && msg.contains("row pipeline") && msg.contains("by 1 B"), "{msg}");
+    }
+
     #[test]
     fn botanic_garden_plan_is_consistent() {
         let p = program("BotanicGarden");
-        check_properties(&p, &stream_plan(&p));
+        let sp = stream_plan(&p);
+        check_properties(&p, &sp);
+        check_pipeline(&p, sp.pipeline.as_ref().expect("Nano-U is one chain"));
     }
 }

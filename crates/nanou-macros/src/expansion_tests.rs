@@ -85,11 +85,25 @@ fn tiny_graph() -> Graph {
     }
 }
 
+/// A chain: expands to the row-pipeline form.
 #[test]
 fn tiny_model_expansion_snapshot() {
     let src = generate(&tiny_graph(), &CodegenOptions { model_path: None });
     // The source must parse as Rust items before it is worth snapshotting.
     syn::parse_str::<syn::File>(&src).expect("generated code parses");
+    assert!(src.contains("pub const STREAMED: bool = true;"), "{src}");
+    insta::assert_snapshot!(src);
+}
+
+/// The same graph with an AVERAGE_POOL_2D (no row stage): the whole-tensor form.
+#[test]
+fn tiny_whole_tensor_model_expansion_snapshot() {
+    let mut g = tiny_graph();
+    let OpKind::MaxPool2D(o) = g.operators[1].kind else { unreachable!() };
+    g.operators[1].kind = OpKind::AveragePool2D(o);
+    let src = generate(&g, &CodegenOptions { model_path: None });
+    syn::parse_str::<syn::File>(&src).expect("generated code parses");
+    assert!(src.contains("pub const STREAMED: bool = false;"), "{src}");
     insta::assert_snapshot!(src);
 }
 

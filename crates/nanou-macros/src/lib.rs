@@ -13,10 +13,13 @@
 //! - `model!(env = "VAR", "path")`: the path in environment variable `VAR` at build time
 //!   (e.g. set by a build script with `cargo:rustc-env`), else `"path"`.
 //!
-//! Expands to `ARENA_BYTES`, `INPUT_LEN`, `OUTPUT_LEN`, `INPUT_QUANT`, `OUTPUT_QUANT`, `STEPS`,
-//! `MODEL_TFLITE` (`include_bytes!`, so editing the model rebuilds), `Arena`, `predict`,
-//! `predict_in_arena` (output borrowed from the arena, no copy) and
-//! `predict_rgb8`. Unsupported ops become a `compile_error!` naming the op and its index.
+//! Expands to `ARENA_BYTES`, `STREAMED`, `INPUT_LEN`, `OUTPUT_LEN`, `OUTPUT_ROW_LEN`,
+//! `OUTPUT_ROWS`, `INPUT_QUANT`, `OUTPUT_QUANT`, `STEPS`, `MODEL_TFLITE` (`include_bytes!`, so
+//! editing the model rebuilds), `Arena`, `predict`, `predict_rows` (output handed to a closure
+//! row by row) and `predict_rgb8`. A model that is one streamable chain (Nano-U) runs as a row
+//! pipeline whose arena holds only line buffers (`STREAMED = true`); any other model runs
+//! whole tensors over the static plan and also gets `predict_in_arena` (output borrowed from
+//! the arena, no copy). Unsupported ops become a `compile_error!` naming the op and its index.
 
 use proc_macro::TokenStream;
 use std::path::PathBuf;
@@ -25,13 +28,8 @@ use std::str::FromStr;
 use syn::parse::{Parse, ParseStream};
 use syn::{LitStr, Token};
 
-// The generator lives in `nanou-engine/src/codegen.rs`. Until the engine crate declares
-// `pub mod codegen`, compile that file here against the engine's public modules, which the
-// `use` below puts at this crate's root where its `crate::…` paths look for them.
-#[allow(unused_imports)]
-use nanou_engine::{exec, lower, plan, program};
-#[path = "../../nanou-engine/src/codegen.rs"]
-mod codegen;
+// The generator lives in the engine (`nanou_engine::codegen`), next to the planner it uses.
+use nanou_engine::codegen;
 
 #[cfg(test)]
 mod expansion_tests;

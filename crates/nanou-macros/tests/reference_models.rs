@@ -56,22 +56,37 @@ fn botanic_garden_macro_matches_host_runtime_byte_for_byte() {
 }
 
 #[test]
-fn arena_is_the_host_plan_peak() {
-    let m = nanou_engine::Model::from_bytes(tinyagri::MODEL_TFLITE).unwrap();
-    assert_eq!(tinyagri::ARENA_BYTES, m.plan().peak_bytes);
+fn reference_models_run_as_row_pipelines_with_the_planned_arena() {
+    for (bytes, arena, streamed) in [
+        (tinyagri::MODEL_TFLITE, tinyagri::ARENA_BYTES, tinyagri::STREAMED),
+        (botanic::MODEL_TFLITE, botanic::ARENA_BYTES, botanic::STREAMED),
+    ] {
+        let g = nanou_tflite::read(bytes).unwrap();
+        let sp = nanou_engine::stream_plan::stream_plan(&nanou_engine::lower(&g).unwrap());
+        assert!(streamed, "Nano-U is one chain");
+        assert_eq!(arena, sp.compiled_arena_bytes());
+        // Streamed, no tensor is whole: the arena must be well below the whole-tensor peak
+        // (two 60×80×8 tensors, 76,800 B).
+        assert!(3 * arena < sp.whole_tensor_peak_bytes, "{sp}");
+    }
 }
 
 #[test]
-fn in_arena_output_equals_copied_output() {
+fn row_sink_sees_the_output_rows_in_order() {
     let mut arena = Box::new(tinyagri::Arena::new());
     let input: [i8; tinyagri::INPUT_LEN] = test_input(3);
     let mut copied = [0i8; tinyagri::OUTPUT_LEN];
     tinyagri::predict(&mut arena, &input, &mut copied).unwrap();
-    let mut other = Box::new(tinyagri::Arena::new());
-    assert_eq!(
-        tinyagri::predict_in_arena(&mut other, &input).unwrap(),
-        &copied[..]
-    );
+    let mut rows = Vec::new();
+    let mut next = 0;
+    tinyagri::predict_rows(&mut arena, &input, |r, row| {
+        assert_eq!(r, next);
+        next += 1;
+        rows.extend_from_slice(row);
+    })
+    .unwrap();
+    assert_eq!(next, tinyagri::OUTPUT_ROWS);
+    assert_eq!(rows, copied.to_vec());
 }
 
 #[test]

@@ -173,3 +173,37 @@ fn streamed_max_pool_matches_whole_tensor_kernels() {
     check_dw_pool(7, 5, 3, Padding::Same, 0x00c0_ffee);
     check_dw_pool(5, 9, 5, Padding::Valid, 0x0f00_0001);
 }
+
+/// A k×k CONV_2D (strided, dilated, SAME or VALID), streamed row by row, vs the whole tensor.
+fn check_conv_rows(h: usize, w: usize, ci: usize, co: usize, spec: WindowSpec, seed: u32) {
+    let mut rng = Rng(seed);
+    let s = Shape4::new(1, h, w, ci);
+    let x = rng.bytes(s.len());
+    let fs = Shape4::new(co, spec.kernel_h, spec.kernel_w, ci);
+    let l = layer(&mut rng, fs.len(), co);
+    let mut m = vec![FixedMultiplier::default(); co];
+    let p = ConvParams::new(spec, s, Q_IN, &l.scales, Q_OUT, FusedActivation::Relu, &mut m).unwrap();
+    let o = Shape4::new(1, p.window.out_h, p.window.out_w, co);
+    let mut want = vec![0_i8; o.len()];
+    conv_2d(&p, s, &x, fs, &l.filter, Some(&l.bias), o, &mut want).unwrap();
+
+    let k = (spec.kernel_h - 1) * spec.dilation_h + 1;
+    let mut st = vec![0_i8; k * w * ci];
+    let mut lines = LineBuffer::new(&mut st, w * ci, k).unwrap();
+    let mut got = vec![0_i8; o.len()];
+    for (r, out) in got.chunks_exact_mut(o.w * co).enumerate() {
+        while lines.end() < conv_input_rows(&p, r, h).end {
+            let rr = lines.end();
+            lines.push_with(|slot| slot.copy_from_slice(&x[rr * w * ci..][..w * ci]));
+        }
+        conv_row(&p, s, &lines, fs, &l.filter, Some(&l.bias), r, out).unwrap();
+    }
+    assert_eq!(got, want, "h={h} w={w} {ci}→{co} {spec:?}");
+}
+
+#[test]
+fn streamed_conv_rows_match_whole_tensor_conv() {
+    check_conv_rows(7, 6, 3, 4, WindowSpec::new(Padding::Same, 3, 3, 2, 2), 0x0123_4567);
+    check_conv_rows(6, 5, 2, 3, WindowSpec::new(Padding::Valid, 3, 2, 1, 1).with_dilation(2, 1), 0x0765_4321);
+    check_conv_rows(5, 4, 8, 8, WindowSpec::new(Padding::Same, 1, 1, 1, 1), 0x0abc_def0);
+}

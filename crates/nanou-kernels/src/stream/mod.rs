@@ -22,5 +22,5 @@ mod upsample;
 mod chain_tests;
 
 pub use line_buffer::LineBuffer;
-pub use rows::{depthwise_input_rows, depthwise_row, max_pool_row, pointwise_row, pool_input_rows};
+pub use rows::{conv_input_rows, conv_row, depthwise_input_rows, depthwise_row, max_pool_row, pointwise_row, pool_input_rows};
 pub use upsample::{upsample_row, upsampled_source_row};

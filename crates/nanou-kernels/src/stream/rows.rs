@@ -2,7 +2,7 @@
 
 use core::ops::Range;
 
-use crate::conv::ConvParams;
+use crate::conv::{ConvParams, conv_2d};
 use crate::depthwise_conv::{DepthwiseParams, depthwise_rows};
 use crate::error::{KernelError, check_size, invalid};
 use crate::pool::{PoolParams, max_pool_2d};
@@ -16,6 +16,11 @@ const PW: &str = crate::conv::OP;
 /// Input rows (of an `in_h`-row image) that depthwise output row `out_row` reads; padded
 /// taps are skipped, as TFLite does, so the range is clipped to the image.
 pub fn depthwise_input_rows(p: &DepthwiseParams<'_>, out_row: usize, in_h: usize) -> Range<usize> {
+    window_input_rows(&p.window, out_row, in_h)
+}
+
+/// Input rows (of an `in_h`-row image) that CONV_2D output row `out_row` reads.
+pub fn conv_input_rows(p: &ConvParams<'_>, out_row: usize, in_h: usize) -> Range<usize> {
     window_input_rows(&p.window, out_row, in_h)
 }
 
@@ -119,4 +124,35 @@ pub fn max_pool_row(p: &PoolParams, input_shape: Shape4, lines: &LineBuffer<'_>,
     shifted.window.out_h = 1;
     let sub = Shape4::new(1, rows.len(), input_shape.w, input_shape.c);
     max_pool_2d(&shifted, sub, data, Shape4::new(1, 1, w.out_w, input_shape.c), out)
+}
+
+/// CONV_2D output row `out_row` of a single image of shape `input_shape` (n = 1), any window
+/// (strided, dilated, padded), reading its input rows from `lines`; `out` is `out_w · out_c`
+/// bytes. Runs [`conv_2d`] itself on the buffered rows with the window shifted onto them, as
+/// [`depthwise_row`] does (a 1×1 stride-1 window thus takes the pointwise fast path).
+#[allow(clippy::too_many_arguments)]
+pub fn conv_row(
+    p: &ConvParams<'_>,
+    input_shape: Shape4,
+    lines: &LineBuffer<'_>,
+    filter_shape: Shape4,
+    filter: &[i8],
+    bias: Option<&[i32]>,
+    out_row: usize,
+    out: &mut [i8],
+) -> Result<(), KernelError> {
+    let w = &p.window;
+    check_size(PW, "input.n", 1, input_shape.n)?;
+    check_size(PW, "line_buffer.row_len", input_shape.w * input_shape.c, lines.row_len())?;
+    if out_row >= w.out_h {
+        return Err(invalid(PW, "out_row", "row index past the output height"));
+    }
+    let rows = conv_input_rows(p, out_row, input_shape.h);
+    let data = lines.rows(PW, rows.clone())?;
+    let iy0 = (out_row * w.stride_h) as isize - w.pad_top as isize;
+    let mut shifted = *p;
+    shifted.window.pad_top = (rows.start as isize - iy0) as usize;
+    shifted.window.out_h = 1;
+    let sub = Shape4::new(1, rows.len(), input_shape.w, input_shape.c);
+    conv_2d(&shifted, sub, data, filter_shape, filter, bias, Shape4::new(1, 1, w.out_w, filter_shape.n), out)
 }

@@ -1,0 +1,173 @@
+//! The row-pipeline form of the generated code: the whole program runs row by row over line
+//! buffers (`nanou_kernels::stream`), so no tensor, the input and output included, is ever
+//! stored whole.
+//!
+//! Pull model: output row `r` asks the last step for it; each step `k` asks its producer for
+//! the rows its window needs (`fill{k}`), recursively down to the input, and caches them in
+//! its input's line buffer (the last `rows` rows, [`PipelineBuffer::rows`]). Each `fill`
+//! function is emitted once and is not generic, so the code exists once however many entry
+//! points use it; only the input source (int8 or RGB8) and the output sink vary.
+//!
+//! The arithmetic is the row stages', which run the whole-tensor kernels' own row code: the
+//! result equals the host runtime's byte for byte (tested in `nanou-macros`).
+
+use std::fmt::Write as _;
+
+use super::{nhwc, shape_src};
+use crate::program::{Program, StepKind};
+use crate::stream_plan::{PipelineBuffer, RowPipeline};
+
+const K: &str = "::nanou_kernels";
+
+/// Emits `Source`, `Pipe`, one `fill` function per tensor and `run_rows`.
+pub(super) fn pipeline(s: &mut String, program: &Program, rp: &RowPipeline) {
+    let (first, last) = (&rp.buffers[0], &rp.buffers[rp.buffers.len() - 1]);
+    let _ = write!(
+        s,
+        "/// Where input rows come from: the caller's int8 tensor, or RGB8 quantized row by row.\n\
+         #[derive(Clone, Copy)]\n\
+         enum Source<'s> {{ I8(&'s [i8]), Rgb8(&'s [u8]) }}\n\
+         impl Source<'_> {{\n\
+         \x20   /// Writes input row `r` ({len} bytes) into `slot`.\n\
+         \x20   #[inline(always)]\n\
+         \x20   fn row(self, r: usize, slot: &mut [i8]) {{\n\
+         \x20       match self {{\n\
+         \x20           Source::I8(x) => slot.copy_from_slice(&x[r * {len}..][..{len}]),\n\
+         \x20           Source::Rgb8(x) => {{\n\
+         \x20               for (q, &v) in slot.iter_mut().zip(&x[r * {len}..][..{len}]) {{\n\
+         \x20                   *q = {K}::quant::quantize_f32((v as f32 / 255.0 - 0.5) / 0.5, INPUT_QUANT);\n\
+         \x20               }}\n\
+         \x20           }}\n\
+         \x20       }}\n\
+         \x20   }}\n\
+         }}\n",
+        len = first.row_bytes
+    );
+    s.push_str("/// The line buffer of every tensor, in pipeline order (input first).\nstruct Pipe<'a, 's> {\n    src: Source<'s>,\n");
+    for k in 0..rp.buffers.len() {
+        let _ = writeln!(s, "    l{k}: {K}::stream::LineBuffer<'a>,");
+    }
+    s.push_str("}\n");
+    carve(s, rp);
+    fill_input(s);
+    for (k, step) in program.steps.iter().enumerate() {
+        fill_step(s, program, rp, k, &step.kind);
+    }
+    let n = rp.buffers.len() - 1;
+    let _ = write!(
+        s,
+        "/// Runs one inference row by row: `sink(r, row)` receives output row `r` ({row} bytes)\n\
+         /// as soon as it exists.\n\
+         fn run_rows(a: &mut [i8], src: Source<'_>, mut sink: impl FnMut(usize, &[i8])) \
+         -> ::core::result::Result<(), {K}::KernelError> {{\n\
+         \x20   let mut p = pipe(a, src)?;\n\
+         \x20   for r in 0..{h} {{\n\
+         \x20       fill{n}(&mut p, r + 1)?;\n\
+         \x20       sink(r, p.l{n}.rows(\"OUTPUT\", r..r + 1)?);\n\
+         \x20   }}\n\
+         \x20   Ok(())\n\
+         }}\n",
+        row = last.row_bytes,
+        h = last.height
+    );
+}
+
+/// `pipe`: cuts the arena into the line buffers at the planned offsets (all empty: a new
+/// inference starts at row 0).
+fn carve(s: &mut String, rp: &RowPipeline) {
+    let _ = writeln!(
+        s,
+        "fn pipe<'a, 's>(a: &'a mut [i8], src: Source<'s>) -> ::core::result::Result<Pipe<'a, 's>, {K}::KernelError> {{"
+    );
+    let mut at = 0;
+    for (k, lb) in rp.buffers.iter().enumerate() {
+        // Skip alignment padding, then take this buffer's bytes.
+        let _ = writeln!(
+            s,
+            "    let (_, a) = a.split_at_mut({});\n    let (s{k}, a) = a.split_at_mut({});",
+            lb.offset - at,
+            lb.bytes()
+        );
+        at = lb.offset + lb.bytes();
+    }
+    s.push_str("    let _ = a;\n    Ok(Pipe { src,");
+    for (k, lb) in rp.buffers.iter().enumerate() {
+        let _ = write!(
+            s,
+            "\n        l{k}: {K}::stream::LineBuffer::new(s{k}, {}, {})?,",
+            lb.row_bytes, lb.rows
+        );
+    }
+    s.push_str("\n    })\n}\n");
+}
+
+fn fill_input(s: &mut String) {
+    s.push_str(
+        "/// Pulls input rows until row `end - 1` is held.\n\
+         fn fill0(p: &mut Pipe<'_, '_>, end: usize) -> ::core::result::Result<(), ::nanou_kernels::KernelError> {\n\
+         \x20   while p.l0.end() < end {\n\
+         \x20       let (r, src) = (p.l0.end(), p.src);\n\
+         \x20       p.l0.push_with(|slot| src.row(r, slot));\n\
+         \x20   }\n\
+         \x20   Ok(())\n\
+         }\n",
+    );
+}
+
+/// `fill{k+1}`: computes rows of step `k`'s output until row `end - 1` is held, pulling the
+/// input rows each needs through `fill{k}` first.
+fn fill_step(s: &mut String, program: &Program, rp: &RowPipeline, k: usize, kind: &StepKind) {
+    let (x, y): (&PipelineBuffer, &PipelineBuffer) = (&rp.buffers[k], &rp.buffers[k + 1]);
+    let xs = shape_src(nhwc(&program.buffers[x.buffer].shape));
+    let (need, call) = match kind {
+        StepKind::DepthwiseConv2D(_) => (
+            format!("{K}::stream::depthwise_input_rows(&P{k}, r, {})", x.height),
+            format!("{K}::stream::depthwise_row(&P{k}, {xs}, x, &W{k}, Some(&B{k}), r, y)"),
+        ),
+        StepKind::Conv2D(c) => (
+            format!("{K}::stream::conv_input_rows(&P{k}, r, {})", x.height),
+            format!(
+                "{K}::stream::conv_row(&P{k}, {xs}, x, {}, &W{k}, Some(&B{k}), r, y)",
+                shape_src([c.win.output[3], c.win.filter[0], c.win.filter[1], c.win.input[3]])
+            ),
+        ),
+        StepKind::MaxPool2D(_) => (
+            format!("{K}::stream::pool_input_rows(&P{k}, r, {})", x.height),
+            format!("{K}::stream::max_pool_row(&P{k}, {xs}, x, r, y)"),
+        ),
+        StepKind::ResizeNearest(rs) => (
+            format!(
+                "{{ let sr = {K}::stream::upsampled_source_row(P{k}, r, {}, {}); sr..sr + 1 }}",
+                x.height, y.height
+            ),
+            format!(
+                "match x.rows(\"RESIZE_NEAREST_NEIGHBOR\", need.clone()) {{ \
+                 Ok(row) => {K}::stream::upsample_row(P{k}, {c}, {iw}, row, {ow}, y), Err(e) => Err(e) }}",
+                c = rs.input[3],
+                iw = rs.input[2],
+                ow = rs.output[2]
+            ),
+        ),
+        _ => unreachable!("row_pipeline accepts only streamable steps"),
+    };
+    let step = &program.steps[k];
+    let _ = write!(
+        s,
+        "/// op {op} {name}: computes its output rows until row `end - 1` is held.\n\
+         fn fill{o}(p: &mut Pipe<'_, '_>, end: usize) -> ::core::result::Result<(), {K}::KernelError> {{\n\
+         \x20   while p.l{o}.end() < end {{\n\
+         \x20       let r = p.l{o}.end();\n\
+         \x20       let need = {need};\n\
+         \x20       fill{k}(p, need.end)?;\n\
+         \x20       let x = &p.l{k};\n\
+         \x20       let mut done = Ok(());\n\
+         \x20       p.l{o}.push_with(|y| done = {call});\n\
+         \x20       done?;\n\
+         \x20   }}\n\
+         \x20   Ok(())\n\
+         }}\n",
+        op = step.op_index,
+        name = step.op_name,
+        o = k + 1
+    );
+}
