@@ -11,7 +11,7 @@
 
 use esp_hal::time::Instant;
 use esp_println::println;
-use nanou_fw::{arena::ArenaCell, fnv1a, mask, report, stack, workload};
+use nanou_fw::{arena::ArenaCell, report, stack, workload};
 
 esp_bootloader_esp_idf::esp_app_desc!();
 
@@ -43,8 +43,8 @@ fn main() -> ! {
     for _ in 0..INFERENCES {
         let out = workload::infer(core::hint::black_box(&mut *ws)).expect("compiled model runs");
         let out = core::hint::black_box(out);
-        out_hash = fnv1a::fnv1a32_i8(out);
-        traversable = mask::traversable_pixels(out, workload::OUTPUT_ZERO_POINT);
+        out_hash = out.output_fnv1a;
+        traversable = out.traversable;
     }
     let micros = start.elapsed().as_micros();
 

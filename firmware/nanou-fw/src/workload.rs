@@ -13,7 +13,8 @@ pub mod compiled {
 /// Name printed in the report line (file stem of the model).
 pub const MODEL_NAME: &str = env!("NANOU_MODEL_NAME");
 
-/// Bytes of the activation arena (the static plan's peak).
+/// Bytes of the activation arena: the row pipeline's line buffers for a model that is one
+/// streamable chain (Nano-U), else the static whole-tensor plan's peak.
 pub const ARENA_BYTES: usize = compiled::ARENA_BYTES;
 
 /// Output values per inference.
@@ -44,7 +45,9 @@ pub const fn test_image<const N: usize>(seed: u32) -> [i8; N] {
     out
 }
 
-/// Everything one inference writes: the arena (the output is read where it lies in it).
+/// Everything one inference writes: the arena. The output is consumed row by row as the
+/// model produces it, so no output tensor is stored (on a row-pipeline model it never exists
+/// whole anywhere).
 pub struct Workspace {
     arena: compiled::Arena,
 }
@@ -64,12 +67,31 @@ impl Default for Workspace {
     }
 }
 
-/// Runs one inference on [`INPUT`] and returns the int8 logits (NHWC).
+/// What the firmware reports of one inference.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Outcome {
+    /// FNV-1a 32 of the int8 output bytes (NHWC order).
+    pub output_fnv1a: u32,
+    /// Pixels with logit > 0 ([`crate::mask::traversable_pixels`]).
+    pub traversable: usize,
+}
+
+/// Runs one inference on [`INPUT`], hashing the int8 logits and counting traversable pixels
+/// row by row as they come out.
 ///
 /// # Errors
 /// A kernel size error; impossible for a model the macro accepted, but reported, not panicked.
-pub fn infer(ws: &mut Workspace) -> Result<&[i8], nanou_kernels::KernelError> {
-    compiled::predict_in_arena(&mut ws.arena, &INPUT)
+pub fn infer(ws: &mut Workspace) -> Result<Outcome, nanou_kernels::KernelError> {
+    let mut hash = crate::fnv1a::Fnv1a32::new();
+    let mut traversable = 0;
+    compiled::predict_rows(&mut ws.arena, &INPUT, |_, row| {
+        hash.update_i8(row);
+        traversable += crate::mask::traversable_pixels(row, OUTPUT_ZERO_POINT);
+    })?;
+    Ok(Outcome {
+        output_fnv1a: hash.finish(),
+        traversable,
+    })
 }
 
 #[cfg(test)]
@@ -94,11 +116,15 @@ mod tests {
     #[test]
     fn compiled_model_matches_host_runtime() {
         let mut ws = Box::new(Workspace::new());
-        let out: Vec<i8> = infer(&mut ws).unwrap().to_vec();
+        let got = infer(&mut ws).unwrap();
         let mut host = nanou_engine::Model::from_bytes(compiled::MODEL_TFLITE).unwrap();
         let mut want = vec![0i8; OUTPUT_VALUES];
         host.run(&INPUT, &mut want).unwrap();
-        assert_eq!(out, want);
-        assert!(out.iter().any(|&v| v != out[0]), "output is constant");
+        assert!(want.iter().any(|&v| v != want[0]), "output is constant");
+        let want_bytes: Vec<u8> = want.iter().map(|&v| v as u8).collect();
+        assert_eq!(got.output_fnv1a, crate::fnv1a::fnv1a32(&want_bytes));
+        assert_eq!(got.traversable, want.iter().filter(|&&q| i32::from(q) > OUTPUT_ZERO_POINT).count());
+        // A second inference on the same workspace starts from row 0 again.
+        assert_eq!(infer(&mut ws).unwrap(), got);
     }
 }

@@ -8,7 +8,7 @@
 
 use cortex_m_rt::entry;
 use cortex_m_semihosting::{debug, hprintln};
-use nanou_fw::{arena::ArenaCell, cmdline, fnv1a, report::Report, stack, workload};
+use nanou_fw::{arena::ArenaCell, cmdline, report::Report, stack, workload};
 
 // Default inference count (build-time `NANOU_INFERENCES`); a semihosting `inferences=N`
 // argument overrides it at run time.
@@ -58,8 +58,7 @@ fn main() -> ! {
     for _ in 0..core::hint::black_box(inferences) {
         // black_box: the result must be computed every time, not hoisted out of the loop.
         let out = workload::infer(core::hint::black_box(&mut *ws)).expect("compiled model runs");
-        let out = core::hint::black_box(out);
-        hash = fnv1a::fnv1a32_i8(out);
+        hash = core::hint::black_box(out).output_fnv1a;
     }
     // SAFETY: both symbols come from cortex-m-rt's linker script and bound the painted stack.
     let peak = unsafe {

@@ -6,7 +6,7 @@
 #![no_std]
 #![no_main]
 
-use nanou_fw::{arena::ArenaCell, cmdline, fnv1a, report::Report, stack, workload};
+use nanou_fw::{arena::ArenaCell, cmdline, report::Report, stack, workload};
 use riscv_semihosting::{debug, hprintln};
 
 // Default inference count (build-time `NANOU_INFERENCES`); a semihosting `inferences=N`
@@ -59,8 +59,7 @@ fn main() -> ! {
     for _ in 0..core::hint::black_box(inferences) {
         // black_box: the result must be computed every time, not hoisted out of the loop.
         let out = workload::infer(core::hint::black_box(&mut *ws)).expect("compiled model runs");
-        let out = core::hint::black_box(out);
-        hash = fnv1a::fnv1a32_i8(out);
+        hash = core::hint::black_box(out).output_fnv1a;
     }
     // SAFETY: both symbols come from riscv-rt's linker script and bound the painted stack.
     let peak =
