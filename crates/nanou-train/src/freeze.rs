@@ -169,8 +169,8 @@ mod tests {
             let (mut a, mut b) = (qs.clone(), qs.clone());
             a.begin(mode);
             b.begin(mode);
-            let want = model.forward(x.clone(), &mut a).unwrap().into_data().to_vec::<f32>().unwrap();
-            let got = forward_frozen_prefix(&model, x.clone(), &mut b, frozen).unwrap().into_data().to_vec::<f32>().unwrap();
+            let want = model.forward(x.clone(), &mut a).unwrap().into_data().try_to_vec::<f32>().unwrap();
+            let got = forward_frozen_prefix(&model, x.clone(), &mut b, frozen).unwrap().into_data().try_to_vec::<f32>().unwrap();
             assert_eq!(got, want, "{mode:?} frozen={frozen}");
         }
     }

@@ -40,7 +40,7 @@ fn spec<'a>(config: &'a TrainConfig, train: &'a [nanou_data::Sample], val: &'a [
 }
 
 fn bits<const D: usize>(t: Tensor<D>) -> Vec<u32> {
-    t.into_data().to_vec::<f32>().unwrap().iter().map(|v| v.to_bits()).collect()
+    t.into_data().try_to_vec::<f32>().unwrap().iter().map(|v| v.to_bits()).collect()
 }
 
 /// Weights, BN affine parameters and BN running statistics of one conv layer.
