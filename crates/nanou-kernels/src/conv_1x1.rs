@@ -72,8 +72,11 @@ fn fixed_depth(p: &ConvParams<'_>, in_c: usize, out_c: usize, input: &[i8], filt
     true
 }
 
+/// The pointwise conv for exactly `CI → CO` channels (any depths; the stream stages call it
+/// directly for the shapes a compiled model has). The filter is transposed onto the stack:
+/// `CI · CO · 2` bytes.
 #[cfg(feature = "fast-paths")]
-fn pointwise_fixed<const CI: usize, const CO: usize>(p: &ConvParams<'_>, input: &[i8], filter: &[i8], bias: Option<&[i32]>, output: &mut [i8]) {
+pub(crate) fn pointwise_fixed<const CI: usize, const CO: usize>(p: &ConvParams<'_>, input: &[i8], filter: &[i8], bias: Option<&[i32]>, output: &mut [i8]) {
     #[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
     {
         #[target_feature(enable = "avx2")]

@@ -98,9 +98,9 @@ pub fn fast_path_isa() -> &'static str {
 /// when the CPU has it, else to the portable build.
 #[cfg(feature = "fast-paths")]
 macro_rules! dispatch_avx2 {
-    ($(#[$m:meta])* fn $name:ident<const $n:ident: usize>($($arg:ident: $ty:ty),* $(,)?) => $imp:ident;) => {
+    ($(#[$m:meta])* $vis:vis fn $name:ident<const $n:ident: usize>($($arg:ident: $ty:ty),* $(,)?) => $imp:ident;) => {
         $(#[$m])*
-        fn $name<const $n: usize>($($arg: $ty),*) {
+        $vis fn $name<const $n: usize>($($arg: $ty),*) {
             #[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
             {
                 #[target_feature(enable = "avx2")]

@@ -32,7 +32,8 @@ pub(crate) fn try_depthwise_3x3(p: &DepthwiseParams<'_>, s: Shape4, input: &[i8]
 }
 
 crate::cpu::dispatch_avx2! {
-    fn depthwise_3x3<const C: usize>(p: &DepthwiseParams<'_>, s: Shape4, input: &[i8], filter: &[i8], bias: Option<&[i32]>, rows: Range<usize>, output: &mut [i8]) => depthwise_3x3_impl;
+    /// The 3×3 kernel for exactly `C` channels (any `C`; the stream stages call it directly).
+    pub(crate) fn depthwise_3x3<const C: usize>(p: &DepthwiseParams<'_>, s: Shape4, input: &[i8], filter: &[i8], bias: Option<&[i32]>, rows: Range<usize>, output: &mut [i8]) => depthwise_3x3_impl;
 }
 
 #[inline(always)]

@@ -111,6 +111,17 @@ pub fn max_pool_2d(p: &PoolParams, input_shape: Shape4, input: &[i8], output_sha
     })
 }
 
+/// MAX_POOL_2D for exactly `C` channels (any `C`; the stream stages call it directly), with
+/// the same size checks as [`max_pool_2d`].
+pub(crate) fn max_pool_2d_fixed<const C: usize>(p: &PoolParams, input_shape: Shape4, input: &[i8], output_shape: Shape4, output: &mut [i8]) -> Result<(), KernelError> {
+    check_pool_sizes("MAX_POOL_2D", p, input_shape, input, output_shape, output)?;
+    check_size("MAX_POOL_2D", "input.c", C, input_shape.c)?;
+    #[cfg(feature = "fast-paths")]
+    return max_pool_fixed::<C>(p, input_shape, input, output);
+    #[cfg(not(feature = "fast-paths"))]
+    max_pool_2d(p, input_shape, input, output_shape, output)
+}
+
 /// MAX_POOL_2D with `C` channels (sizes already checked).
 #[cfg(feature = "fast-paths")]
 fn max_pool_fixed<const C: usize>(p: &PoolParams, input_shape: Shape4, input: &[i8], output: &mut [i8]) -> Result<(), KernelError> {

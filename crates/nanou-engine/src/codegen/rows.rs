@@ -19,6 +19,23 @@ use crate::stream_plan::{PipelineBuffer, RowPipeline};
 
 const K: &str = "::nanou_kernels";
 
+/// Deepest layer that gets a depth-specialised stage (its per-channel arrays live on the stack).
+const MAX_FIXED_DEPTH: usize = 64;
+/// Largest `in_c · out_c` of a specialised pointwise stage (it transposes the filter onto the
+/// stack as i16: 2 KB at this bound).
+const MAX_FIXED_FILTER: usize = 1024;
+
+/// 3×3, stride 1, no dilation (filter, stride, dilation as H, W): the window of the
+/// specialised depthwise stage.
+fn plain_3x3(filter: [usize; 2], stride: [usize; 2], dilation: [usize; 2]) -> bool {
+    filter == [3, 3] && stride == [1, 1] && dilation == [1, 1]
+}
+
+/// 1×1, stride 1: a pointwise conv (reads exactly its own row).
+fn is_pointwise(filter: [usize; 2], stride: [usize; 2]) -> bool {
+    filter == [1, 1] && stride == [1, 1]
+}
+
 /// Emits `Source`, `Pipe`, one `fill` function per tensor and `run_rows`.
 pub(super) fn pipeline(s: &mut String, program: &Program, rp: &RowPipeline) {
     let (first, last) = (&rp.buffers[0], &rp.buffers[rp.buffers.len() - 1]);
@@ -120,20 +137,45 @@ fn fill_step(s: &mut String, program: &Program, rp: &RowPipeline, k: usize, kind
     let (x, y): (&PipelineBuffer, &PipelineBuffer) = (&rp.buffers[k], &rp.buffers[k + 1]);
     let xs = shape_src(nhwc(&program.buffers[x.buffer].shape));
     let (need, call) = match kind {
-        StepKind::DepthwiseConv2D(_) => (
+        StepKind::DepthwiseConv2D(d) => (
             format!("{K}::stream::depthwise_input_rows(&P{k}, r, {})", x.height),
-            format!("{K}::stream::depthwise_row(&P{k}, {xs}, x, &W{k}, Some(&B{k}), r, y)"),
+            if plain_3x3(d.win.filter, d.win.stride, d.win.dilation) && d.depth_multiplier == 1 && d.win.input[3] <= MAX_FIXED_DEPTH {
+                format!(
+                    "{K}::stream::depthwise_row_3x3::<{}>(&P{k}, {xs}, x, &W{k}, Some(&B{k}), r, y)",
+                    d.win.input[3]
+                )
+            } else {
+                format!("{K}::stream::depthwise_row(&P{k}, {xs}, x, &W{k}, Some(&B{k}), r, y)")
+            },
         ),
-        StepKind::Conv2D(c) => (
-            format!("{K}::stream::conv_input_rows(&P{k}, r, {})", x.height),
-            format!(
-                "{K}::stream::conv_row(&P{k}, {xs}, x, {}, &W{k}, Some(&B{k}), r, y)",
-                shape_src([c.win.output[3], c.win.filter[0], c.win.filter[1], c.win.input[3]])
-            ),
-        ),
-        StepKind::MaxPool2D(_) => (
+        StepKind::Conv2D(c) => {
+            let (ci, co) = (c.win.input[3], c.win.output[3]);
+            let need = format!("{K}::stream::conv_input_rows(&P{k}, r, {})", x.height);
+            if is_pointwise(c.win.filter, c.win.stride) && ci * co <= MAX_FIXED_FILTER {
+                (
+                    need,
+                    format!(
+                        "match x.rows(\"CONV_2D\", need.clone()) {{ \
+                         Ok(row) => {K}::stream::pointwise_row_fixed::<{ci}, {co}>(&P{k}, row, &W{k}, Some(&B{k}), y), Err(e) => Err(e) }}"
+                    ),
+                )
+            } else {
+                (
+                    need,
+                    format!(
+                        "{K}::stream::conv_row(&P{k}, {xs}, x, {}, &W{k}, Some(&B{k}), r, y)",
+                        shape_src([co, c.win.filter[0], c.win.filter[1], ci])
+                    ),
+                )
+            }
+        }
+        StepKind::MaxPool2D(p) => (
             format!("{K}::stream::pool_input_rows(&P{k}, r, {})", x.height),
-            format!("{K}::stream::max_pool_row(&P{k}, {xs}, x, r, y)"),
+            if p.win.input[3] <= MAX_FIXED_DEPTH {
+                format!("{K}::stream::max_pool_row_fixed::<{}>(&P{k}, {xs}, x, r, y)", p.win.input[3])
+            } else {
+                format!("{K}::stream::max_pool_row(&P{k}, {xs}, x, r, y)")
+            },
         ),
         StepKind::ResizeNearest(rs) => (
             format!(

@@ -14,6 +14,7 @@
 //! this module's tests against the whole-tensor kernels, which the single-op oracle tests
 //! check against LiteRT).
 
+mod fixed;
 mod line_buffer;
 mod rows;
 mod upsample;
@@ -21,6 +22,7 @@ mod upsample;
 #[cfg(test)]
 mod chain_tests;
 
+pub use fixed::{depthwise_row_3x3, max_pool_row_fixed, pointwise_row_fixed};
 pub use line_buffer::LineBuffer;
 pub use rows::{conv_input_rows, conv_row, depthwise_input_rows, depthwise_row, max_pool_row, pointwise_row, pool_input_rows};
 pub use upsample::{upsample_row, upsampled_source_row};
