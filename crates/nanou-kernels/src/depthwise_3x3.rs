@@ -36,6 +36,38 @@ crate::cpu::dispatch_avx2! {
     pub(crate) fn depthwise_3x3<const C: usize>(p: &DepthwiseParams<'_>, s: Shape4, input: &[i8], filter: &[i8], bias: Option<&[i32]>, rows: Range<usize>, output: &mut [i8]) => depthwise_3x3_impl;
 }
 
+/// Whether interior pixels run channel by channel ([`interior_channel_major`]): on cores
+/// without wide SIMD (Cortex-M, RISC-V) one channel's 9 weights and one accumulator stay in
+/// registers, where the pixel-block form below spills `PIXELS · C` accumulators to the stack.
+/// x86-64 keeps the pixel-block form, which vectorizes across channels. Integer wrapping
+/// addition is associative, so both orders give identical results (tested).
+const CHANNEL_MAJOR: bool = cfg!(not(target_arch = "x86_64"));
+
+/// Interior output pixels `cols` of one row (all 9 taps inside the image), channel by channel.
+/// `taps` holds the 3 input rows (`row_len` bytes each) the output row reads; the input
+/// offset is folded into `folded_bias`, so each tap is a plain `x · w`. (Measured on the M4: a
+/// sliding-window variant that keeps two columns in registers spills more and runs slower.)
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn interior_channel_major<const C: usize>(taps: &[i8], row_len: usize, w: &[[i16; C]; 9], folded_bias: &[i32; C], requant: &ChannelRequant<C>, cols: Range<usize>, pad_left: usize, out_row: &mut [i8]) {
+    let (r0, rest) = taps.split_at(row_len);
+    let (r1, r2) = rest.split_at(row_len);
+    for c in 0..C {
+        let wc: [i32; 9] = core::array::from_fn(|t| w[t][c] as i32);
+        let lane = requant.lane(c);
+        for ox in cols.clone() {
+            let at = (ox - pad_left) * C + c;
+            // One bounds check per row: the three taps lie within 2·C + 1 bytes.
+            let (a, b, d) = (&r0[at..at + 2 * C + 1], &r1[at..at + 2 * C + 1], &r2[at..at + 2 * C + 1]);
+            let mut acc = folded_bias[c];
+            acc = acc.wrapping_add(a[0] as i32 * wc[0] + a[C] as i32 * wc[1] + a[2 * C] as i32 * wc[2]);
+            acc = acc.wrapping_add(b[0] as i32 * wc[3] + b[C] as i32 * wc[4] + b[2 * C] as i32 * wc[5]);
+            acc = acc.wrapping_add(d[0] as i32 * wc[6] + d[C] as i32 * wc[7] + d[2 * C] as i32 * wc[8]);
+            out_row[ox * C + c] = lane.apply(acc);
+        }
+    }
+}
+
 #[inline(always)]
 fn depthwise_3x3_impl<const C: usize>(p: &DepthwiseParams<'_>, s: Shape4, input: &[i8], filter: &[i8], bias: Option<&[i32]>, rows: Range<usize>, output: &mut [i8]) {
     // i16 weights: products of two i16-range values let SSE2 use 16-bit multiplies.
@@ -68,6 +100,13 @@ fn depthwise_3x3_impl<const C: usize>(p: &DepthwiseParams<'_>, s: Shape4, input:
             let full_rows = fy0 == 0 && fy1 == 3;
             let mut ox = 0;
             while ox < win.out_w {
+                if CHANNEL_MAJOR && full_rows && ox == x_lo && x_hi > x_lo {
+                    let base = s.offset(b, iy0 as usize, 0, 0);
+                    let taps = &input[base..base + 3 * row_len];
+                    interior_channel_major::<C>(taps, row_len, &w, &folded_bias, &requant, x_lo..x_hi, win.pad_left, out_row);
+                    ox = x_hi;
+                    continue;
+                }
                 if full_rows && ox >= x_lo && ox + PIXELS <= x_hi {
                     // PIXELS interior pixels: one contiguous input run per tap.
                     let mut acc = [folded_bias; PIXELS];
@@ -124,5 +163,72 @@ fn depthwise_3x3_impl<const C: usize>(p: &DepthwiseParams<'_>, s: Shape4, input:
                 ox += 1;
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    extern crate std;
+    use std::vec;
+    use std::vec::Vec;
+
+    use super::*;
+    use crate::quant::{FixedMultiplier, FusedActivation, QuantParams};
+    use crate::shape::{Padding, WindowSpec};
+
+    fn bytes(seed: u32, n: usize) -> Vec<i8> {
+        let mut s = seed;
+        (0..n)
+            .map(|_| {
+                s ^= s << 13;
+                s ^= s >> 17;
+                s ^= s << 5;
+                (s >> 24) as i8
+            })
+            .collect()
+    }
+
+    /// The channel-major interior (what Cortex-M and RISC-V run) equals the kernel's output on
+    /// every interior pixel, whichever form the host build runs.
+    fn check<const C: usize>(h: usize, w: usize, seed: u32) {
+        let s = Shape4::new(1, h, w, C);
+        let x = bytes(seed, s.len());
+        let filter = bytes(seed ^ 0xabcd, 9 * C);
+        let bias: Vec<i32> = (0..C).map(|c| c as i32 * 211 - 900).collect();
+        let scales: Vec<f32> = (0..C).map(|c| 0.003 + c as f32 * 2e-4).collect();
+        let mut m = vec![FixedMultiplier::default(); C];
+        let qi = QuantParams { scale: 0.05, zero_point: -11 };
+        let qo = QuantParams { scale: 0.2, zero_point: 4 };
+        let p = DepthwiseParams::new(WindowSpec::new(Padding::Same, 3, 3, 1, 1), 1, s, qi, &scales, qo, FusedActivation::Relu, &mut m).unwrap();
+        let mut want = vec![0_i8; s.len()];
+        depthwise_3x3_impl::<C>(&p, s, &x, &filter, Some(&bias), 0..h, &mut want);
+
+        let mut wt = [[0_i16; C]; 9];
+        let mut folded = [0_i32; C];
+        for c in 0..C {
+            let sum: i32 = (0..9).map(|t| filter[t * C + c] as i32).sum();
+            for (t, row) in wt.iter_mut().enumerate() {
+                row[c] = filter[t * C + c] as i16;
+            }
+            folded[c] = bias[c] + p.input_offset * sum;
+        }
+        let requant = ChannelRequant::<C>::new(p.multipliers, p.output_offset, p.activation);
+        let row_len = w * C;
+        for oy in 1..h - 1 {
+            let mut got = want[oy * row_len..][..row_len].to_vec();
+            got[C..row_len - C].fill(0x55);
+            let taps = &x[(oy - 1) * row_len..][..3 * row_len];
+            interior_channel_major::<C>(taps, row_len, &wt, &folded, &requant, 1..w - 1, 1, &mut got);
+            assert_eq!(&got[..], &want[oy * row_len..][..row_len], "C={C} row {oy}");
+        }
+    }
+
+    #[test]
+    fn channel_major_interior_equals_the_kernel() {
+        check::<1>(4, 5, 1);
+        check::<3>(5, 9, 2);
+        check::<4>(6, 7, 3);
+        check::<8>(4, 12, 4);
+        check::<16>(5, 6, 5);
     }
 }

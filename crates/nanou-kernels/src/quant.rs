@@ -260,7 +260,10 @@ pub fn per_channel_multipliers(
 pub struct ChannelRequant<const C: usize> {
     multiplier: [i32; C],
     left_shift: [u32; C],
-    right_shift: [i32; C],
+    right_shift: [u32; C],
+    /// `2^right_shift - 1` per lane: [`rounding_divide_by_pot`]'s mask, computed once here
+    /// rather than per value (on a 32-bit MCU it is a 64-bit variable shift).
+    mask: [i32; C],
     output_offset: i32,
     min: i32,
     max: i32,
@@ -270,10 +273,12 @@ impl<const C: usize> ChannelRequant<C> {
     /// Lanes from per-channel multipliers (`multipliers.len() == C`, checked by the caller).
     pub fn new(multipliers: &[FixedMultiplier], output_offset: i32, act: ActivationRange) -> Self {
         let m = |c: usize| multipliers[c];
+        let right_shift: [u32; C] = core::array::from_fn(|c| (-m(c).shift).clamp(0, 31) as u32);
         Self {
             multiplier: core::array::from_fn(|c| m(c).multiplier),
             left_shift: core::array::from_fn(|c| m(c).shift.max(0) as u32),
-            right_shift: core::array::from_fn(|c| (-m(c).shift).max(0)),
+            right_shift,
+            mask: core::array::from_fn(|c| ((1_i64 << right_shift[c]) - 1) as i32),
             output_offset,
             min: act.min,
             max: act.max,
@@ -288,11 +293,57 @@ impl<const C: usize> ChannelRequant<C> {
             Err(_) => return,
         };
         for c in 0..C {
-            let x = acc[c].wrapping_shl(self.left_shift[c]);
-            let v = saturating_rounding_doubling_high_mul(x, self.multiplier[c]);
-            let v = rounding_divide_by_pot(v, self.right_shift[c]).wrapping_add(self.output_offset);
-            out[c] = v.max(self.min).min(self.max) as i8;
+            out[c] = self.apply_lane(c, acc[c]);
         }
+    }
+
+    /// Requantizes one accumulator of lane `c` (`c < C`).
+    #[inline(always)]
+    pub fn apply_lane(&self, c: usize, acc: i32) -> i8 {
+        self.lane(c).apply(acc)
+    }
+
+    /// Lane `c`'s parameters on their own, for loops that requantize one channel many times
+    /// (they stay in registers instead of being re-read from the per-lane arrays).
+    #[inline(always)]
+    pub fn lane(&self, c: usize) -> LaneRequant {
+        LaneRequant {
+            multiplier: self.multiplier[c],
+            left_shift: self.left_shift[c],
+            right_shift: self.right_shift[c],
+            mask: self.mask[c],
+            output_offset: self.output_offset,
+            min: self.min,
+            max: self.max,
+        }
+    }
+}
+
+/// One lane of [`ChannelRequant`]: the same arithmetic for a single channel.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct LaneRequant {
+    multiplier: i32,
+    left_shift: u32,
+    right_shift: u32,
+    mask: i32,
+    output_offset: i32,
+    min: i32,
+    max: i32,
+}
+
+impl LaneRequant {
+    /// Requantizes one accumulator: [`multiply_by_quantized_multiplier`] + output offset +
+    /// activation clamp.
+    #[inline(always)]
+    pub fn apply(&self, acc: i32) -> i8 {
+        let x = acc.wrapping_shl(self.left_shift);
+        let v = saturating_rounding_doubling_high_mul(x, self.multiplier);
+        // rounding_divide_by_pot(v, right_shift) with the lane's mask precomputed.
+        let mask = self.mask;
+        let threshold = (mask >> 1) + (v < 0) as i32;
+        let v = (v >> self.right_shift) + ((v & mask) > threshold) as i32;
+        let v = v.wrapping_add(self.output_offset);
+        v.max(self.min).min(self.max) as i8
     }
 }
 
@@ -419,6 +470,36 @@ mod tests {
             lanes.apply(&acc, &mut out);
             for c in 0..4 {
                 assert_eq!(out[c] as i32, act.clamp(ms[c].apply(acc[c]) - 7), "lane {c} acc {}", acc[c]);
+            }
+        }
+    }
+
+    #[test]
+    fn channel_requant_equals_scalar_requant_on_a_sweep() {
+        // Every shift the exporter can produce (left and right), random accumulators and
+        // multipliers, including the saturating corner (x = m = i32::MIN).
+        let mut s = 0x9e37_79b9_7f4a_7c15_u64;
+        let mut next = || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            s
+        };
+        let act = ActivationRange { min: -128, max: 127 };
+        for round in 0..4000 {
+            let ms: [FixedMultiplier; 4] = core::array::from_fn(|c| {
+                let r = next();
+                let multiplier = if round == 0 && c == 0 { i32::MIN } else { (r as i32 & 0x7fff_ffff) | (1 << 30) };
+                FixedMultiplier { multiplier, shift: (r >> 40) as i32 % 32 - 24 }
+            });
+            let offset = (next() % 256) as i32 - 128;
+            let lanes = ChannelRequant::<4>::new(&ms, offset, act);
+            let acc: [i32; 4] = core::array::from_fn(|c| if round == 0 && c == 0 { i32::MIN } else { (next() as i32) >> (next() % 24) });
+            let mut out = [0_i8; 4];
+            lanes.apply(&acc, &mut out);
+            for c in 0..4 {
+                let want = act.clamp(multiply_by_quantized_multiplier(acc[c], ms[c].multiplier, ms[c].shift).wrapping_add(offset));
+                assert_eq!(out[c] as i32, want, "lane {c} acc {} {:?}", acc[c], ms[c]);
             }
         }
     }
