@@ -1,8 +1,10 @@
-//! `nanou inspect`: ops, tensors, quantization, parameter counts and the static memory plan.
+//! `nanou inspect`: ops, tensors, quantization, parameter counts, the static memory plan, the
+//! row-streaming plan and the arena the compile-time engine (`nanou_macros::model!`) emits.
 
 use std::path::PathBuf;
 
 use anyhow::{Context, bail};
+use nanou_engine::stream_plan::{StreamPlan, stream_plan};
 use nanou_engine::{ArenaPlan, Program, lower, plan};
 use nanou_tflite::{Graph, OpKind, Tensor};
 use serde_json::{Value, json};
@@ -15,7 +17,8 @@ pub struct Args {
     /// Machine-readable output.
     #[arg(long)]
     pub json: bool,
-    /// Fail (non-zero exit) when the planned arena needs more than this many bytes.
+    /// Fail (non-zero exit) when the compiled model's arena (`ARENA_BYTES` of
+    /// `nanou_macros::model!`, what the firmware allocates) needs more than this many bytes.
     #[arg(long)]
     pub arena_budget: Option<usize>,
 }
@@ -60,6 +63,31 @@ fn quant_text(t: &Tensor) -> String {
         Some(q) if q.is_per_tensor() => format!("s={:.6e} zp={}", q.scale[0], q.zero_point[0]),
         Some(q) => format!("per-channel[{}] axis {}", q.scale.len(), q.axis),
     }
+}
+
+/// The streaming plan as JSON: chains with their line buffers, the whole-program row
+/// pipeline (if any) and the compiled arena.
+fn stream_json(sp: &StreamPlan) -> Value {
+    let chains: Vec<Value> = sp
+        .chains
+        .iter()
+        .map(|c| {
+            let lbs: Vec<Value> = c.line_buffers.iter().map(|l| json!({ "buffer": l.buffer, "rows": l.rows, "row_bytes": l.row_bytes })).collect();
+            json!({ "steps": [c.steps.start, c.steps.end], "line_buffers": lbs })
+        })
+        .collect();
+    let pipeline = sp.pipeline.as_ref().map(|p| {
+        let lbs: Vec<Value> = p
+            .buffers
+            .iter()
+            .map(|l| json!({ "buffer": l.buffer, "rows": l.rows, "row_bytes": l.row_bytes, "offset": l.offset }))
+            .collect();
+        json!({ "line_buffers": lbs, "arena_bytes": p.arena_bytes })
+    });
+    json!({
+        "chains": chains, "chains_arena_bytes": sp.arena.peak_bytes, "row_pipeline": pipeline,
+        "whole_tensor_arena_bytes": sp.whole_tensor_peak_bytes, "compiled_arena_bytes": sp.compiled_arena_bytes(),
+    })
 }
 
 fn report(path: &std::path::Path, g: &Graph, program: &Program, arena: &ArenaPlan) -> Value {
@@ -168,7 +196,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         .with_context(|| format!("reading {}", args.model.display()))?;
     let program = lower(&g).with_context(|| format!("lowering {}", args.model.display()))?;
     let arena = plan(&program);
+    let sp = stream_plan(&program);
+    let compiled = sp.compiled_arena_bytes();
     let mut r = report(&args.model, &g, &program, &arena);
+    r["stream_plan"] = stream_json(&sp);
+    r["compiled_arena_bytes"] = json!(compiled);
     for (t, v) in g.tensors.iter().zip(r["tensors"].as_array_mut().unwrap()) {
         v["quant_text"] = json!(quant_text(t));
     }
@@ -176,25 +208,25 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         println!("{}", serde_json::to_string_pretty(&r)?);
     } else {
         print_text(&r);
+        print!("{sp}");
         println!(
-            "nanou inspect: {}: {} ops ({} steps), {} parameters, {} constant elements ({} B), peak arena {} B",
+            "nanou inspect: {}: {} ops ({} steps), {} parameters, {} constant elements ({} B), \
+             peak arena {} B compiled ({}), {} B whole-tensor",
             args.model.display(),
             r["op_count"],
             r["steps"],
             r["parameters"],
             r["constant_elements"],
             r["constant_bytes"],
+            compiled,
+            if sp.pipeline.is_some() { "row pipeline" } else { "whole tensors" },
             r["peak_arena_bytes"]
         );
     }
     if let Some(budget) = args.arena_budget
-        && arena.peak_bytes > budget
+        && let Err(e) = sp.check_budget(budget)
     {
-        bail!(
-            "{}: peak arena {} B exceeds the budget of {budget} B",
-            args.model.display(),
-            arena.peak_bytes
-        );
+        bail!("{}: {e} (whole-tensor plan: {} B)", args.model.display(), arena.peak_bytes);
     }
     Ok(())
 }
