@@ -29,12 +29,20 @@ fn main() -> ExitCode {
         _ => Err("usage: random_models nano-u H W SEED OUT.tflite | chain SEED OUT.tflite | whole SEED OUT.tflite".into()),
     };
     let out = args.last().cloned().unwrap_or_default();
-    let written = graph
-        .and_then(|g| nanou_tflite::write(&g).map_err(|e| format!("writing the model: {e}")))
-        .and_then(|bytes| std::fs::write(&out, bytes).map_err(|e| format!("{out}: {e}")));
+    let written = graph.and_then(|g| {
+        let program = nanou_engine::lower(&g).map_err(|e| format!("lowering the model: {e}"))?;
+        let bytes = nanou_tflite::write(&g).map_err(|e| format!("writing the model: {e}"))?;
+        std::fs::write(&out, bytes).map_err(|e| format!("{out}: {e}"))?;
+        Ok(nanou_engine::stream_plan::stream_plan(&program))
+    });
     match written {
-        Ok(()) => {
-            eprintln!("random_models: wrote {out}");
+        Ok(sp) => {
+            let form = if sp.pipeline.is_some() { "row pipeline" } else { "whole tensors" };
+            eprintln!(
+                "random_models: wrote {out}: compiled arena {} B ({form}), whole-tensor plan {} B",
+                sp.compiled_arena_bytes(),
+                sp.whole_tensor_peak_bytes
+            );
             ExitCode::SUCCESS
         }
         Err(e) => {
