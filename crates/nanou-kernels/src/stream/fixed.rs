@@ -15,9 +15,13 @@ use crate::error::{KernelError, check_size, invalid};
 use crate::pool::PoolParams;
 use crate::shape::Shape4;
 
-use super::{LineBuffer, depthwise_input_rows, pool_input_rows};
+#[cfg(feature = "fast-paths")]
+use super::depthwise_input_rows;
+use super::{LineBuffer, pool_input_rows};
 
+#[cfg(feature = "fast-paths")]
 const DW: &str = crate::depthwise_conv::OP;
+#[cfg(feature = "fast-paths")]
 const PW: &str = crate::conv::OP;
 
 /// [`super::pointwise_row`] for exactly `CI → CO` channels: one row of a 1×1, stride-1 CONV_2D.
