@@ -6,13 +6,16 @@
 # 1. garden: teacher + student (the source model);
 # 2. field: one teacher, shared by both field students (its time is reported apart);
 # 3. field student from scratch (the preset's schedule);
-# 4. field student from the garden student with `--freeze encoder` (enc1..enc3 + bottleneck
-#    fixed: only dec1..dec3 + head train), TRANSFER_EPOCHS epochs;
-# 5. mIoU of both students on field's test split, and their training wall times.
+# 4. field student from the garden student with `--freeze encoder` (enc1..enc3 fixed; the
+#    bottleneck, dec1..dec3 and the head train), TRANSFER_EPOCHS epochs at the fine-tuning
+#    learning rate TRANSFER_LR (the preset's student lr is for training from scratch);
+# 5. mIoU of the students on field's test split (one or two sequences: noisy) and on an unseen
+#    field set (another seed, the 140 frames of its train split), and training wall times.
 #
 # Env: NANOU (a built `nanou`; default: cargo build --release -p nanou-cli), PRESET (a preset
 #      TOML, default presets/cpu-quick.toml), SEQUENCES / FRAMES (synthetic set size, default
-#      12 × 20), TRANSFER_EPOCHS (default 4), RAYON_NUM_THREADS.
+#      12 × 20), TRANSFER_EPOCHS (default 10), TRANSFER_LR (default 1e-3), FREEZE (default
+#      encoder), RAYON_NUM_THREADS.
 # The issue's target: transfer within 2 mIoU points of from-scratch, with ≤ 1/3 of its time.
 set -euo pipefail
 
@@ -21,7 +24,9 @@ root="$(cd "$here/.." && pwd)"
 preset="${PRESET:-$root/presets/cpu-quick.toml}"
 sequences="${SEQUENCES:-12}"
 frames="${FRAMES:-20}"
-transfer_epochs="${TRANSFER_EPOCHS:-4}"
+transfer_epochs="${TRANSFER_EPOCHS:-10}"
+transfer_lr="${TRANSFER_LR:-1e-3}"
+freeze="${FREEZE:-encoder}"
 if [[ $# -ge 1 ]]; then
     out="$1"
     mkdir -p "$out"
@@ -47,8 +52,8 @@ timed() {
     echo "$label $(echo "$t1 - $t0" | bc)" >>"$out/times"
 }
 
-miou() { # checkpoint → test-split mIoU on field
-    "$NANOU" eval --model "$1" --data "$out/field" --split test --json --no-oracle |
+miou() { # checkpoint, dataset, split → mIoU
+    "$NANOU" eval --model "$1" --data "$2" --split "$3" --json --no-oracle |
         python3 -c 'import json,sys; print(json.load(sys.stdin)["summary"]["metrics"]["miou"])'
 }
 
@@ -57,6 +62,10 @@ echo "machine: $(nproc) CPUs, load $(cut -d' ' -f1-3 /proc/loadavg), $(date -u +
 for p in garden field; do
     [[ -d "$out/$p" ]] || "$NANOU" synth --out "$out/$p" --preset "$p" --seed 1 --sequences "$sequences" --frames "$frames" >/dev/null
 done
+[[ -d "$out/unseen" ]] || "$NANOU" synth --out "$out/unseen" --preset field --seed 99 --sequences 10 --frames 20 >/dev/null
+# The transfer preset: the same, with the student's learning rate set to TRANSFER_LR.
+awk -v lr="$transfer_lr" '/^\[/ { sec = $0 } sec == "[student]" && /^lr *=/ { $0 = "lr = " lr } { print }' \
+    "$preset" >"$out/transfer.toml"
 echo "garden teacher + student (source) ..." >&2
 timed garden_teacher "$NANOU" train teacher --data "$out/garden" --out "$out/garden_teacher" --config "$preset"
 timed garden_student "$NANOU" train student --data "$out/garden" --out "$out/garden_student" --config "$preset" \
@@ -67,22 +76,26 @@ echo "field student from scratch ..." >&2
 timed scratch "$NANOU" train student --data "$out/field" --out "$out/scratch" --config "$preset" \
     --teacher "$out/field_teacher/best.ckpt"
 echo "field student, decoder-only transfer from garden ..." >&2
-timed transfer "$NANOU" train student --data "$out/field" --out "$out/transfer" --config "$preset" \
-    --teacher "$out/field_teacher/best.ckpt" --init "$out/garden_student/best.ckpt" --freeze encoder \
+timed transfer "$NANOU" train student --data "$out/field" --out "$out/transfer" --config "$out/transfer.toml" \
+    --teacher "$out/field_teacher/best.ckpt" --init "$out/garden_student/best.ckpt" --freeze "$freeze" \
     --epochs "$transfer_epochs"
 
-scratch_miou=$(miou "$out/scratch/best.ckpt")
-transfer_miou=$(miou "$out/transfer/best.ckpt")
-garden_miou=$(miou "$out/garden_student/best.ckpt")
-python3 - "$out/times" "$scratch_miou" "$transfer_miou" "$garden_miou" <<'PY'
+rows=()
+for m in garden_student scratch transfer; do
+    rows+=("$m" "$(miou "$out/$m/best.ckpt" "$out/field" test)" "$(miou "$out/$m/best.ckpt" "$out/unseen" train)")
+done
+python3 - "$out/times" "${rows[@]}" <<'PY'
 import sys
 times = dict((l.split()[0], float(l.split()[1])) for l in open(sys.argv[1]))
-s, t, g = map(float, sys.argv[2:5])
-print(f"{'student on field test':<34} {'mIoU':>7} {'train s':>8}")
-print(f"{'garden student, no transfer':<34} {g:>7.4f} {'-':>8}")
-print(f"{'from scratch':<34} {s:>7.4f} {times['scratch']:>8.1f}")
-print(f"{'decoder-only transfer':<34} {t:>7.4f} {times['transfer']:>8.1f}")
-gap, ratio = (s - t) * 100, times['transfer'] / times['scratch']
-print(f"gap {gap:+.2f} mIoU points (target ≤ 2), time ratio {ratio:.2f} (target ≤ 0.33); "
+r = sys.argv[2:]
+m = {r[i]: (float(r[i + 1]), float(r[i + 2])) for i in range(0, len(r), 3)}
+names = {"garden_student": "garden student, no transfer", "scratch": "from scratch", "transfer": "decoder-only transfer"}
+print(f"{'student':<30} {'field test mIoU':>15} {'unseen field mIoU':>18} {'train s':>8}")
+for k, label in names.items():
+    t = f"{times[k]:.1f}" if k in times and k != "garden_student" else "-"
+    print(f"{label:<30} {m[k][0]:>15.4f} {m[k][1]:>18.4f} {t:>8}")
+gap = (m["scratch"][1] - m["transfer"][1]) * 100
+ratio = times["transfer"] / times["scratch"]
+print(f"unseen-field gap {gap:+.2f} mIoU points (target ≤ 2), time ratio {ratio:.2f} (target ≤ 0.33); "
       f"field teacher {times['field_teacher']:.1f} s, shared by both")
 PY

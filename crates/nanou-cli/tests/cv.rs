@@ -189,7 +189,7 @@ fn cv_resumes_after_a_kill_recomputes_only_missing_results_and_ranks_by_them() {
     let err = fails(&[&base[..], &["--init", t, "--freeze", "encoder"]].concat());
     assert!(err.contains("--init") && err.contains("teacher"), "{err}");
     let err = fails(&[&base[..], &["--init", i, "--freeze", "decoder"]].concat());
-    assert!(err.contains("decoder") && err.contains("encoder-except-bottleneck"), "{err}");
+    assert!(err.contains("decoder") && err.contains("encoder-and-bottleneck"), "{err}");
     let err = fails(&[&base[..], &["--freeze", "encoder"]].concat());
     assert!(err.contains("--freeze needs --init"), "{err}");
 

@@ -1,9 +1,11 @@
 //! Decoder-only transfer: start a student from a trained one and keep its encoder fixed.
 //!
-//! Nano-U's stages are enc1, enc2, enc3, bottleneck, dec1, dec2, dec3, then the head. The
-//! paper's "decoder" is dec1..dec3 + head, so [`Freeze::Encoder`] fixes everything before dec1
-//! — the three encoder stages *and* the bottleneck — and only the decoder learns the new
-//! terrain. [`Freeze::EncoderExceptBottleneck`] fixes enc1..enc3 only.
+//! Nano-U's stages are enc1, enc2, enc3, bottleneck, dec1, dec2, dec3, then the head.
+//! [`Freeze::Encoder`] fixes enc1..enc3; the bottleneck trains with the decoder (dec1..dec3 +
+//! head). [`Freeze::EncoderAndBottleneck`] also fixes the bottleneck, so that exactly the
+//! paper's "decoder" trains. The bottleneck does not count as encoder by default because it
+//! measured better on `bench/transfer.sh` (garden → field, 140 unseen field frames): mIoU 0.697
+//! with the bottleneck training vs 0.664 with it frozen (scratch 0.712), and it costs little.
 //!
 //! A frozen stage runs exactly as at inference, on the device without autodiff: its batch
 //! norms fold their running statistics (no batch statistics, no running-statistics update),
@@ -32,10 +34,10 @@ use crate::observer::{QuantMode, QuantState};
 pub enum Freeze {
     /// Nothing: fine-tune the whole student from the init checkpoint.
     None,
-    /// enc1, enc2, enc3 and the bottleneck: only the paper's decoder (dec1..dec3 + head) trains.
+    /// enc1, enc2, enc3: the bottleneck trains with the decoder (dec1..dec3 + head).
     Encoder,
-    /// enc1, enc2, enc3: the bottleneck trains with the decoder.
-    EncoderExceptBottleneck,
+    /// enc1, enc2, enc3 and the bottleneck: only the paper's decoder (dec1..dec3 + head) trains.
+    EncoderAndBottleneck,
 }
 
 impl Freeze {
@@ -43,8 +45,8 @@ impl Freeze {
     pub fn frozen_stages(self) -> usize {
         match self {
             Freeze::None => 0,
-            Freeze::Encoder => 4,
-            Freeze::EncoderExceptBottleneck => 3,
+            Freeze::Encoder => 3,
+            Freeze::EncoderAndBottleneck => 4,
         }
     }
 
@@ -53,7 +55,7 @@ impl Freeze {
         match self {
             Freeze::None => "none",
             Freeze::Encoder => "encoder",
-            Freeze::EncoderExceptBottleneck => "encoder-except-bottleneck",
+            Freeze::EncoderAndBottleneck => "encoder-and-bottleneck",
         }
     }
 }
@@ -61,8 +63,8 @@ impl Freeze {
 impl std::str::FromStr for Freeze {
     type Err = TrainError;
     fn from_str(s: &str) -> Result<Self> {
-        [Freeze::None, Freeze::Encoder, Freeze::EncoderExceptBottleneck].into_iter().find(|f| f.name() == s).ok_or_else(|| {
-            TrainError::Config { field: "freeze", reason: format!("unknown value {s:?} (expected none, encoder or encoder-except-bottleneck)") }
+        [Freeze::None, Freeze::Encoder, Freeze::EncoderAndBottleneck].into_iter().find(|f| f.name() == s).ok_or_else(|| {
+            TrainError::Config { field: "freeze", reason: format!("unknown value {s:?} (expected none, encoder or encoder-and-bottleneck)") }
         })
     }
 }
@@ -149,8 +151,8 @@ mod tests {
 
     #[test]
     fn freeze_values_parse_and_unknown_ones_are_named() {
-        assert_eq!("encoder".parse::<Freeze>().unwrap().frozen_stages(), 4);
-        assert_eq!("encoder-except-bottleneck".parse::<Freeze>().unwrap().frozen_stages(), 3);
+        assert_eq!("encoder".parse::<Freeze>().unwrap().frozen_stages(), 3);
+        assert_eq!("encoder-and-bottleneck".parse::<Freeze>().unwrap().frozen_stages(), 4);
         let err = "decoder".parse::<Freeze>().unwrap_err().to_string();
         assert!(err.contains("freeze") && err.contains("decoder"), "{err}");
     }

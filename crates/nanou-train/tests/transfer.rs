@@ -60,7 +60,7 @@ fn frozen_encoder_stays_bit_identical_while_the_decoder_learns() {
     let teacher = train_teacher(&spec(&c1, &train, &val, &dir.path().join("teacher")), &mut |_| {}).unwrap();
     let source = train_student(&spec(&c1, &train, &val, &dir.path().join("source")), &teacher.best_checkpoint, &mut |_| {}).unwrap();
 
-    // "New domain": other samples, two epochs, encoder (enc1..enc3 + bottleneck) frozen.
+    // "New domain": other samples, two epochs, enc1..enc3 frozen (the bottleneck trains).
     let (train2, val2) = (synthetic::samples(8, 7), synthetic::samples(4, 8));
     let c2 = config(2);
     let init = StudentInit { checkpoint: &source.best_checkpoint, freeze: Freeze::Encoder };
@@ -71,12 +71,12 @@ fn frozen_encoder_stays_bit_identical_while_the_decoder_learns() {
     let device = Device::flex();
     let (before, q_before) = load_student(&source.best_checkpoint, &device).unwrap();
     let (after, q_after) = load_student(&moved.last_checkpoint, &device).unwrap();
-    for stage in 0..4 {
+    for stage in 0..3 {
         assert!(stage_state(&before, stage) == stage_state(&after, stage), "frozen stage {stage} changed");
     }
-    // 2 blocks × 2 quantization points per stage: the first 16 observers belong to the frozen part.
-    assert_eq!(q_before.observers[..16], q_after.observers[..16]);
-    for stage in 4..7 {
+    // 2 blocks × 2 quantization points per stage: the first 12 observers belong to the frozen part.
+    assert_eq!(q_before.observers[..12], q_after.observers[..12]);
+    for stage in 3..7 {
         assert!(stage_state(&before, stage) != stage_state(&after, stage), "decoder stage {stage} did not train");
     }
     assert_ne!(bits(before.head.weight.val()), bits(after.head.weight.val()), "head did not train");

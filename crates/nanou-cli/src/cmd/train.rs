@@ -2,8 +2,7 @@
 //! distillation; checkpoints every epoch, `--resume`, Ctrl-C saves and exits.
 //!
 //! Decoder-only transfer: `nanou train student --init SRC/best.ckpt --freeze encoder --data NEW`
-//! starts from a trained student and keeps enc1..enc3 and the bottleneck fixed
-//! (`nanou_train::freeze`). `--score-out FILE` scores the selected checkpoint on the data's
+//! starts from a trained student and keeps enc1..enc3 fixed (`nanou_train::freeze`). `--score-out FILE` scores the selected checkpoint on the data's
 //! `test` split afterwards and writes the scores atomically (what `nanou cv` jobs do).
 
 use std::io::IsTerminal;
@@ -74,8 +73,9 @@ pub struct Args {
     /// trained on another terrain.
     #[arg(long)]
     pub init: Option<PathBuf>,
-    /// With --init, keep part of the student fixed: `encoder` (enc1..enc3 and the bottleneck:
-    /// only the decoder dec1..dec3 + head trains), `encoder-except-bottleneck`, or `none`.
+    /// With --init, keep part of the student fixed: `encoder` (enc1..enc3; the bottleneck and
+    /// the decoder dec1..dec3 + head train), `encoder-and-bottleneck` (only the decoder trains),
+    /// or `none`.
     #[arg(long, value_parser = parse_freeze)]
     pub freeze: Option<Freeze>,
     /// After training, score the selected checkpoint on the data's `test` split and write the
