@@ -113,17 +113,17 @@ fn tiny_pipeline_exports_evaluates_predicts_and_resumes() {
     let _ = std::fs::remove_dir_all(&out);
 }
 
-#[test]
-fn eval_rejects_a_model_whose_output_is_not_a_mask() {
-    // A 1-op CONV model with a 2-channel output: wrong model type for segmentation data.
+/// A one-op CONV_2D model `[1, h, w, 3] → [1, h, w, c_out]`.
+fn one_conv_model(h: usize, w: usize, c_out: usize) -> Vec<u8> {
     use nanou_tflite::{Activation, Conv2DOptions, DType, Graph, OpKind, Operator, Padding, Quantization, Tensor};
     let t = |name: &str, shape: Vec<usize>, dtype, quant, data| Tensor { name: name.into(), shape, dtype, quant, data };
+    let per_channel = |s: f32| Quantization { scale: vec![s; c_out], zero_point: vec![0; c_out], axis: 0 };
     let g = Graph {
         tensors: vec![
-            t("x", vec![1, 60, 80, 3], DType::Int8, Some(Quantization::per_tensor(1.0 / 127.5, 0)), None),
-            t("w", vec![2, 1, 1, 3], DType::Int8, Some(Quantization { scale: vec![0.01; 2], zero_point: vec![0; 2], axis: 0 }), Some(vec![1; 6])),
-            t("b", vec![2], DType::Int32, Some(Quantization { scale: vec![0.01 / 127.5; 2], zero_point: vec![0; 2], axis: 0 }), Some(vec![0; 8])),
-            t("y", vec![1, 60, 80, 2], DType::Int8, Some(Quantization::per_tensor(0.05, 0)), None),
+            t("x", vec![1, h, w, 3], DType::Int8, Some(Quantization::per_tensor(1.0 / 127.5, 0)), None),
+            t("w", vec![c_out, 1, 1, 3], DType::Int8, Some(per_channel(0.01)), Some(vec![1; 3 * c_out])),
+            t("b", vec![c_out], DType::Int32, Some(per_channel(0.01 / 127.5)), Some(vec![0; 4 * c_out])),
+            t("y", vec![1, h, w, c_out], DType::Int8, Some(Quantization::per_tensor(0.05, 0)), None),
         ],
         operators: vec![Operator {
             kind: OpKind::Conv2D(Conv2DOptions { padding: Padding::Same, stride_h: 1, stride_w: 1, dilation_h: 1, dilation_w: 1, activation: Activation::None }),
@@ -134,15 +134,27 @@ fn eval_rejects_a_model_whose_output_is_not_a_mask() {
         outputs: vec![3],
         ..Graph::default()
     };
+    nanou_tflite::write(&g).unwrap()
+}
+
+#[test]
+fn eval_rejects_models_that_do_not_fit_the_data() {
     let dir = std::env::temp_dir().join(format!("nanou-e2e-wrong-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    let model = dir.join("two_channel.tflite");
-    std::fs::write(&model, nanou_tflite::write(&g).unwrap()).unwrap();
     // Any dataset will do: the model is rejected before a pixel is scored.
     let data = dir.join("data");
     let cfg = nanou_data::synth::SynthConfig { sequences: 10, frames: 2, ..Default::default() };
     nanou_data::synth::generate(&data, &cfg, &|| {}).unwrap();
-    let e = fails(&["eval", "--model", model.to_str().unwrap(), "--data", data.to_str().unwrap(), "--no-oracle"]);
-    assert!(e.contains("wrong model type"), "{e}");
+    // A 2-channel output: the wrong model type for segmentation data; a 120×160 input: the
+    // wrong resolution for 60×80 data.
+    for (name, bytes, expect) in [
+        ("two_channel.tflite", one_conv_model(60, 80, 2), "wrong model type"),
+        ("hi_res.tflite", one_conv_model(120, 160, 1), "does not match the data"),
+    ] {
+        let model = dir.join(name);
+        std::fs::write(&model, bytes).unwrap();
+        let e = fails(&["eval", "--model", model.to_str().unwrap(), "--data", data.to_str().unwrap(), "--no-oracle"]);
+        assert!(e.contains(expect) && e.contains(name), "{name}: {e}");
+    }
     let _ = std::fs::remove_dir_all(&dir);
 }
