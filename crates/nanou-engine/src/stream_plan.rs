@@ -110,6 +110,10 @@ pub struct PipelineBuffer {
     pub height: usize,
     /// Byte offset in the arena (aligned to [`crate::plan::ARENA_ALIGN`]).
     pub offset: usize,
+    /// Held in the shared scratch row instead of a line buffer of its own: the input of a
+    /// pointwise conv, made and consumed within one step of the pull (its producer writes the
+    /// row, the conv reads it at once), so all such tensors can share one row.
+    pub scratch: bool,
 }
 
 impl PipelineBuffer {
@@ -121,12 +125,14 @@ impl PipelineBuffer {
 
 /// The whole program streamed row by row: `buffers[k]` is the input of step `k`, the last one
 /// the graph output. All line buffers are live for the whole inference, so they simply follow
-/// each other in the arena.
+/// each other in the arena; the scratch-held tensors share one row after them.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct RowPipeline {
     /// One line buffer per tensor, input first, output last (`steps + 1` of them).
     pub buffers: Vec<PipelineBuffer>,
-    /// Arena bytes: the aligned sum of the line buffers.
+    /// The shared scratch row (as wide as the widest scratch tensor row), after the line buffers.
+    pub scratch: Range<usize>,
+    /// Arena bytes: the aligned sum of the line buffers plus the scratch row.
     pub arena_bytes: usize,
 }
 
@@ -139,14 +145,7 @@ pub fn row_pipeline(program: &Program) -> Option<RowPipeline> {
     if last.output != *output || program.steps[0].inputs[..] != [*input] {
         return None;
     }
-    let mut buffers = Vec::with_capacity(program.steps.len() + 1);
-    let mut offset = 0;
-    let mut push = |buffer: BufferId, rows: usize| {
-        let b = &program.buffers[buffer];
-        let lb = PipelineBuffer { buffer, rows: rows.min(b.shape[1]).max(1), row_bytes: row_bytes(program, buffer), height: b.shape[1], offset };
-        offset += align_up(lb.bytes());
-        buffers.push(lb);
-    };
+    let mut held = Vec::with_capacity(program.steps.len() + 1);
     for (k, step) in program.steps.iter().enumerate() {
         let x = step.inputs[0];
         let chained = k == 0 || program.steps[k - 1].output == x;
@@ -154,10 +153,32 @@ pub fn row_pipeline(program: &Program) -> Option<RowPipeline> {
         if !streamable(program, step) || !chained || !int8 || !read_only_by(program, x, k) {
             return None;
         }
-        push(x, window_rows(step));
+        // A pointwise conv's input row is consumed right after it is made, so it can live in
+        // the shared scratch row, unless its producer itself reads from the scratch.
+        let scratch = k > 0 && is_pointwise(step) && !held.last().is_some_and(|&(_, _, s)| s);
+        held.push((x, window_rows(step), scratch));
     }
-    push(*output, 1);
-    Some(RowPipeline { buffers, arena_bytes: offset })
+    held.push((*output, 1, false));
+    let mut buffers = Vec::with_capacity(held.len());
+    let mut offset = 0;
+    for &(buffer, rows, scratch) in &held {
+        let b = &program.buffers[buffer];
+        let lb = PipelineBuffer { buffer, rows: rows.min(b.shape[1]).max(1), row_bytes: row_bytes(program, buffer), height: b.shape[1], offset, scratch };
+        if !scratch {
+            offset += align_up(lb.bytes());
+        }
+        buffers.push(lb);
+    }
+    let scratch_bytes = align_up(buffers.iter().filter(|b| b.scratch).map(|b| b.row_bytes).max().unwrap_or(0));
+    for b in buffers.iter_mut().filter(|b| b.scratch) {
+        b.offset = offset;
+    }
+    Some(RowPipeline { buffers, scratch: offset..offset + scratch_bytes, arena_bytes: offset + scratch_bytes })
+}
+
+/// A 1×1, stride-1 CONV_2D: output row `r` reads exactly input row `r`.
+fn is_pointwise(step: &Step) -> bool {
+    matches!(&step.kind, StepKind::Conv2D(c) if c.win.filter == [1, 1] && c.win.stride == [1, 1])
 }
 
 /// Finds the streamable chains of `program` and plans its arena with them streamed.
@@ -258,8 +279,9 @@ impl fmt::Display for StreamPlan {
         writeln!(f, "arena: {} B streamed chains, {} B whole-tensor", self.arena.peak_bytes, self.whole_tensor_peak_bytes)?;
         match &self.pipeline {
             Some(p) => {
-                let bufs: Vec<String> = p.buffers.iter().map(|l| format!("b{}:{}×{}B", l.buffer, l.rows, l.row_bytes)).collect();
+                let bufs: Vec<String> = p.buffers.iter().map(|l| if l.scratch { format!("b{}:scratch", l.buffer) } else { format!("b{}:{}×{}B", l.buffer, l.rows, l.row_bytes) }).collect();
                 writeln!(f, "row pipeline (whole program, input and output streamed too): {}", bufs.join(" "))?;
+                writeln!(f, "shared scratch row: {} B", p.scratch.len())?;
                 writeln!(f, "compiled arena: {} B (row pipeline)", self.compiled_arena_bytes())
             }
             None => writeln!(f, "compiled arena: {} B (whole tensors: the program is not one streamable chain)", self.compiled_arena_bytes()),
@@ -332,14 +354,21 @@ mod tests {
         assert_eq!(rp.buffers.last().unwrap().buffer, p.outputs[0]);
         let mut end = 0;
         for (k, lb) in rp.buffers.iter().enumerate() {
-            assert!(lb.offset >= end, "line buffer {k} overlaps its predecessor");
-            end = lb.offset + lb.bytes();
             assert!(lb.rows >= 1 && lb.rows <= lb.height);
             if k < p.steps.len() {
                 assert_eq!(p.steps[k].inputs, vec![lb.buffer]);
             }
+            if lb.scratch {
+                // Only a pointwise conv's input, never two in a row, never the graph's ends.
+                assert!(k > 0 && k < p.steps.len() && !rp.buffers[k - 1].scratch);
+                assert!(is_pointwise(&p.steps[k]));
+                assert!(lb.offset == rp.scratch.start && lb.row_bytes <= rp.scratch.len());
+                continue;
+            }
+            assert!(lb.offset >= end, "line buffer {k} overlaps its predecessor");
+            end = lb.offset + lb.bytes();
         }
-        assert!(end <= rp.arena_bytes);
+        assert!(end <= rp.scratch.start && rp.scratch.end == rp.arena_bytes);
     }
 
     #[test]
@@ -354,9 +383,14 @@ mod tests {
         assert_eq!((rp.buffers[0].rows, rp.buffers[0].row_bytes), (3, 240));
         assert_eq!((rp.buffers.last().unwrap().rows, rp.buffers.last().unwrap().row_bytes), (1, 80));
         assert!(3 * rp.arena_bytes < 76_800, "{sp}");
-        // Alignment costs at most 15 B per line buffer.
-        let raw: usize = rp.buffers.iter().map(PipelineBuffer::bytes).sum();
+        // Alignment costs at most 15 B per line buffer; the scratch row is the widest
+        // pointwise input (the 60×80×8 → 4 conv of the last stage: 640 B).
+        let raw: usize = rp.buffers.iter().filter(|b| !b.scratch).map(PipelineBuffer::bytes).sum::<usize>() + rp.scratch.len();
         assert!(rp.arena_bytes >= raw && rp.arena_bytes < raw + 16 * rp.buffers.len());
+        assert_eq!(rp.scratch.len(), 640);
+        // Every DW → PW pair shares the scratch row (14 of the 15 pointwise convs: the output
+        // conv's input comes from a pointwise conv, which reads the scratch itself).
+        assert_eq!(rp.buffers.iter().filter(|b| b.scratch).count(), 14);
         assert_eq!(sp.compiled_arena_bytes(), rp.arena_bytes);
         // The budget check passes at exactly the compiled size and names both numbers above it.
         assert_eq!(sp.check_budget(rp.arena_bytes), Ok(()));

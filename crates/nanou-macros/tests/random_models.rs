@@ -43,6 +43,11 @@ models! {
     chain_10 => "tests/fixtures/chain_10.tflite", streamed: true;
     chain_11 => "tests/fixtures/chain_11.tflite", streamed: true;
     chain_12 => "tests/fixtures/chain_12.tflite", streamed: true;
+    // Seeds whose chains put a pointwise conv's input in the shared scratch row (after a
+    // resize, a depthwise conv and a regular conv's resize).
+    chain_34 => "tests/fixtures/chain_34.tflite", streamed: true;
+    chain_44 => "tests/fixtures/chain_44.tflite", streamed: true;
+    chain_45 => "tests/fixtures/chain_45.tflite", streamed: true;
     whole_1 => "tests/fixtures/whole_1.tflite", streamed: false;
     whole_2 => "tests/fixtures/whole_2.tflite", streamed: false;
 }

@@ -60,15 +60,20 @@ pub(super) fn pipeline(s: &mut String, program: &Program, rp: &RowPipeline) {
          }}\n",
         len = first.row_bytes
     );
-    s.push_str("/// The line buffer of every tensor, in pipeline order (input first).\nstruct Pipe<'a, 's> {\n    src: Source<'s>,\n");
-    for k in 0..rp.buffers.len() {
-        let _ = writeln!(s, "    l{k}: {K}::stream::LineBuffer<'a>,");
+    s.push_str("/// The line buffer of every tensor, in pipeline order (input first), and the scratch row\n/// shared by the inputs of the pointwise convs (empty when there are none).\n#[allow(dead_code)]\nstruct Pipe<'a, 's> {\n    src: Source<'s>,\n    scratch: &'a mut [i8],\n");
+    for (k, lb) in rp.buffers.iter().enumerate() {
+        if !lb.scratch {
+            let _ = writeln!(s, "    l{k}: {K}::stream::LineBuffer<'a>,");
+        }
     }
     s.push_str("}\n");
     carve(s, rp);
     fill_input(s);
-    for (k, step) in program.steps.iter().enumerate() {
-        fill_step(s, program, rp, k, &step.kind);
+    for k in 0..program.steps.len() {
+        // A step whose output lives in the scratch row runs inside its consumer's fill.
+        if !rp.buffers[k + 1].scratch {
+            fill_step(s, program, rp, k);
+        }
     }
     let n = rp.buffers.len() - 1;
     let _ = write!(
@@ -97,7 +102,7 @@ fn carve(s: &mut String, rp: &RowPipeline) {
         "fn pipe<'a, 's>(a: &'a mut [i8], src: Source<'s>) -> ::core::result::Result<Pipe<'a, 's>, {K}::KernelError> {{"
     );
     let mut at = 0;
-    for (k, lb) in rp.buffers.iter().enumerate() {
+    for (k, lb) in rp.buffers.iter().enumerate().filter(|(_, lb)| !lb.scratch) {
         // Skip alignment padding, then take this buffer's bytes.
         let _ = writeln!(
             s,
@@ -107,8 +112,14 @@ fn carve(s: &mut String, rp: &RowPipeline) {
         );
         at = lb.offset + lb.bytes();
     }
-    s.push_str("    let _ = a;\n    Ok(Pipe { src,");
-    for (k, lb) in rp.buffers.iter().enumerate() {
+    let _ = writeln!(
+        s,
+        "    let (_, a) = a.split_at_mut({});\n    let (scratch, _) = a.split_at_mut({});",
+        rp.scratch.start - at,
+        rp.scratch.len()
+    );
+    s.push_str("    Ok(Pipe { src, scratch,");
+    for (k, lb) in rp.buffers.iter().enumerate().filter(|(_, lb)| !lb.scratch) {
         let _ = write!(
             s,
             "\n        l{k}: {K}::stream::LineBuffer::new(s{k}, {}, {})?,",
@@ -133,7 +144,80 @@ fn fill_input(s: &mut String) {
 
 /// `fill{k+1}`: computes rows of step `k`'s output until row `end - 1` is held, pulling the
 /// input rows each needs through `fill{k}` first.
-fn fill_step(s: &mut String, program: &Program, rp: &RowPipeline, k: usize, kind: &StepKind) {
+fn fill_step(s: &mut String, program: &Program, rp: &RowPipeline, k: usize) {
+    let step = &program.steps[k];
+    let o = k + 1;
+    if rp.buffers[k].scratch {
+        return fill_from_scratch(s, program, rp, k);
+    }
+    let (need, call) = stage(program, rp, k);
+    let _ = write!(
+        s,
+        "/// op {op} {name}: computes its output rows until row `end - 1` is held.\n\
+         fn fill{o}(p: &mut Pipe<'_, '_>, end: usize) -> ::core::result::Result<(), {K}::KernelError> {{\n\
+         \x20   while p.l{o}.end() < end {{\n\
+         \x20       let r = p.l{o}.end();\n\
+         \x20       let need = {need};\n\
+         \x20       fill{k}(p, need.end)?;\n\
+         \x20       let x = &p.l{k};\n\
+         \x20       let mut done = Ok(());\n\
+         \x20       p.l{o}.push_with(|y| done = {call});\n\
+         \x20       done?;\n\
+         \x20   }}\n\
+         \x20   Ok(())\n\
+         }}\n",
+        op = step.op_index,
+        name = step.op_name,
+    );
+}
+
+/// `fill{k+1}` for a pointwise conv `k` whose input lives in the scratch row: each output row
+/// first runs the producer (step `k - 1`, reading its own line buffer) into the scratch row,
+/// then the conv from it.
+fn fill_from_scratch(s: &mut String, program: &Program, rp: &RowPipeline, k: usize) {
+    let (producer, step) = (&program.steps[k - 1], &program.steps[k]);
+    let StepKind::Conv2D(c) = &step.kind else {
+        unreachable!("row_pipeline puts only pointwise conv inputs in the scratch row")
+    };
+    let (ci, co) = (c.win.input[3], c.win.output[3]);
+    let conv = if ci * co <= MAX_FIXED_FILTER {
+        format!("{K}::stream::pointwise_row_fixed::<{ci}, {co}>(&P{k}, row, &W{k}, Some(&B{k}), y)")
+    } else {
+        format!("{K}::stream::pointwise_row(&P{k}, {ci}, {co}, row, &W{k}, Some(&B{k}), y)")
+    };
+    let (need, call) = stage(program, rp, k - 1);
+    let (o, q) = (k + 1, k - 1);
+    let _ = write!(
+        s,
+        "/// op {pop} {pname} → op {op} {name} (its input row in the scratch row): computes the\n\
+         /// conv's output rows until row `end - 1` is held.\n\
+         fn fill{o}(p: &mut Pipe<'_, '_>, end: usize) -> ::core::result::Result<(), {K}::KernelError> {{\n\
+         \x20   while p.l{o}.end() < end {{\n\
+         \x20       let r = p.l{o}.end();\n\
+         \x20       let need = {need};\n\
+         \x20       fill{q}(p, need.end)?;\n\
+         \x20       let x = &p.l{q};\n\
+         \x20       let y = &mut p.scratch[..{len}];\n\
+         \x20       {call}?;\n\
+         \x20       let row = &p.scratch[..{len}];\n\
+         \x20       let mut done = Ok(());\n\
+         \x20       p.l{o}.push_with(|y| done = {conv});\n\
+         \x20       done?;\n\
+         \x20   }}\n\
+         \x20   Ok(())\n\
+         }}\n",
+        pop = producer.op_index,
+        pname = producer.op_name,
+        op = step.op_index,
+        name = step.op_name,
+        len = rp.buffers[k].row_bytes,
+    );
+}
+
+/// Step `k`'s row computation as source: the input rows output row `r` needs (`need`), and
+/// the call that writes that row into `y` reading line buffer `x`.
+fn stage(program: &Program, rp: &RowPipeline, k: usize) -> (String, String) {
+    let kind = &program.steps[k].kind;
     let (x, y): (&PipelineBuffer, &PipelineBuffer) = (&rp.buffers[k], &rp.buffers[k + 1]);
     let xs = shape_src(nhwc(&program.buffers[x.buffer].shape));
     let (need, call) = match kind {
@@ -192,24 +276,5 @@ fn fill_step(s: &mut String, program: &Program, rp: &RowPipeline, k: usize, kind
         ),
         _ => unreachable!("row_pipeline accepts only streamable steps"),
     };
-    let step = &program.steps[k];
-    let _ = write!(
-        s,
-        "/// op {op} {name}: computes its output rows until row `end - 1` is held.\n\
-         fn fill{o}(p: &mut Pipe<'_, '_>, end: usize) -> ::core::result::Result<(), {K}::KernelError> {{\n\
-         \x20   while p.l{o}.end() < end {{\n\
-         \x20       let r = p.l{o}.end();\n\
-         \x20       let need = {need};\n\
-         \x20       fill{k}(p, need.end)?;\n\
-         \x20       let x = &p.l{k};\n\
-         \x20       let mut done = Ok(());\n\
-         \x20       p.l{o}.push_with(|y| done = {call});\n\
-         \x20       done?;\n\
-         \x20   }}\n\
-         \x20   Ok(())\n\
-         }}\n",
-        op = step.op_index,
-        name = step.op_name,
-        o = k + 1
-    );
+    (need, call)
 }
