@@ -17,15 +17,13 @@ use std::path::Path;
 
 use burn::module::Module;
 use burn::prelude::*;
-use burn::tensor::module::{interpolate, max_pool2d};
-use burn::tensor::ops::{InterpolateMode, InterpolateOptions, MaxPoolOptions};
-use nanou_kernels::quant::QuantParams;
 use serde::{Deserialize, Serialize};
 
 use crate::checkpoint::{Checkpoint, ModelKind};
+use crate::config::TrainConfig;
 use crate::error::{Result, TrainError};
 use crate::fake_quant::fake_quant;
-use crate::nano_u::{INPUT_QPARAMS, NanoStage, NanoU, NanoUConfig};
+use crate::nano_u::{INPUT_QPARAMS, NanoU};
 use crate::observer::{QuantMode, QuantState};
 
 /// Which leading stages of the student stay fixed.
@@ -78,9 +76,10 @@ pub struct StudentInit<'a> {
     pub freeze: Freeze,
 }
 
-/// Loads the init student onto `device` (autodiff for training); its observers continue with
-/// `momentum`. A teacher checkpoint, or a student without observers, is an error naming the file.
-pub fn load_init(path: &Path, device: &Device, momentum: f32) -> Result<(NanoU, QuantState)> {
+/// Loads the init student onto `device` (autodiff for training), built with `config`'s BN
+/// momentum; its observers continue with `config`'s observer momentum. A teacher checkpoint, or
+/// a student without observers, is an error naming the file.
+pub fn load_init(path: &Path, device: &Device, config: &TrainConfig) -> Result<(NanoU, QuantState)> {
     let ckpt = Checkpoint::load(path)?;
     if ckpt.state.kind != ModelKind::Student {
         return Err(TrainError::Corrupt {
@@ -94,8 +93,8 @@ pub fn load_init(path: &Path, device: &Device, momentum: f32) -> Result<(NanoU, 
         path: path.into(),
         reason: "the student has no activation observers".into(),
     })?;
-    quant.momentum = momentum;
-    let model = crate::trainer::load_model(NanoUConfig::new().init(device), ckpt.model, path)?;
+    quant.momentum = config.observer_momentum;
+    let model = crate::trainer::load_model(crate::trainer::student_config(config).init(device), ckpt.model, path)?;
     Ok((model, quant))
 }
 
@@ -114,40 +113,23 @@ pub fn forward_frozen_prefix(model: &NanoU, x: Tensor<4>, qs: &mut QuantState, f
     // Observers of frozen stages are read (Frozen), never moved by the new domain's batches.
     qs.mode = if train_mode == QuantMode::Float { QuantMode::Float } else { QuantMode::Frozen };
     for stage in &model.stages[..frozen] {
-        (x, q) = stage_forward(&stage.valid(), x, q, qs)?;
+        (x, q) = stage.valid().forward(x, q, qs)?;
     }
     qs.mode = train_mode;
     // Back onto the training device as a constant: the gradient stops here.
     let mut x = x.to_device(&device);
     for stage in &model.stages[frozen..] {
-        (x, q) = stage_forward(stage, x, q, qs)?;
+        (x, q) = stage.forward(x, q, qs)?;
     }
     Ok(model.head.forward(x, q, qs)?.0)
-}
-
-/// One stage, as `NanoStage`'s own (private) forward: nearest upsample, the blocks, max-pool.
-/// Kept equal to it by `frozen_prefix_forward_equals_the_model_forward_at_inference`.
-fn stage_forward(stage: &NanoStage, x: Tensor<4>, q: Option<QuantParams>, qs: &mut QuantState) -> Result<(Tensor<4>, Option<QuantParams>)> {
-    let mut x = x;
-    if stage.upsample != [1, 1] {
-        let [_, _, h, w] = x.dims();
-        let size = [h * stage.upsample[0], w * stage.upsample[1]];
-        x = interpolate(x, InterpolateOptions::new(InterpolateMode::Nearest).with_output_size(size));
-    }
-    let mut q = q;
-    for block in &stage.blocks {
-        (x, q) = block.forward(x, q, qs)?;
-    }
-    if stage.pool != [1, 1] {
-        x = max_pool2d(x, MaxPoolOptions::new(stage.pool).with_stride(stage.pool));
-    }
-    Ok((x, q))
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use burn::tensor::Distribution;
+
+    use crate::nano_u::NanoUConfig;
 
     #[test]
     fn freeze_values_parse_and_unknown_ones_are_named() {

@@ -91,7 +91,8 @@ impl NanoUConfig {
 }
 
 impl NanoStage {
-    fn forward(&self, x: Tensor<4>, q: Option<QuantParams>, qs: &mut QuantState) -> TrainResult<(Tensor<4>, Option<QuantParams>)> {
+    /// Forward pass of one stage; `q` is the quantization of `x` (`None` in float mode).
+    pub fn forward(&self, x: Tensor<4>, q: Option<QuantParams>, qs: &mut QuantState) -> TrainResult<(Tensor<4>, Option<QuantParams>)> {
         let mut x = x;
         if self.upsample != [1, 1] {
             let [_, _, h, w] = x.dims();

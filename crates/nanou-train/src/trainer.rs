@@ -191,7 +191,7 @@ pub fn train_student_from(
             (model, quant, 0)
         }
         Some(i) => {
-            let (model, quant) = crate::freeze::load_init(i.checkpoint, &device, spec.config.observer_momentum)?;
+            let (model, quant) = crate::freeze::load_init(i.checkpoint, &device, spec.config)?;
             (model, quant, i.freeze.frozen_stages())
         }
     };
