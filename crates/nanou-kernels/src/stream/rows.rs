@@ -29,6 +29,25 @@ pub fn pool_input_rows(p: &PoolParams, out_row: usize, in_h: usize) -> Range<usi
     window_input_rows(&p.window, out_row, in_h)
 }
 
+/// `window` moved onto the buffered input rows `rows` so that its one output row is `out_row`:
+/// row `rows.start` of the image becomes row 0, and the first tap row moves by the same
+/// amount, which only ever adds padding rows (skipped taps) above. Same taps, same arithmetic.
+pub(crate) fn window_on_rows(window: &Window, out_row: usize, rows: &Range<usize>) -> Window {
+    let iy0 = (out_row * window.stride_h) as isize - window.pad_top as isize;
+    Window { pad_top: (rows.start as isize - iy0) as usize, out_h: 1, ..*window }
+}
+
+/// The checks every row stage makes of its request: one image, a line buffer of the input's
+/// row length, and an output row that exists.
+pub(crate) fn check_row_request(op: &'static str, input_shape: Shape4, lines: &LineBuffer<'_>, out_row: usize, out_h: usize) -> Result<(), KernelError> {
+    check_size(op, "input.n", 1, input_shape.n)?;
+    check_size(op, "line_buffer.row_len", input_shape.w * input_shape.c, lines.row_len())?;
+    if out_row >= out_h {
+        return Err(invalid(op, "out_row", "row index past the output height"));
+    }
+    Ok(())
+}
+
 /// Input rows a sliding window's output row reads, clipped to the image.
 fn window_input_rows(w: &Window, out_row: usize, in_h: usize) -> Range<usize> {
     let iy0 = (out_row * w.stride_h) as isize - w.pad_top as isize;
@@ -58,26 +77,17 @@ pub fn depthwise_row(
 ) -> Result<(), KernelError> {
     let w = &p.window;
     let out_c = input_shape.c * p.depth_multiplier;
-    check_size(DW, "input.n", 1, input_shape.n)?;
-    check_size(DW, "line_buffer.row_len", input_shape.w * input_shape.c, lines.row_len())?;
+    check_row_request(DW, input_shape, lines, out_row, w.out_h)?;
     check_size(DW, "output_row", w.out_w * out_c, out.len())?;
     check_size(DW, "filter", w.kernel_h * w.kernel_w * out_c, filter.len())?;
     check_size(DW, "multipliers", out_c, p.multipliers.len())?;
     if let Some(b) = bias {
         check_size(DW, "bias", out_c, b.len())?;
     }
-    if out_row >= w.out_h {
-        return Err(invalid(DW, "out_row", "row index past the output height"));
-    }
     let rows = depthwise_input_rows(p, out_row, input_shape.h);
     let sub = Shape4::new(1, rows.len(), input_shape.w, input_shape.c);
     let data = lines.rows(DW, rows.clone())?;
-    // Row `rows.start` of the image is row 0 of `sub`: the window's first tap row moves by
-    // the same amount, which only ever adds padding rows (skipped taps) above.
-    let iy0 = (out_row * w.stride_h) as isize - w.pad_top as isize;
-    let mut shifted = *p;
-    shifted.window.pad_top = (rows.start as isize - iy0) as usize;
-    shifted.window.out_h = 1;
+    let shifted = DepthwiseParams { window: window_on_rows(w, out_row, &rows), ..*p };
     depthwise_rows(&shifted, sub, data, filter, bias, out_c, 0..1, out);
     Ok(())
 }
@@ -111,17 +121,10 @@ pub fn pointwise_row(p: &ConvParams<'_>, in_c: usize, out_c: usize, in_row: &[i8
 pub fn max_pool_row(p: &PoolParams, input_shape: Shape4, lines: &LineBuffer<'_>, out_row: usize, out: &mut [i8]) -> Result<(), KernelError> {
     const OP: &str = "MAX_POOL_2D";
     let w = &p.window;
-    check_size(OP, "input.n", 1, input_shape.n)?;
-    check_size(OP, "line_buffer.row_len", input_shape.w * input_shape.c, lines.row_len())?;
-    if out_row >= w.out_h {
-        return Err(invalid(OP, "out_row", "row index past the output height"));
-    }
+    check_row_request(OP, input_shape, lines, out_row, w.out_h)?;
     let rows = pool_input_rows(p, out_row, input_shape.h);
     let data = lines.rows(OP, rows.clone())?;
-    let iy0 = (out_row * w.stride_h) as isize - w.pad_top as isize;
-    let mut shifted = *p;
-    shifted.window.pad_top = (rows.start as isize - iy0) as usize;
-    shifted.window.out_h = 1;
+    let shifted = PoolParams { window: window_on_rows(w, out_row, &rows), ..*p };
     let sub = Shape4::new(1, rows.len(), input_shape.w, input_shape.c);
     max_pool_2d(&shifted, sub, data, Shape4::new(1, 1, w.out_w, input_shape.c), out)
 }
@@ -142,17 +145,10 @@ pub fn conv_row(
     out: &mut [i8],
 ) -> Result<(), KernelError> {
     let w = &p.window;
-    check_size(PW, "input.n", 1, input_shape.n)?;
-    check_size(PW, "line_buffer.row_len", input_shape.w * input_shape.c, lines.row_len())?;
-    if out_row >= w.out_h {
-        return Err(invalid(PW, "out_row", "row index past the output height"));
-    }
+    check_row_request(PW, input_shape, lines, out_row, w.out_h)?;
     let rows = conv_input_rows(p, out_row, input_shape.h);
     let data = lines.rows(PW, rows.clone())?;
-    let iy0 = (out_row * w.stride_h) as isize - w.pad_top as isize;
-    let mut shifted = *p;
-    shifted.window.pad_top = (rows.start as isize - iy0) as usize;
-    shifted.window.out_h = 1;
+    let shifted = ConvParams { window: window_on_rows(w, out_row, &rows), ..*p };
     let sub = Shape4::new(1, rows.len(), input_shape.w, input_shape.c);
     conv_2d(&shifted, sub, data, filter_shape, filter, bias, Shape4::new(1, 1, w.out_w, filter_shape.n), out)
 }
