@@ -144,8 +144,18 @@ fn output_domain(model: &Path, out_q: QuantParams) -> anyhow::Result<OutputDomai
     })
 }
 
-/// Runs the host engine over all samples; returns the stacked int8 inputs and outputs.
-pub fn run_engine(model: &Path, samples: &[Sample]) -> anyhow::Result<(Vec<i8>, Vec<i8>, QuantParams, QuantParams)> {
+/// What the host engine computed over a set of samples.
+pub struct EngineRun {
+    /// Stacked int8 inputs (the one preprocessing path, quantized with the model's input).
+    pub inputs: Vec<i8>,
+    /// Stacked int8 outputs, one 60×80 mask per sample.
+    pub outputs: Vec<i8>,
+    /// Quantization of the outputs.
+    pub output_q: QuantParams,
+}
+
+/// Runs the host engine over all samples.
+pub fn run_engine(model: &Path, samples: &[Sample]) -> anyhow::Result<EngineRun> {
     let mut engine = Model::load(model).with_context(|| format!("loading {}", model.display()))?;
     let (input, output) = (engine.input().clone(), engine.output().clone());
     let want_in = [1, INPUT_H, INPUT_W, 3];
@@ -156,7 +166,7 @@ pub fn run_engine(model: &Path, samples: &[Sample]) -> anyhow::Result<(Vec<i8>, 
     if output.shape != want_out {
         bail!("{}: output shape {:?} is not a 60×80 one-channel mask ({want_out:?}): wrong model type for this data", model.display(), output.shape);
     }
-    let (in_q, out_q) = (params_of(&input)?, params_of(&output)?);
+    let (in_q, output_q) = (params_of(&input)?, params_of(&output)?);
     let mut xs = Vec::with_capacity(samples.len() * INPUT_H * INPUT_W * 3);
     let mut ys = vec![0i8; samples.len() * INPUT_H * INPUT_W];
     for (s, y) in samples.iter().zip(ys.chunks_mut(INPUT_H * INPUT_W)) {
@@ -164,21 +174,27 @@ pub fn run_engine(model: &Path, samples: &[Sample]) -> anyhow::Result<(Vec<i8>, 
         engine.run(&x, y).with_context(|| format!("engine on `{}`", s.name))?;
         xs.extend(x);
     }
-    Ok((xs, ys, in_q, out_q))
+    Ok(EngineRun { inputs: xs, outputs: ys, output_q })
 }
 
 fn evaluate_tflite(model: &Path, samples: &[Sample], threshold: f32, oracle: bool) -> anyhow::Result<Outcome> {
-    let (xs, ys, _, out_q) = run_engine(model, samples)?;
-    let mut outcome = score_int8("INT8 host engine", model, samples, &ys, out_q, threshold)?;
+    Ok(evaluate_host_engine(model, samples, threshold, oracle)?.0)
+}
+
+/// Scores a `.tflite` run by the host engine (with the LiteRT comparison when `oracle`), and
+/// returns what the engine computed, for callers that compare other engines with it.
+pub fn evaluate_host_engine(model: &Path, samples: &[Sample], threshold: f32, oracle: bool) -> anyhow::Result<(Outcome, EngineRun)> {
+    let run = run_engine(model, samples)?;
+    let mut outcome = score_int8("INT8 host engine", model, samples, &run.outputs, run.output_q, threshold)?;
     if oracle {
-        match litert_agreement(model, &xs, &ys, samples.len())? {
+        match litert_agreement(model, &run.inputs, &run.outputs, samples.len())? {
             Ok(a) => outcome.litert = Some(a),
             Err(note) => outcome.litert_note = Some(note),
         }
     } else {
         outcome.litert_note = Some("--no-oracle".into());
     }
-    Ok(outcome)
+    Ok((outcome, run))
 }
 
 /// Scores the int8 outputs `ys` of `model` (one 60×80 mask per sample, in order).

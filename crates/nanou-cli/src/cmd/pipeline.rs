@@ -22,7 +22,7 @@ use nanou_eval::{Agreement, ReportInput, write_report};
 use nanou_export::{ExportRequest, export_checkpoint, write_model};
 use nanou_train::{Checkpoint, Event, RunSpec, TrainConfig, train_student, train_teacher};
 
-use crate::cmd::eval::{Outcome, evaluate, load_split, run_engine, score_int8};
+use crate::cmd::eval::{EngineRun, Outcome, evaluate, evaluate_host_engine, load_split, score_int8};
 
 /// Training schedule.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -111,9 +111,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let mut rows = vec![
         (row_labels::TEACHER_FP32, evaluate(&teacher, test.samples(), 0.5, false)?),
         (row_labels::STUDENT_QAT_FLOAT, evaluate(&student, test.samples(), 0.5, false)?),
-        (row_labels::STUDENT_INT8_HOST, evaluate(&model, test.samples(), 0.5, oracle)?),
     ];
-    let compiled = compiled_row(&model, &test)?;
+    let (host, host_run) = evaluate_host_engine(&model, test.samples(), 0.5, oracle)?;
+    rows.push((row_labels::STUDENT_INT8_HOST, host));
+    let compiled = compiled_row(&model, &test, &host_run)?;
     if let Ok((outcome, _)) = &compiled {
         rows.push((row_labels::STUDENT_INT8_COMPILED, outcome.clone()));
     }
@@ -161,15 +162,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
 }
 
 /// The compiled-engine row and its agreement with the host engine, or why it did not run.
-fn compiled_row(model: &Path, test: &Dataset) -> anyhow::Result<Result<(Outcome, Agreement), String>> {
+fn compiled_row(model: &Path, test: &Dataset, host: &EngineRun) -> anyhow::Result<Result<(Outcome, Agreement), String>> {
     eprintln!("  compiling {} into the compile-time engine (nanou-compiled, first build takes a minute)", model.display());
-    let (xs, host, _, out_q) = run_engine(model, test.samples())?;
-    let ys = match crate::compiled_engine::run(model, &xs, test.len())? {
+    let ys = match crate::compiled_engine::run(model, &host.inputs, test.len())? {
         Ok(ys) => ys,
         Err(note) => return Ok(Err(note)),
     };
-    let agreement = Agreement::compare(&ys, &host)?;
-    let outcome = score_int8(row_labels::STUDENT_INT8_COMPILED, model, test.samples(), &ys, out_q, 0.5)?;
+    let agreement = Agreement::compare(&ys, &host.outputs)?;
+    let outcome = score_int8(row_labels::STUDENT_INT8_COMPILED, model, test.samples(), &ys, host.output_q, 0.5)?;
     Ok(Ok((outcome, agreement)))
 }
 
