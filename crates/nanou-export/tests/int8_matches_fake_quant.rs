@@ -15,16 +15,19 @@ use nanou_export::{Calibration, encode, logit_params, read_manifest};
 use nanou_kernels::quant::quantize_f32;
 use nanou_kernels::quant::QuantParams;
 use nanou_train::export::{ExportOp, StudentExport, export_student};
-use nanou_train::{INPUT_QPARAMS, NanoU, NanoUConfig, QuantMode, QuantState, RunManifest};
+use nanou_train::{INPUT_QPARAMS, NanoU, NanoUConfig, QuantMode, QuantState, RunManifest, seeded_init};
 use oracle_harness::{Job, Rng, diff, oracle_python, run_oracle, scratch_dir};
 
 const H: usize = 60;
 const W: usize = 80;
 
-/// A random student with non-trivial BN statistics (so folding matters), observed on `rgb`.
+/// A random student with non-trivial BN statistics (so folding matters). Drawn under
+/// `seeded_init`'s lock, so the two tests here, running at once, get the same model every run.
 fn random_student(device: &Device) -> NanoU {
-    device.seed(11);
-    let mut model = NanoUConfig::new().init(device);
+    seeded_init(device, 11, || Ok::<_, ()>(randomise_bn(NanoUConfig::new().init(device), device))).unwrap()
+}
+
+fn randomise_bn(mut model: NanoU, device: &Device) -> NanoU {
     for stage in &mut model.stages {
         for block in &mut stage.blocks {
             for layer in [&mut block.depthwise, &mut block.pointwise] {
@@ -139,8 +142,10 @@ fn every_fake_quant_layer_equals_the_int8_kernel_on_the_same_input() {
             }
         }
         let n = want.len() * want[0].len();
-        // f32 accumulation in the float conv may, very rarely, land across a rounding boundary.
-        assert!(equal * 10_000 >= n * 9_999, "conv {conv} (op {j}): {equal} of {n} equal");
+        // f32 accumulation in the float conv may, very rarely, land across a rounding boundary
+        // (1 in 9,600 seen); a single rounding instead of the kernel's double rounding is off
+        // on 0.06–1.2 % of every layer's values.
+        assert!(equal * 5_000 >= n * 4_999, "conv {conv} (op {j}): {equal} of {n} equal");
         conv += 1;
     }
     assert_eq!(conv, 29);
