@@ -1,7 +1,28 @@
 //! Tiny in-memory terrain for training tests: the traversable label is the lower part of the
 //! image below a per-sample horizon, and traversable pixels are greener, so it is learnable.
 
+use std::path::Path;
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
+
+use burn::prelude::Device;
 use nanou_data::{INPUT_H, INPUT_W, Sample};
+use nanou_train::{RunSpec, TrainConfig};
+
+/// A fresh run (not resuming, never stopped) of `config` on the flex device, writing to `out`.
+#[allow(dead_code)] // not every test binary that includes this module builds its own runs
+pub fn run_spec<'a>(config: &'a TrainConfig, train: &'a [Sample], val: &'a [Sample], out: &'a Path) -> RunSpec<'a> {
+    RunSpec {
+        config,
+        train,
+        val,
+        out_dir: out,
+        device: Device::flex(),
+        resume: false,
+        stop: Arc::new(AtomicBool::new(false)),
+        data_root: "synthetic".into(),
+    }
+}
 
 /// `n` deterministic samples; every 7th pixel row of the first sample is "ignore" (255).
 pub fn samples(n: usize, salt: u32) -> Vec<Sample> {

@@ -29,21 +29,9 @@ fn teacher_then_student_trains_checkpoints_and_exports() {
     let dir = tempfile::tempdir().unwrap();
     let (train, val) = (synthetic::samples(16, 1), synthetic::samples(8, 2));
     let config = quick_config();
-    fn spec<'a>(config: &'a TrainConfig, train: &'a [nanou_data::Sample], val: &'a [nanou_data::Sample], out: &'a std::path::Path) -> RunSpec<'a> {
-        RunSpec {
-            config,
-            train,
-            val,
-            out_dir: out,
-            device: Device::flex(),
-            resume: false,
-            stop: Arc::new(AtomicBool::new(false)),
-            data_root: "synthetic".into(),
-        }
-    }
     let teacher_dir = dir.path().join("teacher");
     let mut epochs_seen = 0;
-    let t = train_teacher(&spec(&config, &train, &val, &teacher_dir), &mut |e| {
+    let t = train_teacher(&synthetic::run_spec(&config, &train, &val, &teacher_dir), &mut |e| {
         if let nanou_train::Event::Epoch(r) = e {
             assert!(r.train_loss.is_finite() && r.val_loss.is_finite());
             epochs_seen += 1;
@@ -63,7 +51,7 @@ fn teacher_then_student_trains_checkpoints_and_exports() {
     assert_eq!(ckpt.state.manifest.seed, 42);
 
     let student_dir = dir.path().join("student");
-    let s = train_student(&spec(&config, &train, &val, &student_dir), &t.best_checkpoint, &mut |_| {}).unwrap();
+    let s = train_student(&synthetic::run_spec(&config, &train, &val, &student_dir), &t.best_checkpoint, &mut |_| {}).unwrap();
     assert_eq!(s.epochs_done, 3);
     let history = Checkpoint::load(&s.last_checkpoint).unwrap().state.history;
     // Learns the synthetic task: the training loss falls over three epochs.
@@ -73,7 +61,7 @@ fn teacher_then_student_trains_checkpoints_and_exports() {
     assert_eq!(export.ops.len(), 35);
     // A student checkpoint is not a teacher.
     let other = dir.path().join("x");
-    assert!(train_student(&spec(&config, &train, &val, &other), &s.best_checkpoint, &mut |_| {}).is_err());
+    assert!(train_student(&synthetic::run_spec(&config, &train, &val, &other), &s.best_checkpoint, &mut |_| {}).is_err());
 }
 
 #[test]

@@ -4,14 +4,10 @@
 
 mod synthetic;
 
-use std::path::Path;
-use std::sync::Arc;
-use std::sync::atomic::AtomicBool;
-
 use burn::prelude::*;
 use nanou_train::config::{AugmentConfig, PhaseConfig};
 use nanou_train::qconv_bn::QConvBn;
-use nanou_train::{Freeze, NanoU, RunSpec, StudentInit, TrainConfig, load_student, train_student, train_student_from, train_teacher};
+use nanou_train::{Freeze, NanoU, StudentInit, TrainConfig, load_student, train_student, train_student_from, train_teacher};
 
 fn config(epochs: usize) -> TrainConfig {
     let phase = PhaseConfig { epochs, batch_size: 4, lr: 5e-3, weight_decay: 1e-4, early_stop_patience: 10 };
@@ -23,19 +19,6 @@ fn config(epochs: usize) -> TrainConfig {
         augment: AugmentConfig { rotate_deg: 0.0, ..Default::default() },
         observer_momentum: 0.1,
         ..Default::default()
-    }
-}
-
-fn spec<'a>(config: &'a TrainConfig, train: &'a [nanou_data::Sample], val: &'a [nanou_data::Sample], out: &'a Path) -> RunSpec<'a> {
-    RunSpec {
-        config,
-        train,
-        val,
-        out_dir: out,
-        device: Device::flex(),
-        resume: false,
-        stop: Arc::new(AtomicBool::new(false)),
-        data_root: "synthetic".into(),
     }
 }
 
@@ -57,15 +40,15 @@ fn frozen_encoder_stays_bit_identical_while_the_decoder_learns() {
     let dir = tempfile::tempdir().unwrap();
     let (train, val) = (synthetic::samples(8, 1), synthetic::samples(4, 2));
     let c1 = config(1);
-    let teacher = train_teacher(&spec(&c1, &train, &val, &dir.path().join("teacher")), &mut |_| {}).unwrap();
-    let source = train_student(&spec(&c1, &train, &val, &dir.path().join("source")), &teacher.best_checkpoint, &mut |_| {}).unwrap();
+    let teacher = train_teacher(&synthetic::run_spec(&c1, &train, &val, &dir.path().join("teacher")), &mut |_| {}).unwrap();
+    let source = train_student(&synthetic::run_spec(&c1, &train, &val, &dir.path().join("source")), &teacher.best_checkpoint, &mut |_| {}).unwrap();
 
     // "New domain": other samples, two epochs, enc1..enc3 frozen (the bottleneck trains).
     let (train2, val2) = (synthetic::samples(8, 7), synthetic::samples(4, 8));
     let c2 = config(2);
     let init = StudentInit { checkpoint: &source.best_checkpoint, freeze: Freeze::Encoder };
     let out = dir.path().join("transfer");
-    let moved = train_student_from(&spec(&c2, &train2, &val2, &out), &teacher.best_checkpoint, Some(&init), &mut |_| {}).unwrap();
+    let moved = train_student_from(&synthetic::run_spec(&c2, &train2, &val2, &out), &teacher.best_checkpoint, Some(&init), &mut |_| {}).unwrap();
     assert_eq!(moved.epochs_done, 2);
 
     let device = Device::flex();
@@ -83,7 +66,7 @@ fn frozen_encoder_stays_bit_identical_while_the_decoder_learns() {
 
     // A teacher is not a valid --init.
     let bad = StudentInit { checkpoint: &teacher.best_checkpoint, freeze: Freeze::Encoder };
-    let err = train_student_from(&spec(&c2, &train2, &val2, &dir.path().join("bad")), &teacher.best_checkpoint, Some(&bad), &mut |_| {})
+    let err = train_student_from(&synthetic::run_spec(&c2, &train2, &val2, &dir.path().join("bad")), &teacher.best_checkpoint, Some(&bad), &mut |_| {})
         .err()
         .expect("a teacher checkpoint as --init must fail")
         .to_string();
