@@ -8,9 +8,8 @@ use burn::tensor::ops::ConvOptions;
 use nanou_kernels::quant::QuantParams;
 
 use crate::error::Result as TrainResult;
-use crate::fake_quant::{fake_quant_bias, fake_quant_weight};
-use crate::observer::{QuantMode, QuantState};
-use crate::quant_point::{ConvRequant, quantize_activation};
+use crate::observer::QuantState;
+use crate::quant_point::{quantize_activation, quantized_conv_parameters};
 
 /// Configuration of a [`QConvBn`].
 #[derive(Config, Debug)]
@@ -144,14 +143,7 @@ impl QConvBn {
     ) -> TrainResult<(Tensor<4>, Option<QuantParams>)> {
         let (mean, var) = self.statistics(&x);
         let (weight, bias) = self.fold(mean, var);
-        let (weight, bias, requant) = match (qs.mode, input_q) {
-            (QuantMode::Float, _) | (_, None) => (weight, bias, None),
-            (_, Some(q)) => {
-                let (w, scales) = fake_quant_weight(weight);
-                let b = fake_quant_bias(bias, q.scale, scales.clone());
-                (w, b, Some(ConvRequant { input_scale: q.scale, weight_scales: scales }))
-            }
-        };
+        let (weight, bias, requant) = quantized_conv_parameters(weight, bias, qs.mode, input_q);
         let y = burn::tensor::activation::relu(conv2d(x, weight, Some(bias), self.options()));
         quantize_activation(y, qs, requant)
     }
@@ -174,6 +166,7 @@ impl QConvBn {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::observer::QuantMode;
     use burn::tensor::Distribution;
     use burn::tensor::module::{batch_norm, batch_norm_train};
 

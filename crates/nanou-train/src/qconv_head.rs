@@ -8,10 +8,9 @@ use burn::tensor::ops::ConvOptions;
 use nanou_kernels::quant::QuantParams;
 
 use crate::error::Result as TrainResult;
-use crate::fake_quant::{fake_quant_bias, fake_quant_weight};
-use crate::observer::{QuantMode, QuantState};
+use crate::observer::QuantState;
 use crate::qconv_bn::FoldedConv;
-use crate::quant_point::{ConvRequant, quantize_activation};
+use crate::quant_point::{quantize_activation, quantized_conv_parameters};
 
 /// Configuration of a [`QConvHead`].
 #[derive(Config, Debug)]
@@ -52,14 +51,7 @@ impl QConvHead {
         input_q: Option<QuantParams>,
         qs: &mut QuantState,
     ) -> TrainResult<(Tensor<4>, Option<QuantParams>)> {
-        let (weight, bias, requant) = match (qs.mode, input_q) {
-            (QuantMode::Float, _) | (_, None) => (self.weight.val(), self.bias.val(), None),
-            (_, Some(q)) => {
-                let (w, scales) = fake_quant_weight(self.weight.val());
-                let b = fake_quant_bias(self.bias.val(), q.scale, scales.clone());
-                (w, b, Some(ConvRequant { input_scale: q.scale, weight_scales: scales }))
-            }
-        };
+        let (weight, bias, requant) = quantized_conv_parameters(self.weight.val(), self.bias.val(), qs.mode, input_q);
         let y = conv2d(x, weight, Some(bias), ConvOptions::new([1, 1], [0, 0], [1, 1], 1));
         quantize_activation(y, qs, requant)
     }

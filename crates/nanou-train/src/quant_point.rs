@@ -4,7 +4,7 @@ use burn::prelude::*;
 use nanou_kernels::quant::QuantParams;
 
 use crate::error::{Result, TrainError};
-use crate::fake_quant::{fake_quant, fake_requant_value, requant_factors, straight_through};
+use crate::fake_quant::{fake_quant, fake_quant_bias, fake_quant_weight, fake_requant_value, requant_factors, straight_through};
 use crate::observer::{QuantMode, QuantState};
 
 /// The quantized conv that produced an activation: what the INT8 kernel's requantization
@@ -14,6 +14,25 @@ pub struct ConvRequant {
     pub input_scale: f32,
     /// Per-output-channel weight scales `[c]`.
     pub weight_scales: Tensor<1>,
+}
+
+/// The weight and bias a conv runs with in `mode`, and its requantization: unchanged in float
+/// mode (or without an input quantization), else fake-quantized as the exporter writes them
+/// (per-channel int8 weights, int32 bias at `s_in · s_w[c]`).
+pub fn quantized_conv_parameters(
+    weight: Tensor<4>,
+    bias: Tensor<1>,
+    mode: QuantMode,
+    input_q: Option<QuantParams>,
+) -> (Tensor<4>, Tensor<1>, Option<ConvRequant>) {
+    match (mode, input_q) {
+        (QuantMode::Float, _) | (_, None) => (weight, bias, None),
+        (_, Some(q)) => {
+            let (w, scales) = fake_quant_weight(weight);
+            let b = fake_quant_bias(bias, q.scale, scales.clone());
+            (w, b, Some(ConvRequant { input_scale: q.scale, weight_scales: scales }))
+        }
+    }
 }
 
 /// Passes `x` through the next quantization point of `qs`: in `Observe` mode the batch range
