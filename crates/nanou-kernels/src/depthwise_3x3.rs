@@ -9,6 +9,7 @@
 use core::ops::Range;
 
 use crate::depthwise_conv::DepthwiseParams;
+use crate::dual16::{pack, quad_window_3x3};
 use crate::quant::ChannelRequant;
 use crate::shape::{Shape4, valid_taps};
 
@@ -68,6 +69,50 @@ fn interior_channel_major<const C: usize>(taps: &[i8], row_len: usize, w: &[[i16
     }
 }
 
+/// Whether interior pixels of depths divisible by 4 take [`interior_quads`]: on cores with the
+/// Arm DSP extension one word load and two SXTB16 feed four single-instruction 16-bit
+/// multiply-accumulates, where the channel-major loop spends a load per byte.
+const QUADS: bool = cfg!(nanou_dsp);
+
+/// Interior output pixels `cols` of one row, four channels per step (`C % 4 == 0`): the same
+/// sums as [`interior_channel_major`], with the channels of a tap split into even and odd
+/// 16-bit lanes ([`crate::dual16`]). `FLOORED` is [`ChannelRequant::all_floored`].
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn interior_quads<const C: usize, const FLOORED: bool>(taps: &[i8], row_len: usize, w: &[[i16; C]; 9], folded_bias: &[i32; C], requant: &ChannelRequant<C>, cols: Range<usize>, pad_left: usize, out_row: &mut [i8]) {
+    let out_row = &mut out_row[cols.start * C..cols.end * C];
+    for g in (0..C).step_by(4) {
+        // Row ty's weights: per tap, lane pairs (g, g+2) and (g+1, g+3), the order SXTB16 yields.
+        let wq: [[u32; 6]; 3] = core::array::from_fn(|ty| {
+            core::array::from_fn(|i| {
+                let (t, odd) = (ty * 3 + i / 2, i % 2);
+                pack(w[t][g + odd], w[t][g + 2 + odd])
+            })
+        });
+        for (ox, out) in cols.clone().zip(out_row.chunks_exact_mut(C)) {
+            let mut acc = [folded_bias[g], folded_bias[g + 1], folded_bias[g + 2], folded_bias[g + 3]];
+            quad_window_3x3::<C>(&mut acc, taps, (ox - pad_left) * C + g, row_len, &wq);
+            for (k, o) in out[g..g + 4].iter_mut().enumerate() {
+                *o = requant.apply_lane_as::<FLOORED>(g + k, acc[k]);
+            }
+        }
+    }
+}
+
+/// One output pixel from its 3×3 window `taps`, in which the taps outside the image hold the
+/// input zero point: then `x + input_offset` is 0 there, exactly TFLite's skipped tap, so the
+/// folded bias applies as in the interior. Few pixels take it, so it stays out of line.
+#[inline(never)]
+fn border_pixel<const C: usize>(taps: &[[i8; C]; 9], w: &[[i16; C]; 9], folded_bias: &[i32; C], requant: &ChannelRequant<C>, out: &mut [i8]) {
+    for (c, o) in out.iter_mut().enumerate().take(C) {
+        let mut acc = folded_bias[c];
+        for (x, wt) in taps.iter().zip(w) {
+            acc = acc.wrapping_add(x[c] as i32 * wt[c] as i32);
+        }
+        *o = requant.apply_lane(c, acc);
+    }
+}
+
 #[inline(always)]
 fn depthwise_3x3_impl<const C: usize>(p: &DepthwiseParams<'_>, s: Shape4, input: &[i8], filter: &[i8], bias: Option<&[i32]>, rows: Range<usize>, output: &mut [i8]) {
     // i16 weights: products of two i16-range values let SSE2 use 16-bit multiplies.
@@ -103,8 +148,29 @@ fn depthwise_3x3_impl<const C: usize>(p: &DepthwiseParams<'_>, s: Shape4, input:
                 if CHANNEL_MAJOR && full_rows && ox == x_lo && x_hi > x_lo {
                     let base = s.offset(b, iy0 as usize, 0, 0);
                     let taps = &input[base..base + 3 * row_len];
-                    interior_channel_major::<C>(taps, row_len, &w, &folded_bias, &requant, x_lo..x_hi, win.pad_left, out_row);
+                    if QUADS && C % 4 == 0 && requant.all_floored() {
+                        interior_quads::<C, true>(taps, row_len, &w, &folded_bias, &requant, x_lo..x_hi, win.pad_left, out_row);
+                    } else if QUADS && C % 4 == 0 {
+                        interior_quads::<C, false>(taps, row_len, &w, &folded_bias, &requant, x_lo..x_hi, win.pad_left, out_row);
+                    } else {
+                        interior_channel_major::<C>(taps, row_len, &w, &folded_bias, &requant, x_lo..x_hi, win.pad_left, out_row);
+                    }
                     ox = x_hi;
+                    continue;
+                }
+                if CHANNEL_MAJOR {
+                    // Cortex-M and RISC-V: everything but the interior is border.
+                    let ix0 = ox as isize - win.pad_left as isize;
+                    let (fx0, fx1) = valid_taps(ix0, 3, 1, s.w);
+                    let mut taps = [[(-p.input_offset) as i8; C]; 9];
+                    for ty in fy0..fy1 {
+                        for tx in fx0..fx1 {
+                            let at = s.offset(b, (iy0 + ty as isize) as usize, (ix0 + tx as isize) as usize, 0);
+                            taps[ty * 3 + tx].copy_from_slice(&input[at..at + C]);
+                        }
+                    }
+                    border_pixel::<C>(&taps, &w, &folded_bias, &requant, &mut out_row[ox * C..][..C]);
+                    ox += 1;
                     continue;
                 }
                 if full_rows && ox >= x_lo && ox + PIXELS <= x_hi {
@@ -188,8 +254,8 @@ mod tests {
             .collect()
     }
 
-    /// The channel-major interior (what Cortex-M and RISC-V run) equals the kernel's output on
-    /// every interior pixel, whichever form the host build runs.
+    /// The channel-major and four-channel interiors (what Cortex-M and RISC-V run) equal the
+    /// kernel's output on every interior pixel, whichever form the host build runs.
     fn check<const C: usize>(h: usize, w: usize, seed: u32) {
         let s = Shape4::new(1, h, w, C);
         let x = bytes(seed, s.len());
@@ -220,7 +286,57 @@ mod tests {
             let taps = &x[(oy - 1) * row_len..][..3 * row_len];
             interior_channel_major::<C>(taps, row_len, &wt, &folded, &requant, 1..w - 1, 1, &mut got);
             assert_eq!(&got[..], &want[oy * row_len..][..row_len], "C={C} row {oy}");
+            if C % 4 == 0 {
+                got[C..row_len - C].fill(0x55);
+                assert!(requant.all_floored());
+                interior_quads::<C, true>(taps, row_len, &wt, &folded, &requant, 1..w - 1, 1, &mut got);
+                assert_eq!(&got[..], &want[oy * row_len..][..row_len], "quads C={C} row {oy}");
+                got[C..row_len - C].fill(0x55);
+                interior_quads::<C, false>(taps, row_len, &wt, &folded, &requant, 1..w - 1, 1, &mut got);
+                assert_eq!(&got[..], &want[oy * row_len..][..row_len], "quads (two roundings) C={C} row {oy}");
+            }
         }
+    }
+
+    /// The zero-point-padded border pixel (what Cortex-M and RISC-V run off the interior)
+    /// equals the kernel on every border pixel, padding on all four sides.
+    fn check_border<const C: usize>(h: usize, w: usize, seed: u32) {
+        let s = Shape4::new(1, h, w, C);
+        let x = bytes(seed, s.len());
+        let filter = bytes(seed ^ 0x1234, 9 * C);
+        let bias: Vec<i32> = (0..C).map(|c| c as i32 * 97 - 300).collect();
+        let scales: Vec<f32> = (0..C).map(|c| 0.004 + c as f32 * 3e-4).collect();
+        let mut m = vec![FixedMultiplier::default(); C];
+        let qi = QuantParams { scale: 0.05, zero_point: 9 };
+        let qo = QuantParams { scale: 0.2, zero_point: -3 };
+        let p = DepthwiseParams::new(WindowSpec::new(Padding::Same, 3, 3, 1, 1), 1, s, qi, &scales, qo, FusedActivation::None, &mut m).unwrap();
+        let mut want = vec![0_i8; s.len()];
+        depthwise_3x3_impl::<C>(&p, s, &x, &filter, Some(&bias), 0..h, &mut want);
+        let wt: [[i16; C]; 9] = core::array::from_fn(|t| core::array::from_fn(|c| filter[t * C + c] as i16));
+        let folded: [i32; C] = core::array::from_fn(|c| bias[c] + p.input_offset * (0..9).map(|t| filter[t * C + c] as i32).sum::<i32>());
+        let requant = ChannelRequant::<C>::new(p.multipliers, p.output_offset, p.activation);
+        for oy in 0..h {
+            for ox in (0..w).filter(|&ox| oy == 0 || oy == h - 1 || ox == 0 || ox == w - 1) {
+                let mut taps = [[qi.zero_point as i8; C]; 9];
+                for (t, tap) in taps.iter_mut().enumerate() {
+                    let (iy, ix) = ((oy + t / 3) as isize - 1, (ox + t % 3) as isize - 1);
+                    if (0..h as isize).contains(&iy) && (0..w as isize).contains(&ix) {
+                        tap.copy_from_slice(&x[(iy as usize * w + ix as usize) * C..][..C]);
+                    }
+                }
+                let mut got = vec![0_i8; C];
+                border_pixel::<C>(&taps, &wt, &folded, &requant, &mut got);
+                assert_eq!(got, want[(oy * w + ox) * C..][..C], "C={C} pixel ({oy}, {ox})");
+            }
+        }
+    }
+
+    #[test]
+    fn border_pixels_equal_the_kernel() {
+        check_border::<1>(3, 4, 7);
+        check_border::<3>(5, 6, 8);
+        check_border::<8>(4, 3, 9);
+        check_border::<16>(2, 2, 10);
     }
 
     #[test]

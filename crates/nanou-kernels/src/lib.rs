@@ -74,6 +74,8 @@ pub mod depthwise_conv;
 #[cfg(feature = "fast-paths")]
 mod depthwise_3x3;
 pub mod dequantize;
+#[cfg(feature = "fast-paths")]
+mod dual16;
 pub mod dwsep;
 pub mod error;
 pub mod fully_connected;

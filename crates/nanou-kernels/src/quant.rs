@@ -254,35 +254,30 @@ pub fn per_channel_multipliers(
 }
 
 /// Requantization of `C` channel accumulators at once (bias already added): the same
-/// arithmetic as [`FixedMultiplier::apply`] + output offset + activation clamp, laid out as
-/// per-lane arrays so the compiler can vectorize the fixed-point steps across channels.
+/// arithmetic as [`FixedMultiplier::apply`] + output offset + activation clamp. The per-channel
+/// scale and the layer's output clamp are stored apart, so a loop over channels reads the
+/// clamp once.
+///
+/// Most lanes take the *floored form*: one multiply-add and one shift,
+/// `(acc·m + 2^30 + 2^(30+rs)) >> (31 + rs)`, instead of the two roundings. It applies when
+/// the multiplier is a right shift (`rs ≥ 1`, `m ≥ 0`) and the activation floor is at or
+/// above the output zero point (ReLU-family layers; int8 outputs with zero point -128):
+/// - for a non-negative rounded product, `floor((floor(y) + k) / 2^rs)` equals
+///   `floor((y + k) / 2^rs)`, so TFLite's ties-up high multiply followed by its
+///   half-up division by `2^rs` is exactly this single floor;
+/// - for a negative one, both forms give a value ≤ 0, which the clamp maps to `min`.
+
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct ChannelRequant<const C: usize> {
-    multiplier: [i32; C],
-    left_shift: [u32; C],
-    right_shift: [u32; C],
-    /// `2^right_shift - 1` per lane: [`rounding_divide_by_pot`]'s mask, computed once here
-    /// rather than per value (on a 32-bit MCU it is a 64-bit variable shift).
-    mask: [i32; C],
-    output_offset: i32,
-    min: i32,
-    max: i32,
+    scales: [LaneScale; C],
+    clamp: OutputClamp,
 }
 
 impl<const C: usize> ChannelRequant<C> {
     /// Lanes from per-channel multipliers (`multipliers.len() == C`, checked by the caller).
     pub fn new(multipliers: &[FixedMultiplier], output_offset: i32, act: ActivationRange) -> Self {
-        let m = |c: usize| multipliers[c];
-        let right_shift: [u32; C] = core::array::from_fn(|c| (-m(c).shift).clamp(0, 31) as u32);
-        Self {
-            multiplier: core::array::from_fn(|c| m(c).multiplier),
-            left_shift: core::array::from_fn(|c| m(c).shift.max(0) as u32),
-            right_shift,
-            mask: core::array::from_fn(|c| ((1_i64 << right_shift[c]) - 1) as i32),
-            output_offset,
-            min: act.min,
-            max: act.max,
-        }
+        let clamp = OutputClamp { output_offset, min: act.min, max: act.max };
+        Self { scales: core::array::from_fn(|c| LaneScale::new(multipliers[c], clamp)), clamp }
     }
 
     /// Requantizes `acc` into `out`.
@@ -300,50 +295,115 @@ impl<const C: usize> ChannelRequant<C> {
     /// Requantizes one accumulator of lane `c` (`c < C`).
     #[inline(always)]
     pub fn apply_lane(&self, c: usize, acc: i32) -> i8 {
-        self.lane(c).apply(acc)
+        self.clamp.apply(self.scales[c].rescale(acc))
+    }
+
+    /// Whether every lane takes the floored form (see [`ChannelRequant`]), so that loops
+    /// can call [`Self::apply_lane_as`]`::<true>` without a per-value branch.
+    pub fn all_floored(&self) -> bool {
+        self.scales.iter().all(|s| s.high_shift >= 0)
+    }
+
+    /// [`Self::apply_lane`], with the form fixed at compile time: `FLOORED` must only be
+    /// `true` when [`Self::all_floored`] is.
+    #[inline(always)]
+    pub fn apply_lane_as<const FLOORED: bool>(&self, c: usize, acc: i32) -> i8 {
+        let s = &self.scales[c];
+        self.clamp.apply(if FLOORED { s.floored(acc) } else { s.rescale(acc) })
     }
 
     /// Lane `c`'s parameters on their own, for loops that requantize one channel many times
     /// (they stay in registers instead of being re-read from the per-lane arrays).
     #[inline(always)]
     pub fn lane(&self, c: usize) -> LaneRequant {
-        LaneRequant {
-            multiplier: self.multiplier[c],
-            left_shift: self.left_shift[c],
-            right_shift: self.right_shift[c],
-            mask: self.mask[c],
-            output_offset: self.output_offset,
-            min: self.min,
-            max: self.max,
-        }
+        LaneRequant { scale: self.scales[c], clamp: self.clamp }
     }
 }
 
-/// One lane of [`ChannelRequant`]: the same arithmetic for a single channel.
+/// One channel of [`ChannelRequant`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct LaneRequant {
-    multiplier: i32,
-    left_shift: u32,
-    right_shift: u32,
-    mask: i32,
+    scale: LaneScale,
+    clamp: OutputClamp,
+}
+
+impl LaneRequant {
+    /// The lane for multiplier `m`, `output_offset` and `act`.
+    pub fn new(m: FixedMultiplier, output_offset: i32, act: ActivationRange) -> Self {
+        let clamp = OutputClamp { output_offset, min: act.min, max: act.max };
+        Self { scale: LaneScale::new(m, clamp), clamp }
+    }
+
+    /// Requantizes one accumulator.
+    #[inline(always)]
+    pub fn apply(&self, acc: i32) -> i8 {
+        self.clamp.apply(self.scale.rescale(acc))
+    }
+}
+
+/// A layer's output offset and activation bounds.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+struct OutputClamp {
     output_offset: i32,
     min: i32,
     max: i32,
 }
 
-impl LaneRequant {
-    /// Requantizes one accumulator: [`multiply_by_quantized_multiplier`] + output offset +
-    /// activation clamp.
+impl OutputClamp {
     #[inline(always)]
-    pub fn apply(&self, acc: i32) -> i8 {
-        let x = acc.wrapping_shl(self.left_shift);
-        let v = saturating_rounding_doubling_high_mul(x, self.multiplier);
-        // rounding_divide_by_pot(v, right_shift) with the lane's mask precomputed.
-        let mask = self.mask;
-        let threshold = (mask >> 1) + (v < 0) as i32;
-        let v = (v >> self.right_shift) + ((v & mask) > threshold) as i32;
-        let v = v.wrapping_add(self.output_offset);
-        v.max(self.min).min(self.max) as i8
+    fn apply(self, v: i32) -> i8 {
+        v.wrapping_add(self.output_offset).max(self.min).min(self.max) as i8
+    }
+}
+
+/// One channel's [`multiply_by_quantized_multiplier`], with the per-value work reduced to
+/// what the channel needs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+struct LaneScale {
+    multiplier: i32,
+    left_shift: u32,
+    right_shift: u32,
+    /// `2^right_shift - 1`: [`rounding_divide_by_pot`]'s mask, computed once here rather
+    /// than per value (on a 32-bit MCU it is a 64-bit variable shift).
+    mask: i32,
+    /// The floored form's rounding constant, `2^30 + 2^(30 + right_shift)`.
+    nudge: i64,
+    /// `right_shift - 1` when the floored form applies (see [`ChannelRequant`]), else -1.
+    high_shift: i32,
+}
+
+impl LaneScale {
+    /// The floored form: the high word of the 64-bit sum, then the rest of the shift
+    /// (`high_shift` is in 0..=30 for floored lanes; the mask only spares a range check).
+    #[inline(always)]
+    fn floored(&self, acc: i32) -> i32 {
+        (((acc as i64 * self.multiplier as i64 + self.nudge) >> 32) as i32) >> (self.high_shift & 31)
+    }
+
+    /// The lane's form: floored where it applies (see [`ChannelRequant`]).
+    fn new(m: FixedMultiplier, clamp: OutputClamp) -> Self {
+        let right_shift = (-m.shift).clamp(0, 31) as u32;
+        let floored = right_shift >= 1 && m.multiplier >= 0 && clamp.min >= clamp.output_offset;
+        Self {
+            multiplier: m.multiplier,
+            left_shift: m.shift.max(0) as u32,
+            right_shift,
+            mask: ((1_i64 << right_shift) - 1) as i32,
+            nudge: (1_i64 << 30) + (1_i64 << (30 + right_shift)),
+            high_shift: if floored { right_shift as i32 - 1 } else { -1 },
+        }
+    }
+
+    /// `acc · m`, rounded as TFLite (before the output offset and clamp).
+    #[inline(always)]
+    fn rescale(&self, acc: i32) -> i32 {
+        if self.high_shift >= 0 {
+            self.floored(acc)
+        } else {
+            let v = saturating_rounding_doubling_high_mul(acc.wrapping_shl(self.left_shift), self.multiplier);
+            let threshold = (self.mask >> 1) + (v < 0) as i32;
+            (v >> self.right_shift) + ((v & self.mask) > threshold) as i32
+        }
     }
 }
 
@@ -501,6 +561,40 @@ mod tests {
                 let want = act.clamp(multiply_by_quantized_multiplier(acc[c], ms[c].multiplier, ms[c].shift).wrapping_add(offset));
                 assert_eq!(out[c] as i32, want, "lane {c} acc {} {:?}", acc[c], ms[c]);
             }
+        }
+    }
+
+    #[test]
+    fn floored_lanes_equal_scalar_requant_on_a_sweep() {
+        // ReLU-family ranges (floor at or above the zero point) take the single-shift form:
+        // every right shift, multipliers over [2^30, 2^31), accumulators of every magnitude
+        // and sign, ties included (acc = 2^k).
+        let mut s = 0x2545_f491_4f6c_dd1d_u64;
+        let mut next = || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            s
+        };
+        for round in 0..20_000 {
+            let shift = -((round % 31) as i32) - 1;
+            // m = 2^30 (×0.5) puts both roundings on exact ties for odd accumulators.
+            let multiplier = if round % 5 == 0 { 1 << 30 } else { (next() as i32 & 0x3fff_ffff) | (1 << 30) };
+            let m = FixedMultiplier { multiplier, shift };
+            let offset = (next() % 256) as i32 - 128;
+            let act = ActivationRange { min: offset.max(-128) + (next() % 3) as i32, max: 127 - (next() % 40) as i32 };
+            let lane = LaneRequant::new(m, offset, act);
+            assert!(lane.scale.high_shift >= 0, "{m:?} takes the floored form");
+            let r = next();
+            let acc = match r % 5 {
+                0 => (r >> 32) as i32,
+                1 => ((r >> 32) as i32) >> (r % 31),
+                2 => 1 << (r % 31),
+                3 => -(1 << (r % 31)),
+                _ => (((r >> 32) as i32) >> (r % 31)) | 1 << (r % 7),
+            };
+            let want = act.clamp(multiply_by_quantized_multiplier(acc, multiplier, shift).wrapping_add(offset));
+            assert_eq!(lane.apply(acc) as i32, want, "acc {acc} {m:?} offset {offset} {act:?}");
         }
     }
 

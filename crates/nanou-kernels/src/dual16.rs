@@ -1,0 +1,151 @@
+//! Two signed 16-bit lanes in one 32-bit word, as the Arm DSP extension (Cortex-M4/M7) computes
+//! them: SXTB16 splits a word of four int8 values into its even and odd bytes, and SMLABB /
+//! SMLATT multiply-accumulate one lane into an `i32` in one instruction.
+//!
+//! Elsewhere the same functions are plain shifts and casts with identical results, so the code
+//! that uses them is tested on the host.
+
+/// The four bytes at `b[0..4]` as one little-endian word (one unaligned load on Cortex-M4).
+#[inline(always)]
+pub(crate) fn word(b: &[i8]) -> u32 {
+    u32::from_le_bytes([b[0] as u8, b[1] as u8, b[2] as u8, b[3] as u8])
+}
+
+/// Bytes 0 and 2 of `x`, sign-extended into the low and high 16-bit lanes (SXTB16).
+#[inline(always)]
+pub(crate) fn even_bytes(x: u32) -> u32 {
+    #[cfg(nanou_dsp)]
+    {
+        let r: u32;
+        // SAFETY: SXTB16 only reads and writes registers.
+        unsafe { core::arch::asm!("sxtb16 {r}, {x}", r = lateout(reg) r, x = in(reg) x, options(pure, nomem, nostack, preserves_flags)) };
+        r
+    }
+    #[cfg(not(nanou_dsp))]
+    {
+        pack(x as i8 as i16, (x >> 16) as i8 as i16)
+    }
+}
+
+/// Bytes 1 and 3 of `x`, sign-extended into the low and high 16-bit lanes (SXTB16, ROR #8).
+#[inline(always)]
+pub(crate) fn odd_bytes(x: u32) -> u32 {
+    #[cfg(nanou_dsp)]
+    {
+        let r: u32;
+        // SAFETY: SXTB16 only reads and writes registers.
+        unsafe { core::arch::asm!("sxtb16 {r}, {x}, ror #8", r = lateout(reg) r, x = in(reg) x, options(pure, nomem, nostack, preserves_flags)) };
+        r
+    }
+    #[cfg(not(nanou_dsp))]
+    {
+        even_bytes(x >> 8)
+    }
+}
+
+/// Two 16-bit lanes, `lo` in the low half.
+#[inline(always)]
+pub(crate) fn pack(lo: i16, hi: i16) -> u32 {
+    lo as u16 as u32 | (hi as u16 as u32) << 16
+}
+
+/// `acc + low(a) · low(b)` (LLVM selects SMLABB for this form).
+#[inline(always)]
+pub(crate) fn mac_low(acc: i32, a: u32, b: u32) -> i32 {
+    acc.wrapping_add(a as i16 as i32 * b as i16 as i32)
+}
+
+/// `acc + high(a) · high(b)` (SMLATT).
+#[inline(always)]
+pub(crate) fn mac_high(acc: i32, a: u32, b: u32) -> i32 {
+    acc.wrapping_add((a as i32 >> 16) * (b as i32 >> 16))
+}
+
+/// A whole 3×3 depthwise window over four channels: [`quad_row3`] for the three rows that
+/// start `row_len` bytes apart at `taps[at..]`, after one bounds check.
+#[inline(always)]
+pub(crate) fn quad_window_3x3<const C: usize>(acc: &mut [i32; 4], taps: &[i8], at: usize, row_len: usize, w: &[[u32; 6]; 3]) {
+    let window = &taps[at..at + 2 * row_len + 2 * C + 4];
+    for (ty, wr) in w.iter().enumerate() {
+        quad_row3::<C>(acc, &window[ty * row_len..], wr);
+    }
+}
+
+/// One row of a 3×3 depthwise window over four channels: adds to `acc[k]` the products of
+/// the channel-`k` bytes of the three pixels `run[0..]`, `run[C..]`, `run[2C..]` with their
+/// weights. `w` holds, per tap, the (0, 2) and (1, 3) channel weight pairs ([`pack`]).
+///
+/// On the DSP extension this is 24 instructions for 12 multiply-accumulates, with every
+/// operand in a register; left to itself, LLVM spills the accumulators and reloads weights.
+#[inline(always)]
+pub(crate) fn quad_row3<const C: usize>(acc: &mut [i32; 4], run: &[i8], w: &[u32; 6]) {
+    let run = &run[..2 * C + 4];
+    #[cfg(nanou_dsp)]
+    // SAFETY: the loads read `run[0..4]`, `run[C..C + 4]`, `run[2C..2C + 4]` (in bounds, checked
+    // just above) and `w[0..6]`; everything else is registers.
+    unsafe {
+        core::arch::asm!(
+            "ldr {x}, [{p}]",
+            "ldrd {wa}, {wb}, [{w}]",
+            "sxtb16 {o}, {x}, ror #8",
+            "sxtb16 {x}, {x}",
+            "smlabb {a0}, {x}, {wa}, {a0}",
+            "smlatt {a2}, {x}, {wa}, {a2}",
+            "smlabb {a1}, {o}, {wb}, {a1}",
+            "smlatt {a3}, {o}, {wb}, {a3}",
+            "ldr {x}, [{p}, #{c1}]",
+            "ldrd {wa}, {wb}, [{w}, #8]",
+            "sxtb16 {o}, {x}, ror #8",
+            "sxtb16 {x}, {x}",
+            "smlabb {a0}, {x}, {wa}, {a0}",
+            "smlatt {a2}, {x}, {wa}, {a2}",
+            "smlabb {a1}, {o}, {wb}, {a1}",
+            "smlatt {a3}, {o}, {wb}, {a3}",
+            "ldr {x}, [{p}, #{c2}]",
+            "ldrd {wa}, {wb}, [{w}, #16]",
+            "sxtb16 {o}, {x}, ror #8",
+            "sxtb16 {x}, {x}",
+            "smlabb {a0}, {x}, {wa}, {a0}",
+            "smlatt {a2}, {x}, {wa}, {a2}",
+            "smlabb {a1}, {o}, {wb}, {a1}",
+            "smlatt {a3}, {o}, {wb}, {a3}",
+            p = in(reg) run.as_ptr(),
+            w = in(reg) w.as_ptr(),
+            c1 = const C,
+            c2 = const 2 * C,
+            x = out(reg) _,
+            o = out(reg) _,
+            wa = out(reg) _,
+            wb = out(reg) _,
+            a0 = inout(reg) acc[0],
+            a1 = inout(reg) acc[1],
+            a2 = inout(reg) acc[2],
+            a3 = inout(reg) acc[3],
+            options(pure, readonly, nostack, preserves_flags),
+        );
+    }
+    #[cfg(not(nanou_dsp))]
+    for tx in 0..3 {
+        let x = word(&run[tx * C..]);
+        let (even, odd) = (even_bytes(x), odd_bytes(x));
+        let (we, wo) = (w[2 * tx], w[2 * tx + 1]);
+        acc[0] = mac_low(acc[0], even, we);
+        acc[2] = mac_high(acc[2], even, we);
+        acc[1] = mac_low(acc[1], odd, wo);
+        acc[3] = mac_high(acc[3], odd, wo);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lanes_are_the_sign_extended_bytes() {
+        let x = word(&[-128, 127, -1, 5]);
+        assert_eq!(even_bytes(x), pack(-128, -1));
+        assert_eq!(odd_bytes(x), pack(127, 5));
+        assert_eq!(mac_low(10, pack(-128, 3), pack(-127, 9)), 10 + 128 * 127);
+        assert_eq!(mac_high(10, pack(-128, -3), pack(-127, 9)), 10 - 27);
+    }
+}
