@@ -106,6 +106,14 @@ fn pointwise_fixed_impl<const CI: usize, const CO: usize>(p: &ConvParams<'_>, in
         folded_bias[oc] = bias.map_or(0, |b| b[oc]).wrapping_add(p.input_offset.wrapping_mul(sum));
     }
     let requant = ChannelRequant::<CO>::new(p.multipliers, p.output_offset, p.activation);
+    if DUAL && CI % 4 == 0 && CI <= 16 {
+        if requant.all_floored() {
+            pointwise_pairs::<CI, CO, true>(input, filter, &folded_bias, &requant, output);
+        } else {
+            pointwise_pairs::<CI, CO, false>(input, filter, &folded_bias, &requant, output);
+        }
+        return;
+    }
     for (x, out) in input.chunks_exact(CI).zip(output.chunks_exact_mut(CO)) {
         let x: &[i8; CI] = match x.try_into() {
             Ok(x) => x,
@@ -120,6 +128,40 @@ fn pointwise_fixed_impl<const CI: usize, const CO: usize>(p: &ConvParams<'_>, in
             }
         }
         requant.apply(&acc, out);
+    }
+}
+
+/// Whether depths divisible by 4 (up to 16) take [`pointwise_pairs`]: with the Arm DSP
+/// extension, SMLAD does two multiply-accumulates of packed 16-bit lanes per instruction.
+#[cfg(feature = "fast-paths")]
+const DUAL: bool = cfg!(nanou_dsp);
+
+/// [`pointwise_fixed`] as dot products of 16-bit lane pairs ([`crate::dual16`]): each input
+/// word of four channels splits into its even and odd bytes, and each output channel sums
+/// `CI / 2` SMLADs against its weights packed the same way. `FLOORED` is
+/// [`ChannelRequant::all_floored`].
+#[inline(always)]
+#[cfg(feature = "fast-paths")]
+fn pointwise_pairs<const CI: usize, const CO: usize, const FLOORED: bool>(input: &[i8], filter: &[i8], folded_bias: &[i32; CO], requant: &ChannelRequant<CO>, output: &mut [i8]) {
+    use crate::dual16::{dot2, even_bytes, odd_bytes, pack, word};
+    let pairs = CI / 2;
+    let wp: [[u32; 8]; CO] = core::array::from_fn(|oc| {
+        let w = &filter[oc * CI..][..CI];
+        core::array::from_fn(|j| if j < pairs { pack(w[j / 2 * 4 + j % 2] as i16, w[j / 2 * 4 + j % 2 + 2] as i16) } else { 0 })
+    });
+    for (x, out) in input.chunks_exact(CI).zip(output.chunks_exact_mut(CO)) {
+        let mut xp = [0_u32; 8];
+        for k in 0..CI / 4 {
+            let v = word(&x[4 * k..]);
+            (xp[2 * k], xp[2 * k + 1]) = (even_bytes(v), odd_bytes(v));
+        }
+        for (oc, o) in out.iter_mut().enumerate() {
+            let mut acc = folded_bias[oc];
+            for j in 0..pairs {
+                acc = dot2(acc, xp[j], wp[oc][j]);
+            }
+            *o = requant.apply_lane_as::<FLOORED>(oc, acc);
+        }
     }
 }
 
@@ -169,5 +211,69 @@ fn pointwise_impl<const CO: usize>(p: &ConvParams<'_>, in_c: usize, input: &[i8]
             }
         }
         requant.apply(&acc, out);
+    }
+}
+
+#[cfg(all(test, feature = "fast-paths"))]
+mod tests {
+    extern crate std;
+    use std::vec;
+    use std::vec::Vec;
+
+    use super::*;
+    use crate::quant::{FixedMultiplier, FusedActivation, QuantParams};
+    use crate::shape::{Padding, Shape4, WindowSpec};
+
+    fn bytes(seed: u32, n: usize) -> Vec<i8> {
+        let mut s = seed;
+        (0..n)
+            .map(|_| {
+                s ^= s << 13;
+                s ^= s >> 17;
+                s ^= s << 5;
+                (s >> 24) as i8
+            })
+            .collect()
+    }
+
+    /// The lane-pair form (what Cortex-M4 runs) equals the plain dot product per output channel,
+    /// for both requantization forms (ReLU: floored; no activation: two roundings).
+    fn check<const CI: usize, const CO: usize>(seed: u32) {
+        let pixels = 7;
+        let s = Shape4::new(1, 1, pixels, CI);
+        let x = bytes(seed, pixels * CI);
+        let filter = bytes(seed ^ 0x5a5a, CO * CI);
+        let bias: Vec<i32> = (0..CO).map(|c| c as i32 * 131 - 700).collect();
+        let scales: Vec<f32> = (0..CO).map(|c| 0.002 + c as f32 * 1e-4).collect();
+        for act in [FusedActivation::Relu, FusedActivation::None] {
+            let mut m = vec![FixedMultiplier::default(); CO];
+            let qi = QuantParams { scale: 0.05, zero_point: -128 };
+            let qo = QuantParams { scale: 0.04, zero_point: -128 + (act == FusedActivation::None) as i32 * 100 };
+            let p = ConvParams::new(WindowSpec::new(Padding::Valid, 1, 1, 1, 1), s, qi, &scales, qo, act, &mut m).unwrap();
+            let want: Vec<i8> = x
+                .chunks_exact(CI)
+                .flat_map(|px| {
+                    (0..CO).map(|oc| finish(dot_with_offset(px, &filter[oc * CI..][..CI], p.input_offset), bias[oc], p.multipliers[oc], p.output_offset, p.activation)).collect::<Vec<_>>()
+                })
+                .collect();
+            let folded: [i32; CO] = core::array::from_fn(|oc| bias[oc] + p.input_offset * filter[oc * CI..][..CI].iter().map(|&w| w as i32).sum::<i32>());
+            let requant = ChannelRequant::<CO>::new(p.multipliers, p.output_offset, p.activation);
+            let mut got = vec![0_i8; pixels * CO];
+            if requant.all_floored() {
+                pointwise_pairs::<CI, CO, true>(&x, &filter, &folded, &requant, &mut got);
+            } else {
+                pointwise_pairs::<CI, CO, false>(&x, &filter, &folded, &requant, &mut got);
+            }
+            assert_eq!(got, want, "{CI}→{CO} {act:?}");
+        }
+    }
+
+    #[test]
+    fn lane_pairs_equal_the_dot_product() {
+        check::<4, 1>(1);
+        check::<4, 8>(2);
+        check::<8, 16>(3);
+        check::<16, 16>(4);
+        check::<16, 4>(5);
     }
 }

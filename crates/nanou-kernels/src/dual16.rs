@@ -61,6 +61,22 @@ pub(crate) fn mac_high(acc: i32, a: u32, b: u32) -> i32 {
     acc.wrapping_add((a as i32 >> 16) * (b as i32 >> 16))
 }
 
+/// `acc + low(a)·low(b) + high(a)·high(b)`: a two-term dot product (SMLAD).
+#[inline(always)]
+pub(crate) fn dot2(acc: i32, a: u32, b: u32) -> i32 {
+    #[cfg(nanou_dsp)]
+    {
+        let r: i32;
+        // SAFETY: SMLAD only reads and writes registers (it may set the Q flag, which nothing reads).
+        unsafe { core::arch::asm!("smlad {r}, {a}, {b}, {acc}", r = lateout(reg) r, a = in(reg) a, b = in(reg) b, acc = in(reg) acc, options(pure, nomem, nostack)) };
+        r
+    }
+    #[cfg(not(nanou_dsp))]
+    {
+        mac_high(mac_low(acc, a, b), a, b)
+    }
+}
+
 /// A whole 3×3 depthwise window over four channels: [`quad_row3`] for the three rows that
 /// start `row_len` bytes apart at `taps[at..]`, after one bounds check.
 #[inline(always)]
@@ -147,5 +163,6 @@ mod tests {
         assert_eq!(odd_bytes(x), pack(127, 5));
         assert_eq!(mac_low(10, pack(-128, 3), pack(-127, 9)), 10 + 128 * 127);
         assert_eq!(mac_high(10, pack(-128, -3), pack(-127, 9)), 10 - 27);
+        assert_eq!(dot2(-5, pack(-128, -128), pack(-128, -128)), -5 + 2 * 16384);
     }
 }
