@@ -107,7 +107,7 @@ fn pointwise_fixed_impl<const CI: usize, const CO: usize>(p: &ConvParams<'_>, in
     }
     let requant = ChannelRequant::<CO>::new(p.multipliers, p.output_offset, p.activation);
     if DUAL && CI % 4 == 0 && CI <= 16 {
-        if requant.all_floored() {
+        if requant.byte_floored() {
             pointwise_pairs::<CI, CO, true>(input, filter, &folded_bias, &requant, output);
         } else {
             pointwise_pairs::<CI, CO, false>(input, filter, &folded_bias, &requant, output);
@@ -138,17 +138,20 @@ const DUAL: bool = cfg!(nanou_dsp);
 
 /// [`pointwise_fixed`] as dot products of 16-bit lane pairs ([`crate::dual16`]): each input
 /// word of four channels splits into its even and odd bytes, and each output channel sums
-/// `CI / 2` SMLADs against its weights packed the same way. `FLOORED` is
-/// [`ChannelRequant::all_floored`].
+/// `CI / 2` SMLADs against its weights packed the same way. `BYTE_FLOORED` is
+/// [`ChannelRequant::byte_floored`].
 #[inline(always)]
 #[cfg(feature = "fast-paths")]
-fn pointwise_pairs<const CI: usize, const CO: usize, const FLOORED: bool>(input: &[i8], filter: &[i8], folded_bias: &[i32; CO], requant: &ChannelRequant<CO>, output: &mut [i8]) {
+fn pointwise_pairs<const CI: usize, const CO: usize, const BYTE_FLOORED: bool>(input: &[i8], filter: &[i8], folded_bias: &[i32; CO], requant: &ChannelRequant<CO>, output: &mut [i8]) {
     use crate::dual16::{dot2, even_bytes, odd_bytes, pack, word};
     let pairs = CI / 2;
     let wp: [[u32; 8]; CO] = core::array::from_fn(|oc| {
         let w = &filter[oc * CI..][..CI];
         core::array::from_fn(|j| if j < pairs { pack(w[j / 2 * 4 + j % 2] as i16, w[j / 2 * 4 + j % 2 + 2] as i16) } else { 0 })
     });
+    // Opaque to the optimiser: with the filter a constant, LLVM would otherwise rebuild every
+    // packed weight with two move-immediates per use instead of one load.
+    let wp = core::hint::black_box(&wp);
     for (x, out) in input.chunks_exact(CI).zip(output.chunks_exact_mut(CO)) {
         let mut xp = [0_u32; 8];
         for k in 0..CI / 4 {
@@ -160,7 +163,7 @@ fn pointwise_pairs<const CI: usize, const CO: usize, const FLOORED: bool>(input:
             for j in 0..pairs {
                 acc = dot2(acc, xp[j], wp[oc][j]);
             }
-            *o = requant.apply_lane_as::<FLOORED>(oc, acc);
+            *o = requant.apply_lane_as::<BYTE_FLOORED>(oc, acc);
         }
     }
 }
@@ -237,7 +240,7 @@ mod tests {
     }
 
     /// The lane-pair form (what Cortex-M4 runs) equals the plain dot product per output channel,
-    /// for both requantization forms (ReLU: floored; no activation: two roundings).
+    /// for both requantization forms (ReLU at zero point -128: byte-floored; otherwise general).
     fn check<const CI: usize, const CO: usize>(seed: u32) {
         let pixels = 7;
         let s = Shape4::new(1, 1, pixels, CI);
@@ -259,7 +262,8 @@ mod tests {
             let folded: [i32; CO] = core::array::from_fn(|oc| bias[oc] + p.input_offset * filter[oc * CI..][..CI].iter().map(|&w| w as i32).sum::<i32>());
             let requant = ChannelRequant::<CO>::new(p.multipliers, p.output_offset, p.activation);
             let mut got = vec![0_i8; pixels * CO];
-            if requant.all_floored() {
+            assert_eq!(requant.byte_floored(), act == FusedActivation::Relu, "both forms are covered");
+            if requant.byte_floored() {
                 pointwise_pairs::<CI, CO, true>(&x, &filter, &folded, &requant, &mut got);
             } else {
                 pointwise_pairs::<CI, CO, false>(&x, &filter, &folded, &requant, &mut got);

@@ -74,27 +74,48 @@ fn interior_channel_major<const C: usize>(taps: &[i8], row_len: usize, w: &[[i16
 /// multiply-accumulates, where the channel-major loop spends a load per byte.
 const QUADS: bool = cfg!(nanou_dsp);
 
-/// Interior output pixels `cols` of one row, four channels per step (`C % 4 == 0`): the same
-/// sums as [`interior_channel_major`], with the channels of a tap split into even and odd
-/// 16-bit lanes ([`crate::dual16`]). `FLOORED` is [`ChannelRequant::all_floored`].
+/// Widest depth [`interior_quads`] takes (the packed weights live on the stack).
+const MAX_QUAD_C: usize = 16;
+
+/// Per four-channel group and window row, the 3 taps' weights as lane pairs (g, g+2) and
+/// (g+1, g+3), the order SXTB16 splits a word into.
+type QuadWeights = [[[u32; 6]; 3]; MAX_QUAD_C / 4];
+
+/// Packs `w` for [`quad_window_3x3`] (`C % 4 == 0`, `C <= MAX_QUAD_C`).
+fn pack_quads<const C: usize>(w: &[[i16; C]; 9]) -> QuadWeights {
+    core::array::from_fn(|q| {
+        core::array::from_fn(|ty| {
+            core::array::from_fn(|i| {
+                let (t, c) = (ty * 3 + i / 2, 4 * q + i % 2);
+                if C % 4 == 0 && 4 * q < C { pack(w[t][c], w[t][c + 2]) } else { 0 }
+            })
+        })
+    })
+}
+
+/// Channels `g..g + 4` of the output pixel whose 3×3 window starts at `taps[at..]` (rows
+/// `row_len` apart), requantized into `out[g..g + 4]`. `BYTE_FLOORED` is
+/// [`ChannelRequant::byte_floored`].
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn interior_quads<const C: usize, const FLOORED: bool>(taps: &[i8], row_len: usize, w: &[[i16; C]; 9], folded_bias: &[i32; C], requant: &ChannelRequant<C>, cols: Range<usize>, pad_left: usize, out_row: &mut [i8]) {
+fn quad_group<const C: usize, const BYTE_FLOORED: bool>(taps: &[i8], at: usize, row_len: usize, wq: &QuadWeights, g: usize, folded_bias: &[i32; C], requant: &ChannelRequant<C>, out: &mut [i8]) {
+    let mut acc = [folded_bias[g], folded_bias[g + 1], folded_bias[g + 2], folded_bias[g + 3]];
+    quad_window_3x3::<C>(&mut acc, taps, at, row_len, &wq[g / 4]);
+    for (k, o) in out[g..g + 4].iter_mut().enumerate() {
+        *o = requant.apply_lane_as::<BYTE_FLOORED>(g + k, acc[k]);
+    }
+}
+
+/// Interior output pixels `cols` of one row, four channels per step (`C % 4 == 0`): the same
+/// sums as [`interior_channel_major`], with the channels of a tap split into even and odd
+/// 16-bit lanes ([`crate::dual16`]).
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn interior_quads<const C: usize, const BYTE_FLOORED: bool>(taps: &[i8], row_len: usize, wq: &QuadWeights, folded_bias: &[i32; C], requant: &ChannelRequant<C>, cols: Range<usize>, pad_left: usize, out_row: &mut [i8]) {
     let out_row = &mut out_row[cols.start * C..cols.end * C];
     for g in (0..C).step_by(4) {
-        // Row ty's weights: per tap, lane pairs (g, g+2) and (g+1, g+3), the order SXTB16 yields.
-        let wq: [[u32; 6]; 3] = core::array::from_fn(|ty| {
-            core::array::from_fn(|i| {
-                let (t, odd) = (ty * 3 + i / 2, i % 2);
-                pack(w[t][g + odd], w[t][g + 2 + odd])
-            })
-        });
         for (ox, out) in cols.clone().zip(out_row.chunks_exact_mut(C)) {
-            let mut acc = [folded_bias[g], folded_bias[g + 1], folded_bias[g + 2], folded_bias[g + 3]];
-            quad_window_3x3::<C>(&mut acc, taps, (ox - pad_left) * C + g, row_len, &wq);
-            for (k, o) in out[g..g + 4].iter_mut().enumerate() {
-                *o = requant.apply_lane_as::<FLOORED>(g + k, acc[k]);
-            }
+            quad_group::<C, BYTE_FLOORED>(taps, (ox - pad_left) * C + g, row_len, wq, g, folded_bias, requant, out);
         }
     }
 }
@@ -103,13 +124,24 @@ fn interior_quads<const C: usize, const FLOORED: bool>(taps: &[i8], row_len: usi
 /// input zero point: then `x + input_offset` is 0 there, exactly TFLite's skipped tap, so the
 /// folded bias applies as in the interior. Few pixels take it, so it stays out of line.
 #[inline(never)]
-fn border_pixel<const C: usize>(taps: &[[i8; C]; 9], w: &[[i16; C]; 9], folded_bias: &[i32; C], requant: &ChannelRequant<C>, out: &mut [i8]) {
+fn border_pixel<const C: usize>(taps: &[[i8; C]; 9], w: &[[i16; C]; 9], wq: &QuadWeights, folded_bias: &[i32; C], requant: &ChannelRequant<C>, out: &mut [i8]) {
+    if QUADS && C % 4 == 0 && C <= MAX_QUAD_C {
+        return border_quads::<C>(taps, wq, folded_bias, requant, out);
+    }
     for (c, o) in out.iter_mut().enumerate().take(C) {
         let mut acc = folded_bias[c];
         for (x, wt) in taps.iter().zip(w) {
             acc = acc.wrapping_add(x[c] as i32 * wt[c] as i32);
         }
         *o = requant.apply_lane(c, acc);
+    }
+}
+
+/// [`border_pixel`] four channels per step, as the interior ([`quad_group`] on the window).
+#[inline(always)]
+fn border_quads<const C: usize>(taps: &[[i8; C]; 9], wq: &QuadWeights, folded_bias: &[i32; C], requant: &ChannelRequant<C>, out: &mut [i8]) {
+    for g in (0..C).step_by(4) {
+        quad_group::<C, false>(taps.as_flattened(), g, 3 * C, wq, g, folded_bias, requant, out);
     }
 }
 
@@ -129,6 +161,8 @@ fn depthwise_3x3_impl<const C: usize>(p: &DepthwiseParams<'_>, s: Shape4, input:
         folded_bias[c] = bias_c[c].wrapping_add(p.input_offset.wrapping_mul(sum));
     }
     let requant = ChannelRequant::<C>::new(p.multipliers, p.output_offset, p.activation);
+    let quads = QUADS && C % 4 == 0 && C <= MAX_QUAD_C;
+    let wq = if quads { pack_quads::<C>(&w) } else { [[[0; 6]; 3]; MAX_QUAD_C / 4] };
     let win = &p.window;
     let row_len = s.w * C;
     let out_row_len = win.out_w * C;
@@ -148,10 +182,10 @@ fn depthwise_3x3_impl<const C: usize>(p: &DepthwiseParams<'_>, s: Shape4, input:
                 if CHANNEL_MAJOR && full_rows && ox == x_lo && x_hi > x_lo {
                     let base = s.offset(b, iy0 as usize, 0, 0);
                     let taps = &input[base..base + 3 * row_len];
-                    if QUADS && C % 4 == 0 && requant.all_floored() {
-                        interior_quads::<C, true>(taps, row_len, &w, &folded_bias, &requant, x_lo..x_hi, win.pad_left, out_row);
-                    } else if QUADS && C % 4 == 0 {
-                        interior_quads::<C, false>(taps, row_len, &w, &folded_bias, &requant, x_lo..x_hi, win.pad_left, out_row);
+                    if quads && requant.byte_floored() {
+                        interior_quads::<C, true>(taps, row_len, &wq, &folded_bias, &requant, x_lo..x_hi, win.pad_left, out_row);
+                    } else if quads {
+                        interior_quads::<C, false>(taps, row_len, &wq, &folded_bias, &requant, x_lo..x_hi, win.pad_left, out_row);
                     } else {
                         interior_channel_major::<C>(taps, row_len, &w, &folded_bias, &requant, x_lo..x_hi, win.pad_left, out_row);
                     }
@@ -169,7 +203,7 @@ fn depthwise_3x3_impl<const C: usize>(p: &DepthwiseParams<'_>, s: Shape4, input:
                             taps[ty * 3 + tx].copy_from_slice(&input[at..at + C]);
                         }
                     }
-                    border_pixel::<C>(&taps, &w, &folded_bias, &requant, &mut out_row[ox * C..][..C]);
+                    border_pixel::<C>(&taps, &w, &wq, &folded_bias, &requant, &mut out_row[ox * C..][..C]);
                     ox += 1;
                     continue;
                 }
@@ -256,7 +290,7 @@ mod tests {
 
     /// The channel-major and four-channel interiors (what Cortex-M and RISC-V run) equal the
     /// kernel's output on every interior pixel, whichever form the host build runs.
-    fn check<const C: usize>(h: usize, w: usize, seed: u32) {
+    fn check<const C: usize>(h: usize, w: usize, seed: u32, out_zero_point: i32) {
         let s = Shape4::new(1, h, w, C);
         let x = bytes(seed, s.len());
         let filter = bytes(seed ^ 0xabcd, 9 * C);
@@ -264,7 +298,7 @@ mod tests {
         let scales: Vec<f32> = (0..C).map(|c| 0.003 + c as f32 * 2e-4).collect();
         let mut m = vec![FixedMultiplier::default(); C];
         let qi = QuantParams { scale: 0.05, zero_point: -11 };
-        let qo = QuantParams { scale: 0.2, zero_point: 4 };
+        let qo = QuantParams { scale: 0.2, zero_point: out_zero_point };
         let p = DepthwiseParams::new(WindowSpec::new(Padding::Same, 3, 3, 1, 1), 1, s, qi, &scales, qo, FusedActivation::Relu, &mut m).unwrap();
         let mut want = vec![0_i8; s.len()];
         depthwise_3x3_impl::<C>(&p, s, &x, &filter, Some(&bias), 0..h, &mut want);
@@ -287,12 +321,13 @@ mod tests {
             interior_channel_major::<C>(taps, row_len, &wt, &folded, &requant, 1..w - 1, 1, &mut got);
             assert_eq!(&got[..], &want[oy * row_len..][..row_len], "C={C} row {oy}");
             if C % 4 == 0 {
+                if requant.byte_floored() {
+                    got[C..row_len - C].fill(0x55);
+                    interior_quads::<C, true>(taps, row_len, &pack_quads(&wt), &folded, &requant, 1..w - 1, 1, &mut got);
+                    assert_eq!(&got[..], &want[oy * row_len..][..row_len], "quads C={C} row {oy}");
+                }
                 got[C..row_len - C].fill(0x55);
-                assert!(requant.all_floored());
-                interior_quads::<C, true>(taps, row_len, &wt, &folded, &requant, 1..w - 1, 1, &mut got);
-                assert_eq!(&got[..], &want[oy * row_len..][..row_len], "quads C={C} row {oy}");
-                got[C..row_len - C].fill(0x55);
-                interior_quads::<C, false>(taps, row_len, &wt, &folded, &requant, 1..w - 1, 1, &mut got);
+                interior_quads::<C, false>(taps, row_len, &pack_quads(&wt), &folded, &requant, 1..w - 1, 1, &mut got);
                 assert_eq!(&got[..], &want[oy * row_len..][..row_len], "quads (two roundings) C={C} row {oy}");
             }
         }
@@ -325,8 +360,13 @@ mod tests {
                     }
                 }
                 let mut got = vec![0_i8; C];
-                border_pixel::<C>(&taps, &wt, &folded, &requant, &mut got);
+                border_pixel::<C>(&taps, &wt, &pack_quads(&wt), &folded, &requant, &mut got);
                 assert_eq!(got, want[(oy * w + ox) * C..][..C], "C={C} pixel ({oy}, {ox})");
+                if C % 4 == 0 {
+                    got.fill(0x55);
+                    border_quads::<C>(&taps, &pack_quads(&wt), &folded, &requant, &mut got);
+                    assert_eq!(got, want[(oy * w + ox) * C..][..C], "quads C={C} pixel ({oy}, {ox})");
+                }
             }
         }
     }
@@ -335,16 +375,20 @@ mod tests {
     fn border_pixels_equal_the_kernel() {
         check_border::<1>(3, 4, 7);
         check_border::<3>(5, 6, 8);
+        check_border::<4>(3, 5, 11);
         check_border::<8>(4, 3, 9);
         check_border::<16>(2, 2, 10);
     }
 
     #[test]
     fn channel_major_interior_equals_the_kernel() {
-        check::<1>(4, 5, 1);
-        check::<3>(5, 9, 2);
-        check::<4>(6, 7, 3);
-        check::<8>(4, 12, 4);
-        check::<16>(5, 6, 5);
+        // Zero point -128 with ReLU takes the byte-floored form; 4 the general one.
+        for zp in [-128, 4] {
+            check::<1>(4, 5, 1, zp);
+            check::<3>(5, 9, 2, zp);
+            check::<4>(6, 7, 3, zp);
+            check::<8>(4, 12, 4, zp);
+            check::<16>(5, 6, 5, zp);
+        }
     }
 }

@@ -298,18 +298,21 @@ impl<const C: usize> ChannelRequant<C> {
         self.clamp.apply(self.scales[c].rescale(acc))
     }
 
-    /// Whether every lane takes the floored form (see [`ChannelRequant`]), so that loops
-    /// can call [`Self::apply_lane_as`]`::<true>` without a per-value branch.
-    pub fn all_floored(&self) -> bool {
-        self.scales.iter().all(|s| s.high_shift >= 0)
+    /// Whether every lane takes the floored form (see [`ChannelRequant`]) and the output is
+    /// the whole int8 range from zero point -128 up (ReLU or no activation, the usual int8
+    /// layer): then [`Self::apply_lane_as`]`::<true>` needs no per-value branch and clamps
+    /// with one saturation (`clamp(v, 0, 255) - 128`, USAT on Arm).
+    pub fn byte_floored(&self) -> bool {
+        let c = self.clamp;
+        c.output_offset == -128 && c.min == -128 && c.max == 127 && self.scales.iter().all(|s| s.high_shift >= 0)
     }
 
-    /// [`Self::apply_lane`], with the form fixed at compile time: `FLOORED` must only be
-    /// `true` when [`Self::all_floored`] is.
+    /// [`Self::apply_lane`], with the form fixed at compile time: `BYTE_FLOORED` must only be
+    /// `true` when [`Self::byte_floored`] is.
     #[inline(always)]
-    pub fn apply_lane_as<const FLOORED: bool>(&self, c: usize, acc: i32) -> i8 {
+    pub fn apply_lane_as<const BYTE_FLOORED: bool>(&self, c: usize, acc: i32) -> i8 {
         let s = &self.scales[c];
-        self.clamp.apply(if FLOORED { s.floored(acc) } else { s.rescale(acc) })
+        if BYTE_FLOORED { (s.floored(acc).clamp(0, 255) - 128) as i8 } else { self.clamp.apply(s.rescale(acc)) }
     }
 
     /// Lane `c`'s parameters on their own, for loops that requantize one channel many times
@@ -373,11 +376,14 @@ struct LaneScale {
 }
 
 impl LaneScale {
-    /// The floored form: the high word of the 64-bit sum, then the rest of the shift
-    /// (`high_shift` is in 0..=30 for floored lanes; the mask only spares a range check).
+    /// The floored form: the high word of the 64-bit sum, then the rest of the shift.
     #[inline(always)]
     fn floored(&self, acc: i32) -> i32 {
-        (((acc as i64 * self.multiplier as i64 + self.nudge) >> 32) as i32) >> (self.high_shift & 31)
+        let high = ((acc as i64 * self.multiplier as i64 + self.nudge) >> 32) as i32;
+        debug_assert!((0..31).contains(&self.high_shift));
+        // SAFETY: floored lanes have `high_shift = right_shift - 1` in 0..=30 (`LaneScale::new`);
+        // the unchecked shift spares the range mask a checked `>>` costs per value.
+        unsafe { high.unchecked_shr(self.high_shift as u32) }
     }
 
     /// The lane's form: floored where it applies (see [`ChannelRequant`]).
