@@ -145,10 +145,12 @@ const DUAL: bool = cfg!(nanou_dsp);
 fn pointwise_pairs<const CI: usize, const CO: usize, const BYTE_FLOORED: bool>(input: &[i8], filter: &[i8], folded_bias: &[i32; CO], requant: &ChannelRequant<CO>, output: &mut [i8]) {
     use crate::dual16::{dot2, even_bytes, odd_bytes, pack, word};
     let pairs = CI / 2;
-    let wp: [[u32; 8]; CO] = core::array::from_fn(|oc| {
-        let w = &filter[oc * CI..][..CI];
-        core::array::from_fn(|j| if j < pairs { pack(w[j / 2 * 4 + j % 2] as i16, w[j / 2 * 4 + j % 2 + 2] as i16) } else { 0 })
-    });
+    let mut wp = [[0_u32; 8]; CO];
+    for (row, w) in wp.iter_mut().zip(filter.chunks_exact(CI)) {
+        for (j, v) in row.iter_mut().enumerate().take(pairs) {
+            *v = pack(w[j / 2 * 4 + j % 2] as i16, w[j / 2 * 4 + j % 2 + 2] as i16);
+        }
+    }
     // Opaque to the optimiser: with the filter a constant, LLVM would otherwise rebuild every
     // packed weight with two move-immediates per use instead of one load.
     let wp = core::hint::black_box(&wp);

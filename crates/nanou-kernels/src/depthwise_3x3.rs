@@ -83,14 +83,16 @@ type QuadWeights = [[[u32; 6]; 3]; MAX_QUAD_C / 4];
 
 /// Packs `w` for [`quad_window_3x3`] (`C % 4 == 0`, `C <= MAX_QUAD_C`).
 fn pack_quads<const C: usize>(w: &[[i16; C]; 9]) -> QuadWeights {
-    core::array::from_fn(|q| {
-        core::array::from_fn(|ty| {
-            core::array::from_fn(|i| {
+    let mut wq = [[[0; 6]; 3]; MAX_QUAD_C / 4];
+    for (q, rows) in wq.iter_mut().enumerate().take(C / 4) {
+        for (ty, row) in rows.iter_mut().enumerate() {
+            for (i, v) in row.iter_mut().enumerate() {
                 let (t, c) = (ty * 3 + i / 2, 4 * q + i % 2);
-                if C % 4 == 0 && 4 * q < C { pack(w[t][c], w[t][c + 2]) } else { 0 }
-            })
-        })
-    })
+                *v = pack(w[t][c], w[t][c + 2]);
+            }
+        }
+    }
+    wq
 }
 
 /// Channels `g..g + 4` of the output pixel whose 3×3 window starts at `taps[at..]` (rows
