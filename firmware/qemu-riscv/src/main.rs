@@ -58,7 +58,12 @@ fn main() -> ! {
     let mut hash = 0;
     for _ in 0..core::hint::black_box(inferences) {
         // black_box: the result must be computed every time, not hoisted out of the loop.
-        let out = workload::infer(core::hint::black_box(&mut *ws)).expect("compiled model runs");
+        let out = match workload::infer(core::hint::black_box(&mut *ws)) {
+            Ok(out) => out,
+            // Display, not Debug: the error names the op and field, and the firmware does
+            // not link `Debug`'s escaping and struct formatting (kilobytes of flash).
+            Err(e) => fail(format_args!("nanou-error {e}")),
+        };
         hash = core::hint::black_box(out).output_fnv1a;
     }
     // SAFETY: both symbols come from riscv-rt's linker script and bound the painted stack.
@@ -78,11 +83,16 @@ fn main() -> ! {
     }
 }
 
-#[panic_handler]
-fn panic(info: &core::panic::PanicInfo) -> ! {
-    hprintln!("nanou-panic {}", info);
+/// Prints `line` and exits QEMU with a failure status.
+fn fail(line: core::fmt::Arguments<'_>) -> ! {
+    hprintln!("{}", line);
     debug::exit(debug::EXIT_FAILURE);
     loop {
         riscv::asm::wfi();
     }
+}
+
+#[panic_handler]
+fn panic(info: &core::panic::PanicInfo) -> ! {
+    fail(format_args!("nanou-panic {info}"))
 }
