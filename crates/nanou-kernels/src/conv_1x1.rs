@@ -8,7 +8,7 @@
 
 use crate::conv::{ConvParams, dot_with_offset, finish};
 #[cfg(feature = "fast-paths")]
-use crate::quant::ChannelRequant;
+use crate::quant::{ChannelRequant, requant_form};
 
 /// Widest input depth the stack-transposed filter supports.
 #[cfg(feature = "fast-paths")]
@@ -63,7 +63,7 @@ fn fixed_depth(p: &ConvParams<'_>, in_c: usize, out_c: usize, input: &[i8], filt
     macro_rules! table {
         ($(($ci:literal, $co:literal)),*) => {
             match (in_c, out_c) {
-                $(($ci, $co) => pointwise_fixed::<$ci, $co>(p, input, filter, bias, output),)*
+                $(($ci, $co) => pointwise_fixed::<$ci, $co, { requant_form::EITHER }>(p, input, filter, bias, output),)*
                 _ => return false,
             }
         };
@@ -73,28 +73,29 @@ fn fixed_depth(p: &ConvParams<'_>, in_c: usize, out_c: usize, input: &[i8], filt
 }
 
 /// The pointwise conv for exactly `CI → CO` channels (any depths; the stream stages call it
-/// directly for the shapes a compiled model has). The filter is transposed onto the stack:
+/// directly for the shapes a compiled model has), with the requantization variants `FORM`
+/// ([`requant_form`]; the caller has checked that the parameters take a fixed one). The filter is transposed onto the stack:
 /// `CI · CO · 2` bytes.
 #[cfg(feature = "fast-paths")]
-pub(crate) fn pointwise_fixed<const CI: usize, const CO: usize>(p: &ConvParams<'_>, input: &[i8], filter: &[i8], bias: Option<&[i32]>, output: &mut [i8]) {
+pub(crate) fn pointwise_fixed<const CI: usize, const CO: usize, const FORM: u8>(p: &ConvParams<'_>, input: &[i8], filter: &[i8], bias: Option<&[i32]>, output: &mut [i8]) {
     #[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
     {
         #[target_feature(enable = "avx2")]
-        fn avx2<const CI: usize, const CO: usize>(p: &ConvParams<'_>, input: &[i8], filter: &[i8], bias: Option<&[i32]>, output: &mut [i8]) {
-            pointwise_fixed_impl::<CI, CO>(p, input, filter, bias, output)
+        fn avx2<const CI: usize, const CO: usize, const FORM: u8>(p: &ConvParams<'_>, input: &[i8], filter: &[i8], bias: Option<&[i32]>, output: &mut [i8]) {
+            pointwise_fixed_impl::<CI, CO, FORM>(p, input, filter, bias, output)
         }
         if crate::cpu::has_avx2() {
             // SAFETY: the CPU supports AVX2 (checked just above).
-            unsafe { avx2::<CI, CO>(p, input, filter, bias, output) };
+            unsafe { avx2::<CI, CO, FORM>(p, input, filter, bias, output) };
             return;
         }
     }
-    pointwise_fixed_impl::<CI, CO>(p, input, filter, bias, output)
+    pointwise_fixed_impl::<CI, CO, FORM>(p, input, filter, bias, output)
 }
 
 #[inline(always)]
 #[cfg(feature = "fast-paths")]
-fn pointwise_fixed_impl<const CI: usize, const CO: usize>(p: &ConvParams<'_>, input: &[i8], filter: &[i8], bias: Option<&[i32]>, output: &mut [i8]) {
+fn pointwise_fixed_impl<const CI: usize, const CO: usize, const FORM: u8>(p: &ConvParams<'_>, input: &[i8], filter: &[i8], bias: Option<&[i32]>, output: &mut [i8]) {
     let mut wt = [[0_i16; CO]; CI];
     let mut folded_bias = [0_i32; CO];
     for (oc, row) in filter.chunks_exact(CI).enumerate().take(CO) {
@@ -107,7 +108,7 @@ fn pointwise_fixed_impl<const CI: usize, const CO: usize>(p: &ConvParams<'_>, in
     }
     let requant = ChannelRequant::<CO>::new(p.multipliers, p.output_offset, p.activation);
     if DUAL && CI % 4 == 0 && CI <= 16 {
-        if requant.byte_floored() {
+        if requant.takes_byte_floored::<FORM>() {
             pointwise_pairs::<CI, CO, true>(input, filter, &folded_bias, &requant, output);
         } else {
             pointwise_pairs::<CI, CO, false>(input, filter, &folded_bias, &requant, output);

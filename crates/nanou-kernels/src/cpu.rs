@@ -98,22 +98,22 @@ pub fn fast_path_isa() -> &'static str {
 /// when the CPU has it, else to the portable build.
 #[cfg(feature = "fast-paths")]
 macro_rules! dispatch_avx2 {
-    ($(#[$m:meta])* $vis:vis fn $name:ident<const $n:ident: usize>($($arg:ident: $ty:ty),* $(,)?) => $imp:ident;) => {
+    ($(#[$m:meta])* $vis:vis fn $name:ident<$(const $n:ident: $t:ty),+>($($arg:ident: $ty:ty),* $(,)?) => $imp:ident;) => {
         $(#[$m])*
-        $vis fn $name<const $n: usize>($($arg: $ty),*) {
+        $vis fn $name<$(const $n: $t),+>($($arg: $ty),*) {
             #[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
             {
                 #[target_feature(enable = "avx2")]
-                fn avx2<const $n: usize>($($arg: $ty),*) {
-                    $imp::<$n>($($arg),*)
+                fn avx2<$(const $n: $t),+>($($arg: $ty),*) {
+                    $imp::<$($n),+>($($arg),*)
                 }
                 if crate::cpu::has_avx2() {
                     // SAFETY: the CPU supports AVX2 (checked just above).
-                    unsafe { avx2::<$n>($($arg),*) };
+                    unsafe { avx2::<$($n),+>($($arg),*) };
                     return;
                 }
             }
-            $imp::<$n>($($arg),*)
+            $imp::<$($n),+>($($arg),*)
         }
     };
 }

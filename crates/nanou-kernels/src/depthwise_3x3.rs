@@ -10,7 +10,7 @@ use core::ops::Range;
 
 use crate::depthwise_conv::DepthwiseParams;
 use crate::dual16::{pack, quad_window_3x3};
-use crate::quant::ChannelRequant;
+use crate::quant::{ChannelRequant, requant_form};
 use crate::shape::{Shape4, valid_taps};
 
 /// Interior output pixels computed together. Their products `x · w` (both int8, offset
@@ -20,21 +20,23 @@ const PIXELS: usize = 4;
 /// Runs the 3×3 depthwise conv if `c` has a specialisation; returns `false` otherwise.
 pub(crate) fn try_depthwise_3x3(p: &DepthwiseParams<'_>, s: Shape4, input: &[i8], filter: &[i8], bias: Option<&[i32]>, rows: Range<usize>, output: &mut [i8]) -> bool {
     match s.c {
-        1 => depthwise_3x3::<1>(p, s, input, filter, bias, rows, output),
-        2 => depthwise_3x3::<2>(p, s, input, filter, bias, rows, output),
-        3 => depthwise_3x3::<3>(p, s, input, filter, bias, rows, output),
-        4 => depthwise_3x3::<4>(p, s, input, filter, bias, rows, output),
-        8 => depthwise_3x3::<8>(p, s, input, filter, bias, rows, output),
-        16 => depthwise_3x3::<16>(p, s, input, filter, bias, rows, output),
-        32 => depthwise_3x3::<32>(p, s, input, filter, bias, rows, output),
+        1 => depthwise_3x3::<1, { requant_form::EITHER }>(p, s, input, filter, bias, rows, output),
+        2 => depthwise_3x3::<2, { requant_form::EITHER }>(p, s, input, filter, bias, rows, output),
+        3 => depthwise_3x3::<3, { requant_form::EITHER }>(p, s, input, filter, bias, rows, output),
+        4 => depthwise_3x3::<4, { requant_form::EITHER }>(p, s, input, filter, bias, rows, output),
+        8 => depthwise_3x3::<8, { requant_form::EITHER }>(p, s, input, filter, bias, rows, output),
+        16 => depthwise_3x3::<16, { requant_form::EITHER }>(p, s, input, filter, bias, rows, output),
+        32 => depthwise_3x3::<32, { requant_form::EITHER }>(p, s, input, filter, bias, rows, output),
         _ => return false,
     }
     true
 }
 
 crate::cpu::dispatch_avx2! {
-    /// The 3×3 kernel for exactly `C` channels (any `C`; the stream stages call it directly).
-    pub(crate) fn depthwise_3x3<const C: usize>(p: &DepthwiseParams<'_>, s: Shape4, input: &[i8], filter: &[i8], bias: Option<&[i32]>, rows: Range<usize>, output: &mut [i8]) => depthwise_3x3_impl;
+    /// The 3×3 kernel for exactly `C` channels (any `C`; the stream stages call it directly),
+    /// with the requantization variants `FORM` ([`requant_form`]; the caller has checked that
+    /// the parameters take a fixed one).
+    pub(crate) fn depthwise_3x3<const C: usize, const FORM: u8>(p: &DepthwiseParams<'_>, s: Shape4, input: &[i8], filter: &[i8], bias: Option<&[i32]>, rows: Range<usize>, output: &mut [i8]) => depthwise_3x3_impl;
 }
 
 /// Whether interior pixels run channel by channel ([`interior_channel_major`]): on cores
@@ -103,8 +105,12 @@ fn pack_quads<const C: usize>(w: &[[i16; C]; 9]) -> QuadWeights {
 fn quad_group<const C: usize, const BYTE_FLOORED: bool>(taps: &[i8], at: usize, row_len: usize, wq: &QuadWeights, g: usize, folded_bias: &[i32; C], requant: &ChannelRequant<C>, out: &mut [i8]) {
     let mut acc = [folded_bias[g], folded_bias[g + 1], folded_bias[g + 2], folded_bias[g + 3]];
     quad_window_3x3::<C>(&mut acc, taps, at, row_len, &wq[g / 4]);
+    if BYTE_FLOORED {
+        requant.store_byte_floored_quad(g, acc, &mut out[g..]);
+        return;
+    }
     for (k, o) in out[g..g + 4].iter_mut().enumerate() {
-        *o = requant.apply_lane_as::<BYTE_FLOORED>(g + k, acc[k]);
+        *o = requant.apply_lane_as::<false>(g + k, acc[k]);
     }
 }
 
@@ -115,8 +121,8 @@ fn quad_group<const C: usize, const BYTE_FLOORED: bool>(taps: &[i8], at: usize, 
 #[inline(always)]
 fn interior_quads<const C: usize, const BYTE_FLOORED: bool>(taps: &[i8], row_len: usize, wq: &QuadWeights, folded_bias: &[i32; C], requant: &ChannelRequant<C>, cols: Range<usize>, pad_left: usize, out_row: &mut [i8]) {
     let out_row = &mut out_row[cols.start * C..cols.end * C];
-    for g in (0..C).step_by(4) {
-        for (ox, out) in cols.clone().zip(out_row.chunks_exact_mut(C)) {
+    for (ox, out) in cols.zip(out_row.chunks_exact_mut(C)) {
+        for g in (0..C).step_by(4) {
             quad_group::<C, BYTE_FLOORED>(taps, (ox - pad_left) * C + g, row_len, wq, g, folded_bias, requant, out);
         }
     }
@@ -148,7 +154,7 @@ fn border_quads<const C: usize>(taps: &[[i8; C]; 9], wq: &QuadWeights, folded_bi
 }
 
 #[inline(always)]
-fn depthwise_3x3_impl<const C: usize>(p: &DepthwiseParams<'_>, s: Shape4, input: &[i8], filter: &[i8], bias: Option<&[i32]>, rows: Range<usize>, output: &mut [i8]) {
+fn depthwise_3x3_impl<const C: usize, const FORM: u8>(p: &DepthwiseParams<'_>, s: Shape4, input: &[i8], filter: &[i8], bias: Option<&[i32]>, rows: Range<usize>, output: &mut [i8]) {
     // i16 weights: products of two i16-range values let SSE2 use 16-bit multiplies.
     let mut w = [[0_i16; C]; 9];
     let mut bias_c = [0_i32; C];
@@ -184,7 +190,7 @@ fn depthwise_3x3_impl<const C: usize>(p: &DepthwiseParams<'_>, s: Shape4, input:
                 if CHANNEL_MAJOR && full_rows && ox == x_lo && x_hi > x_lo {
                     let base = s.offset(b, iy0 as usize, 0, 0);
                     let taps = &input[base..base + 3 * row_len];
-                    if quads && requant.byte_floored() {
+                    if quads && requant.takes_byte_floored::<FORM>() {
                         interior_quads::<C, true>(taps, row_len, &wq, &folded_bias, &requant, x_lo..x_hi, win.pad_left, out_row);
                     } else if quads {
                         interior_quads::<C, false>(taps, row_len, &wq, &folded_bias, &requant, x_lo..x_hi, win.pad_left, out_row);
@@ -303,7 +309,7 @@ mod tests {
         let qo = QuantParams { scale: 0.2, zero_point: out_zero_point };
         let p = DepthwiseParams::new(WindowSpec::new(Padding::Same, 3, 3, 1, 1), 1, s, qi, &scales, qo, FusedActivation::Relu, &mut m).unwrap();
         let mut want = vec![0_i8; s.len()];
-        depthwise_3x3_impl::<C>(&p, s, &x, &filter, Some(&bias), 0..h, &mut want);
+        depthwise_3x3_impl::<C, { requant_form::EITHER }>(&p, s, &x, &filter, Some(&bias), 0..h, &mut want);
 
         let mut wt = [[0_i16; C]; 9];
         let mut folded = [0_i32; C];
@@ -348,7 +354,7 @@ mod tests {
         let qo = QuantParams { scale: 0.2, zero_point: -3 };
         let p = DepthwiseParams::new(WindowSpec::new(Padding::Same, 3, 3, 1, 1), 1, s, qi, &scales, qo, FusedActivation::None, &mut m).unwrap();
         let mut want = vec![0_i8; s.len()];
-        depthwise_3x3_impl::<C>(&p, s, &x, &filter, Some(&bias), 0..h, &mut want);
+        depthwise_3x3_impl::<C, { requant_form::EITHER }>(&p, s, &x, &filter, Some(&bias), 0..h, &mut want);
         let wt: [[i16; C]; 9] = core::array::from_fn(|t| core::array::from_fn(|c| filter[t * C + c] as i16));
         let folded: [i32; C] = core::array::from_fn(|c| bias[c] + p.input_offset * (0..9).map(|t| filter[t * C + c] as i32).sum::<i32>());
         let requant = ChannelRequant::<C>::new(p.multipliers, p.output_offset, p.activation);

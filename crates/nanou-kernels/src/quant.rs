@@ -271,13 +271,15 @@ pub fn per_channel_multipliers(
 pub struct ChannelRequant<const C: usize> {
     scales: [LaneScale; C],
     clamp: OutputClamp,
+    byte_floored: bool,
 }
 
 impl<const C: usize> ChannelRequant<C> {
     /// Lanes from per-channel multipliers (`multipliers.len() == C`, checked by the caller).
     pub fn new(multipliers: &[FixedMultiplier], output_offset: i32, act: ActivationRange) -> Self {
         let clamp = OutputClamp { output_offset, min: act.min, max: act.max };
-        Self { scales: core::array::from_fn(|c| LaneScale::new(multipliers[c], clamp)), clamp }
+        let byte_floored = requant_form::of(&multipliers[..C], output_offset, act) == requant_form::BYTE_FLOORED;
+        Self { scales: core::array::from_fn(|c| LaneScale::new(multipliers[c], clamp)), clamp, byte_floored }
     }
 
     /// Requantizes `acc` into `out`.
@@ -303,8 +305,18 @@ impl<const C: usize> ChannelRequant<C> {
     /// layer): then [`Self::apply_lane_as`]`::<true>` needs no per-value branch and clamps
     /// with one saturation (`clamp(v, 0, 255) - 128`, USAT on Arm).
     pub fn byte_floored(&self) -> bool {
-        let c = self.clamp;
-        c.output_offset == -128 && c.min == -128 && c.max == 127 && self.scales.iter().all(|s| s.high_shift >= 0)
+        self.byte_floored
+    }
+
+    /// Whether a fast path compiled for `FORM` ([`requant_form`]) runs its byte-floored
+    /// variant: fixed by `FORM`, or [`Self::byte_floored`] for [`requant_form::EITHER`].
+    #[inline(always)]
+    pub fn takes_byte_floored<const FORM: u8>(&self) -> bool {
+        match FORM {
+            requant_form::BYTE_FLOORED => true,
+            requant_form::GENERAL => false,
+            _ => self.byte_floored,
+        }
     }
 
     /// [`Self::apply_lane`], with the form fixed at compile time: `BYTE_FLOORED` must only be
@@ -315,11 +327,104 @@ impl<const C: usize> ChannelRequant<C> {
         if BYTE_FLOORED { (s.floored(acc).clamp(0, 255) - 128) as i8 } else { self.clamp.apply(s.rescale(acc)) }
     }
 
+    /// Requantizes lanes `g..g + 4` into `out` in the byte-floored form
+    /// ([`Self::byte_floored`] must hold; `g + 4 <= C`).
+    ///
+    /// On the DSP extension this is nine instructions a value with every parameter read
+    /// straight from the lane table; left to itself, LLVM hoists the 16 parameters of a
+    /// four-lane group into stack slots and reloads them anyway.
+    #[inline(always)]
+    pub fn store_byte_floored_quad(&self, g: usize, acc: [i32; 4], out: &mut [i8]) {
+        let out = &mut out[..4];
+        #[cfg(nanou_dsp)]
+        let lanes = &self.scales[g..g + 4];
+        #[cfg(nanou_dsp)]
+        // SAFETY: reads the four `LaneScale`s of `lanes` (in bounds, `repr(C)`, offsets from
+        // `offset_of!`) and writes `out[0..4]` (in bounds); the rest is registers.
+        unsafe {
+            core::arch::asm!(
+                "ldrd {lo}, {hi}, [{s}, #{nudge}]",
+                "ldr {m}, [{s}, #{mult}]",
+                "ldr {sh}, [{s}, #{shift}]",
+                "smlal {lo}, {hi}, {a0}, {m}",
+                "asr {hi}, {hi}, {sh}",
+                "usat {hi}, #8, {hi}",
+                "eor {hi}, {hi}, #128",
+                "strb {hi}, [{o}]",
+                "ldrd {lo}, {hi}, [{s}, #{nudge} + {size}]",
+                "ldr {m}, [{s}, #{mult} + {size}]",
+                "ldr {sh}, [{s}, #{shift} + {size}]",
+                "smlal {lo}, {hi}, {a1}, {m}",
+                "asr {hi}, {hi}, {sh}",
+                "usat {hi}, #8, {hi}",
+                "eor {hi}, {hi}, #128",
+                "strb {hi}, [{o}, #1]",
+                "ldrd {lo}, {hi}, [{s}, #{nudge} + 2 * {size}]",
+                "ldr {m}, [{s}, #{mult} + 2 * {size}]",
+                "ldr {sh}, [{s}, #{shift} + 2 * {size}]",
+                "smlal {lo}, {hi}, {a2}, {m}",
+                "asr {hi}, {hi}, {sh}",
+                "usat {hi}, #8, {hi}",
+                "eor {hi}, {hi}, #128",
+                "strb {hi}, [{o}, #2]",
+                "ldrd {lo}, {hi}, [{s}, #{nudge} + 3 * {size}]",
+                "ldr {m}, [{s}, #{mult} + 3 * {size}]",
+                "ldr {sh}, [{s}, #{shift} + 3 * {size}]",
+                "smlal {lo}, {hi}, {a3}, {m}",
+                "asr {hi}, {hi}, {sh}",
+                "usat {hi}, #8, {hi}",
+                "eor {hi}, {hi}, #128",
+                "strb {hi}, [{o}, #3]",
+                s = in(reg) lanes.as_ptr(),
+                o = in(reg) out.as_mut_ptr(),
+                a0 = in(reg) acc[0],
+                a1 = in(reg) acc[1],
+                a2 = in(reg) acc[2],
+                a3 = in(reg) acc[3],
+                nudge = const core::mem::offset_of!(LaneScale, nudge),
+                mult = const core::mem::offset_of!(LaneScale, multiplier),
+                shift = const core::mem::offset_of!(LaneScale, high_shift),
+                size = const core::mem::size_of::<LaneScale>(),
+                lo = out(reg) _,
+                hi = out(reg) _,
+                m = out(reg) _,
+                sh = out(reg) _,
+                options(nostack, preserves_flags),
+            );
+        }
+        #[cfg(not(nanou_dsp))]
+        for (k, o) in out.iter_mut().enumerate() {
+            *o = self.apply_lane_as::<true>(g + k, acc[k]);
+        }
+    }
+
     /// Lane `c`'s parameters on their own, for loops that requantize one channel many times
     /// (they stay in registers instead of being re-read from the per-lane arrays).
     #[inline(always)]
     pub fn lane(&self, c: usize) -> LaneRequant {
         LaneRequant { scale: self.scales[c], clamp: self.clamp }
+    }
+}
+
+/// Which requantization variants a fast path compiles in: its `FORM` const argument. The code
+/// generator knows each layer's parameters, so it asks for the one variant the layer takes and
+/// the firmware links one instance per layer shape instead of two.
+pub mod requant_form {
+    use super::{ActivationRange, FixedMultiplier};
+
+    /// Both variants, chosen per call by [`super::ChannelRequant::byte_floored`].
+    pub const EITHER: u8 = 0;
+    /// Only the byte-floored variant: the stages reject parameters that do not take it.
+    pub const BYTE_FLOORED: u8 = 1;
+    /// Only the general variant (right for any parameters).
+    pub const GENERAL: u8 = 2;
+
+    /// The variant a layer with these parameters takes: [`BYTE_FLOORED`] when the output is
+    /// the full int8 range from zero point -128 and every multiplier is a right shift (see
+    /// [`super::ChannelRequant`]), else [`GENERAL`].
+    pub fn of(multipliers: &[FixedMultiplier], output_offset: i32, act: ActivationRange) -> u8 {
+        let full_byte = output_offset == -128 && act.min == -128 && act.max == 127;
+        if full_byte && multipliers.iter().all(|m| m.shift <= -1 && m.multiplier >= 0) { BYTE_FLOORED } else { GENERAL }
     }
 }
 
@@ -360,8 +465,9 @@ impl OutputClamp {
 }
 
 /// One channel's [`multiply_by_quantized_multiplier`], with the per-value work reduced to
-/// what the channel needs.
+/// what the channel needs. `repr(C)`: the Cortex-M4 path reads the fields from assembly.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[repr(C)]
 struct LaneScale {
     multiplier: i32,
     left_shift: u32,
@@ -394,8 +500,16 @@ impl LaneScale {
             multiplier: m.multiplier,
             left_shift: m.shift.max(0) as u32,
             right_shift,
-            mask: ((1_i64 << right_shift) - 1) as i32,
-            nudge: (1_i64 << 30) + (1_i64 << (30 + right_shift)),
+            // 32-bit arithmetic only: the lanes are rebuilt per row on the MCU, where a 64-bit
+            // variable shift is a handful of instructions. `right_shift <= 31`, so neither
+            // shift overflows; `2^(30 + rs)` is `2^(rs - 2)` in the high word, or `2^31` in
+            // the low one for rs = 1 (and rs = 0 lanes never use the nudge).
+            mask: (1_u32 << right_shift).wrapping_sub(1) as i32,
+            nudge: match right_shift {
+                0 => 1 << 30,
+                1 => 3 << 30,
+                rs => ((1_u32 << (rs - 2)) as i64) << 32 | 1 << 30,
+            },
             high_shift: if floored { right_shift as i32 - 1 } else { -1 },
         }
     }

@@ -13,6 +13,8 @@
 
 use std::fmt::Write as _;
 
+use nanou_kernels::quant::{ActivationRange, FixedMultiplier, requant_form};
+
 use super::{nhwc, shape_src};
 use crate::program::{Program, StepKind};
 use crate::stream_plan::{PipelineBuffer, RowPipeline};
@@ -181,7 +183,8 @@ fn fill_from_scratch(s: &mut String, program: &Program, rp: &RowPipeline, k: usi
     };
     let (ci, co) = (c.win.input[3], c.win.output[3]);
     let conv = if ci * co <= MAX_FIXED_FILTER {
-        format!("{K}::stream::pointwise_row_fixed::<{ci}, {co}>(&P{k}, row, &W{k}, Some(&B{k}), y)")
+        let form = form_src(&c.multipliers, c.output_offset, c.range);
+        format!("{K}::stream::pointwise_row_fixed::<{ci}, {co}, {form}>(&P{k}, row, &W{k}, Some(&B{k}), y)")
     } else {
         format!("{K}::stream::pointwise_row(&P{k}, {ci}, {co}, row, &W{k}, Some(&B{k}), y)")
     };
@@ -214,6 +217,13 @@ fn fill_from_scratch(s: &mut String, program: &Program, rp: &RowPipeline, k: usi
     );
 }
 
+/// The requantization variant a fixed stage compiles in for these parameters (the one
+/// [`requant_form::of`] picks, so the stage's own check always passes), as a path.
+fn form_src(multipliers: &[FixedMultiplier], output_offset: i32, range: ActivationRange) -> String {
+    let name = if requant_form::of(multipliers, output_offset, range) == requant_form::BYTE_FLOORED { "BYTE_FLOORED" } else { "GENERAL" };
+    format!("{{ {K}::quant::requant_form::{name} }}")
+}
+
 /// Step `k`'s row computation as source: the input rows output row `r` needs (`need`), and
 /// the call that writes that row into `y` reading line buffer `x`.
 fn stage(program: &Program, rp: &RowPipeline, k: usize) -> (String, String) {
@@ -225,8 +235,9 @@ fn stage(program: &Program, rp: &RowPipeline, k: usize) -> (String, String) {
             format!("{K}::stream::depthwise_input_rows(&P{k}, r, {})", x.height),
             if plain_3x3(d.win.filter, d.win.stride, d.win.dilation) && d.depth_multiplier == 1 && d.win.input[3] <= MAX_FIXED_DEPTH {
                 format!(
-                    "{K}::stream::depthwise_row_3x3::<{}>(&P{k}, {xs}, x, &W{k}, Some(&B{k}), r, y)",
-                    d.win.input[3]
+                    "{K}::stream::depthwise_row_3x3::<{}, {}>(&P{k}, {xs}, x, &W{k}, Some(&B{k}), r, y)",
+                    d.win.input[3],
+                    form_src(&d.multipliers, d.output_offset, d.range)
                 )
             } else {
                 format!("{K}::stream::depthwise_row(&P{k}, {xs}, x, &W{k}, Some(&B{k}), r, y)")
@@ -236,11 +247,12 @@ fn stage(program: &Program, rp: &RowPipeline, k: usize) -> (String, String) {
             let (ci, co) = (c.win.input[3], c.win.output[3]);
             let need = format!("{K}::stream::conv_input_rows(&P{k}, r, {})", x.height);
             if is_pointwise(c.win.filter, c.win.stride) && ci * co <= MAX_FIXED_FILTER {
+                let form = form_src(&c.multipliers, c.output_offset, c.range);
                 (
                     need,
                     format!(
                         "match x.rows(\"CONV_2D\", need.clone()) {{ \
-                         Ok(row) => {K}::stream::pointwise_row_fixed::<{ci}, {co}>(&P{k}, row, &W{k}, Some(&B{k}), y), Err(e) => Err(e) }}"
+                         Ok(row) => {K}::stream::pointwise_row_fixed::<{ci}, {co}, {form}>(&P{k}, row, &W{k}, Some(&B{k}), y), Err(e) => Err(e) }}"
                     ),
                 )
             } else {

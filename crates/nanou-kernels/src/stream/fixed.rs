@@ -13,6 +13,9 @@ use crate::conv::ConvParams;
 use crate::depthwise_conv::DepthwiseParams;
 use crate::error::{KernelError, check_size, invalid};
 use crate::pool::PoolParams;
+#[cfg(feature = "fast-paths")]
+use crate::quant::{ActivationRange, FixedMultiplier};
+use crate::quant::requant_form;
 use crate::shape::Shape4;
 
 #[cfg(feature = "fast-paths")]
@@ -24,8 +27,10 @@ const DW: &str = crate::depthwise_conv::OP;
 #[cfg(feature = "fast-paths")]
 const PW: &str = crate::conv::OP;
 
-/// [`super::pointwise_row`] for exactly `CI → CO` channels: one row of a 1×1, stride-1 CONV_2D.
-pub fn pointwise_row_fixed<const CI: usize, const CO: usize>(p: &ConvParams<'_>, in_row: &[i8], filter: &[i8], bias: Option<&[i32]>, out: &mut [i8]) -> Result<(), KernelError> {
+/// [`super::pointwise_row`] for exactly `CI → CO` channels: one row of a 1×1, stride-1 CONV_2D,
+/// with the requantization variants `FORM` ([`requant_form`]; the code generator passes
+/// [`requant_form::of`] the layer's parameters).
+pub fn pointwise_row_fixed<const CI: usize, const CO: usize, const FORM: u8>(p: &ConvParams<'_>, in_row: &[i8], filter: &[i8], bias: Option<&[i32]>, out: &mut [i8]) -> Result<(), KernelError> {
     #[cfg(feature = "fast-paths")]
     {
         let w = &p.window;
@@ -40,7 +45,8 @@ pub fn pointwise_row_fixed<const CI: usize, const CO: usize>(p: &ConvParams<'_>,
         if let Some(b) = bias {
             check_size(PW, "bias", CO, b.len())?;
         }
-        crate::conv_1x1::pointwise_fixed::<CI, CO>(p, in_row, filter, bias, out);
+        check_form::<FORM>(PW, p.multipliers, p.output_offset, p.activation)?;
+        crate::conv_1x1::pointwise_fixed::<CI, CO, FORM>(p, in_row, filter, bias, out);
         Ok(())
     }
     #[cfg(not(feature = "fast-paths"))]
@@ -48,8 +54,9 @@ pub fn pointwise_row_fixed<const CI: usize, const CO: usize>(p: &ConvParams<'_>,
 }
 
 /// [`super::depthwise_row`] for a 3×3, stride-1, undilated, depth-multiplier-1 depthwise conv
-/// over exactly `C` channels.
-pub fn depthwise_row_3x3<const C: usize>(p: &DepthwiseParams<'_>, input_shape: Shape4, lines: &LineBuffer<'_>, filter: &[i8], bias: Option<&[i32]>, out_row: usize, out: &mut [i8]) -> Result<(), KernelError> {
+/// over exactly `C` channels, with the requantization variants `FORM` (as
+/// [`pointwise_row_fixed`]).
+pub fn depthwise_row_3x3<const C: usize, const FORM: u8>(p: &DepthwiseParams<'_>, input_shape: Shape4, lines: &LineBuffer<'_>, filter: &[i8], bias: Option<&[i32]>, out_row: usize, out: &mut [i8]) -> Result<(), KernelError> {
     #[cfg(feature = "fast-paths")]
     {
         let w = &p.window;
@@ -69,6 +76,7 @@ pub fn depthwise_row_3x3<const C: usize>(p: &DepthwiseParams<'_>, input_shape: S
         if out_row >= w.out_h {
             return Err(invalid(DW, "out_row", "row index past the output height"));
         }
+        check_form::<FORM>(DW, p.multipliers, p.output_offset, p.activation)?;
         let rows = depthwise_input_rows(p, out_row, input_shape.h);
         let data = lines.rows(DW, rows.clone())?;
         // The window shifted onto the buffered rows, as in `depthwise_row`.
@@ -77,11 +85,21 @@ pub fn depthwise_row_3x3<const C: usize>(p: &DepthwiseParams<'_>, input_shape: S
         shifted.window.pad_top = (rows.start as isize - iy0) as usize;
         shifted.window.out_h = 1;
         let sub = Shape4::new(1, rows.len(), input_shape.w, C);
-        crate::depthwise_3x3::depthwise_3x3::<C>(&shifted, sub, data, filter, bias, 0..1, out);
+        crate::depthwise_3x3::depthwise_3x3::<C, FORM>(&shifted, sub, data, filter, bias, 0..1, out);
         Ok(())
     }
     #[cfg(not(feature = "fast-paths"))]
     super::depthwise_row(p, input_shape, lines, filter, bias, out_row, out)
+}
+
+/// Rejects parameters that do not take the variant a [`requant_form::BYTE_FLOORED`] stage was
+/// compiled for (its arithmetic would be wrong for them).
+#[cfg(feature = "fast-paths")]
+fn check_form<const FORM: u8>(op: &'static str, multipliers: &[FixedMultiplier], output_offset: i32, act: ActivationRange) -> Result<(), KernelError> {
+    if FORM == requant_form::BYTE_FLOORED && requant_form::of(multipliers, output_offset, act) != FORM {
+        return Err(invalid(op, "requant_form", "compiled for byte-floored requantization, which these parameters do not take"));
+    }
+    Ok(())
 }
 
 /// [`super::max_pool_row`] over exactly `C` channels.
@@ -155,12 +173,12 @@ mod tests {
             }
             let (mut a, mut b) = (vec![0_i8; w * C], vec![0_i8; w * C]);
             depthwise_row(&pd, s, &lines, &fd, Some(&bias[..C]), r, &mut a).unwrap();
-            depthwise_row_3x3::<C>(&pd, s, &lines, &fd, Some(&bias[..C]), r, &mut b).unwrap();
+            depthwise_row_3x3::<C, { requant_form::EITHER }>(&pd, s, &lines, &fd, Some(&bias[..C]), r, &mut b).unwrap();
             assert_eq!(a, b, "depthwise C={C} row {r}");
             let (mut a, mut b) = (vec![0_i8; w * CO], vec![0_i8; w * CO]);
             let row = lines.rows("T", r..r + 1).unwrap();
             pointwise_row(&pp, C, CO, row, &fp, Some(&bias[..CO]), &mut a).unwrap();
-            pointwise_row_fixed::<C, CO>(&pp, row, &fp, Some(&bias[..CO]), &mut b).unwrap();
+            pointwise_row_fixed::<C, CO, { requant_form::EITHER }>(&pp, row, &fp, Some(&bias[..CO]), &mut b).unwrap();
             assert_eq!(a, b, "pointwise {C}→{CO} row {r}");
             let ow = pool.window.out_w;
             let (mut a, mut b) = (vec![0_i8; ow * C], vec![0_i8; ow * C]);
@@ -190,6 +208,24 @@ mod tests {
         let mut st = [0_i8; 16];
         let lines = LineBuffer::new(&mut st, 8, 2).unwrap();
         let mut out = [0_i8; 8];
-        assert!(depthwise_row_3x3::<8>(&pd, s, &lines, &[0; 36], None, 0, &mut out).is_err());
+        assert!(depthwise_row_3x3::<8, { requant_form::EITHER }>(&pd, s, &lines, &[0; 36], None, 0, &mut out).is_err());
+    }
+
+    #[test]
+    #[cfg(feature = "fast-paths")]
+    fn byte_floored_stages_reject_other_parameters() {
+        // Zero point 7 with no activation takes the general variant only.
+        let s = Shape4::new(1, 2, 2, 4);
+        let mut m = [FixedMultiplier::default(); 4];
+        let pd = DepthwiseParams::new(WindowSpec::new(Padding::Same, 3, 3, 1, 1), 1, s, QI, &[0.01; 4], QI, FusedActivation::None, &mut m).unwrap();
+        let mut st = [0_i8; 16];
+        let lines = LineBuffer::new(&mut st, 8, 2).unwrap();
+        let mut out = [0_i8; 8];
+        let e = depthwise_row_3x3::<4, { requant_form::BYTE_FLOORED }>(&pd, s, &lines, &[0; 36], None, 0, &mut out).unwrap_err();
+        assert!(matches!(e, KernelError::InvalidParam { field: "requant_form", .. }), "{e}");
+        let mut mp = [FixedMultiplier::default(); 4];
+        let pp = ConvParams::new(WindowSpec::new(Padding::Valid, 1, 1, 1, 1), s, QI, &[0.01; 4], QI, FusedActivation::None, &mut mp).unwrap();
+        let e = pointwise_row_fixed::<4, 4, { requant_form::BYTE_FLOORED }>(&pp, &[0; 8], &[0; 16], None, &mut out).unwrap_err();
+        assert!(matches!(e, KernelError::InvalidParam { field: "requant_form", .. }), "{e}");
     }
 }
