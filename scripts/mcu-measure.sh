@@ -95,6 +95,21 @@ named_section_bytes() {
     echo "$total"
 }
 
+# Flash of the measurement harness in ELF $1, by symbol: start-up code and vector table,
+# semihosting, the text formatting of the report and of panics, and the firmware's report,
+# stack and command-line modules. The entry function (`main`) is not counted, as the compiler
+# inlines the model's row pipeline into it. The rest of model_flash_bytes is the model and the
+# engine (engine_flash_bytes): generated code, weights, kernels, the memcpy family, and the
+# unnamed constants nm cannot attribute.
+harness_flash_bytes() {
+    local re='^(cortex_m|cortex_m_rt|cortex_m_semihosting|riscv|riscv_rt|riscv_semihosting)::|core::fmt|core::panicking|panic|rust_begin_unwind|as core::fmt::|^(__INTERRUPTS|__EXCEPTIONS|__RESET_VECTOR|Reset|__pre_init)$|^(HardFault|DefaultHandler|_start|_setup_interrupts|_default)|nanou_fw::(report|stack|cmdline)::|^nanou_qemu_[a-z_]+::fail$'
+    local total=0 addr size type name
+    while read -r addr size type name; do
+        [[ "$type" =~ ^[tTrR]$ && "$name" =~ $re ]] && total=$((total + 16#$size))
+    done < <(nm -S -C "$1")
+    echo "$total"
+}
+
 n2=$((2 * n))
 build
 run "$n"; run "$n2"
@@ -141,6 +156,9 @@ image=$(nm -S "$elf" | awk '$4 ~ /workload5INPUT/ { print $2 }' | head -n1)
 if [[ -n "$image" ]]; then
     echo "input_image_flash_bytes=$((16#$image))"
     echo "model_flash_bytes=$((flash - 16#$image))"
+    harness=$(harness_flash_bytes "$elf")
+    echo "harness_flash_bytes=$harness"
+    echo "engine_flash_bytes=$((flash - 16#$image - harness))"
 fi
 grep -o "nanou-report .*" "$work/run-$n2.out"
 
