@@ -49,13 +49,16 @@ pub(crate) fn pack(lo: i16, hi: i16) -> u32 {
     lo as u16 as u32 | (hi as u16 as u32) << 16
 }
 
-/// `acc + low(a) · low(b)` (LLVM selects SMLABB for this form).
+/// `acc + low(a) · low(b)` (LLVM selects SMLABB for this form). The DSP build spells the
+/// instruction out in [`quad_row3`] and [`dot2`] instead, so it only uses this in tests.
+#[cfg_attr(nanou_dsp, allow(dead_code))]
 #[inline(always)]
 pub(crate) fn mac_low(acc: i32, a: u32, b: u32) -> i32 {
     acc.wrapping_add(a as i16 as i32 * b as i16 as i32)
 }
 
-/// `acc + high(a) · high(b)` (SMLATT).
+/// `acc + high(a) · high(b)` (SMLATT; as [`mac_low`], a test helper on the DSP build).
+#[cfg_attr(nanou_dsp, allow(dead_code))]
 #[inline(always)]
 pub(crate) fn mac_high(acc: i32, a: u32, b: u32) -> i32 {
     acc.wrapping_add((a as i32 >> 16) * (b as i32 >> 16))
