@@ -9,7 +9,7 @@
 use core::ops::Range;
 
 use crate::depthwise_conv::DepthwiseParams;
-use crate::dual16::{pack, quad_window_3x3};
+use crate::dual16::{pack, quad_tap, quad_window_3x3};
 use crate::quant::{ChannelRequant, requant_form};
 use crate::shape::{Shape4, valid_taps};
 
@@ -105,6 +105,12 @@ fn pack_quads<const C: usize>(w: &[[i16; C]; 9]) -> QuadWeights {
 fn quad_group<const C: usize, const BYTE_FLOORED: bool>(taps: &[i8], at: usize, row_len: usize, wq: &QuadWeights, g: usize, folded_bias: &[i32; C], requant: &ChannelRequant<C>, out: &mut [i8]) {
     let mut acc = [folded_bias[g], folded_bias[g + 1], folded_bias[g + 2], folded_bias[g + 3]];
     quad_window_3x3::<C>(&mut acc, taps, at, row_len, &wq[g / 4]);
+    store_quad::<C, BYTE_FLOORED>(requant, g, acc, out);
+}
+
+/// Requantizes the accumulators of channels `g..g + 4` into `out[g..g + 4]`.
+#[inline(always)]
+fn store_quad<const C: usize, const BYTE_FLOORED: bool>(requant: &ChannelRequant<C>, g: usize, acc: [i32; 4], out: &mut [i8]) {
     if BYTE_FLOORED {
         requant.store_byte_floored_quad(g, acc, &mut out[g..]);
         return;
@@ -153,24 +159,96 @@ fn border_quads<const C: usize>(taps: &[[i8; C]; 9], wq: &QuadWeights, folded_bi
     }
 }
 
+/// What every output row of one call needs: the weights per tap (i16: products of two
+/// i16-range values let SSE2 use 16-bit multiplies), the bias as given and with the input
+/// offset folded in, the requantization lanes, and, when the four-channel path runs
+/// (`quads`), the weights packed for it.
+struct Layer<const C: usize> {
+    w: [[i16; C]; 9],
+    bias: [i32; C],
+    folded_bias: [i32; C],
+    requant: ChannelRequant<C>,
+    quads: bool,
+    wq: QuadWeights,
+}
+
+impl<const C: usize> Layer<C> {
+    /// The layer for `filter` (`9 · C`, tap-major) and `bias`; `quads` asks for the
+    /// four-channel path where the depth allows it.
+    #[inline(always)]
+    fn new(p: &DepthwiseParams<'_>, filter: &[i8], bias: Option<&[i32]>, quads: bool) -> Self {
+        let mut w = [[0_i16; C]; 9];
+        let mut bias_c = [0_i32; C];
+        let mut folded_bias = [0_i32; C];
+        for c in 0..C {
+            let mut sum = 0_i32;
+            for (t, wt) in w.iter_mut().enumerate() {
+                wt[c] = filter[t * C + c] as i16;
+                sum += wt[c] as i32;
+            }
+            bias_c[c] = bias.map_or(0, |b| b[c]);
+            folded_bias[c] = bias_c[c].wrapping_add(p.input_offset.wrapping_mul(sum));
+        }
+        let requant = ChannelRequant::<C>::new(p.multipliers, p.output_offset, p.activation);
+        let quads = quads && C % 4 == 0 && C <= MAX_QUAD_C;
+        let wq = if quads { pack_quads::<C>(&w) } else { [[[0; 6]; 3]; MAX_QUAD_C / 4] };
+        Self { w, bias: bias_c, folded_bias, requant, quads, wq }
+    }
+}
+
+/// One output row of the 3×3 depthwise conv (stride 1, multiplier 1) of a nearest-upsampled
+/// image, read through the upsampling so that the upsampled rows never exist: window row `t`
+/// reads source row `rows[t]` (`None` outside the image: skipped, as a padded tap), upsampled
+/// column `ix` reads source column `cols[ix]`. `out_row` holds `cols.len()` pixels (SAME).
+pub(crate) fn depthwise_3x3_upsampled<const C: usize, const FORM: u8>(p: &DepthwiseParams<'_>, rows: [Option<&[i8]>; 3], cols: &[u16], filter: &[i8], bias: Option<&[i32]>, out_row: &mut [i8]) {
+    upsampled_row::<C, FORM>(&Layer::<C>::new(p, filter, bias, QUADS), p, rows, cols, out_row);
+}
+
+/// [`depthwise_3x3_upsampled`] with the layer prepared (tests pick the four-channel path).
+#[inline(always)]
+fn upsampled_row<const C: usize, const FORM: u8>(l: &Layer<C>, p: &DepthwiseParams<'_>, rows: [Option<&[i8]>; 3], cols: &[u16], out_row: &mut [i8]) {
+    let zero_point = (-p.input_offset) as i8;
+    let full_rows = rows.iter().all(Option::is_some);
+    let byte_floored = l.requant.takes_byte_floored::<FORM>();
+    for (x, out) in out_row.chunks_exact_mut(C).enumerate().take(cols.len()) {
+        let ix0 = x as isize - p.window.pad_left as isize;
+        let (fx0, fx1) = valid_taps(ix0, 3, 1, cols.len());
+        if l.quads && full_rows && fx0 == 0 && fx1 == 3 {
+            let ix0 = ix0 as usize;
+            let src = [cols[ix0] as usize * C, cols[ix0 + 1] as usize * C, cols[ix0 + 2] as usize * C];
+            for g in (0..C).step_by(4) {
+                let mut acc = [l.folded_bias[g], l.folded_bias[g + 1], l.folded_bias[g + 2], l.folded_bias[g + 3]];
+                for (row, wr) in rows.iter().zip(&l.wq[g / 4]) {
+                    let row = row.unwrap_or_default();
+                    for (tx, &at) in src.iter().enumerate() {
+                        quad_tap(&mut acc, &row[at + g..], [wr[2 * tx], wr[2 * tx + 1]]);
+                    }
+                }
+                if byte_floored {
+                    store_quad::<C, true>(&l.requant, g, acc, out);
+                } else {
+                    store_quad::<C, false>(&l.requant, g, acc, out);
+                }
+            }
+            continue;
+        }
+        // Border pixels (and depths without the four-channel path): the gathered window,
+        // its outside taps at the input zero point.
+        let mut taps = [[zero_point; C]; 9];
+        for (ty, row) in rows.iter().enumerate() {
+            let Some(row) = row else { continue };
+            for tx in fx0..fx1 {
+                let at = cols[(ix0 + tx as isize) as usize] as usize * C;
+                taps[ty * 3 + tx].copy_from_slice(&row[at..at + C]);
+            }
+        }
+        border_pixel::<C>(&taps, &l.w, &l.wq, &l.folded_bias, &l.requant, out);
+    }
+}
+
 #[inline(always)]
 fn depthwise_3x3_impl<const C: usize, const FORM: u8>(p: &DepthwiseParams<'_>, s: Shape4, input: &[i8], filter: &[i8], bias: Option<&[i32]>, rows: Range<usize>, output: &mut [i8]) {
-    // i16 weights: products of two i16-range values let SSE2 use 16-bit multiplies.
-    let mut w = [[0_i16; C]; 9];
-    let mut bias_c = [0_i32; C];
-    let mut folded_bias = [0_i32; C];
-    for c in 0..C {
-        let mut sum = 0_i32;
-        for (t, wt) in w.iter_mut().enumerate() {
-            wt[c] = filter[t * C + c] as i16;
-            sum += wt[c] as i32;
-        }
-        bias_c[c] = bias.map_or(0, |b| b[c]);
-        folded_bias[c] = bias_c[c].wrapping_add(p.input_offset.wrapping_mul(sum));
-    }
-    let requant = ChannelRequant::<C>::new(p.multipliers, p.output_offset, p.activation);
-    let quads = QUADS && C % 4 == 0 && C <= MAX_QUAD_C;
-    let wq = if quads { pack_quads::<C>(&w) } else { [[[0; 6]; 3]; MAX_QUAD_C / 4] };
+    let Layer { w, bias: bias_c, folded_bias, requant, quads, wq } = Layer::<C>::new(p, filter, bias, QUADS);
     let win = &p.window;
     let row_len = s.w * C;
     let out_row_len = win.out_w * C;
@@ -376,6 +454,35 @@ mod tests {
                     assert_eq!(got, want[(oy * w + ox) * C..][..C], "quads C={C} pixel ({oy}, {ox})");
                 }
             }
+        }
+    }
+
+    /// The four-channel gather over an upsampled source (what Cortex-M4 runs) equals the
+    /// gathered-window path, which `stream::fixed`'s tests tie to resize + depthwise.
+    fn check_upsampled_quads<const C: usize>(seed: u32, zp: i32) {
+        let (src_w, up_w) = (4, 8);
+        let rows_data: Vec<Vec<i8>> = (0..3).map(|r| bytes(seed + r, src_w * C)).collect();
+        let cols: Vec<u16> = (0..up_w).map(|ix| (ix / 2) as u16).collect();
+        let filter = bytes(seed ^ 0x99, 9 * C);
+        let bias: Vec<i32> = (0..C).map(|c| c as i32 * 41 - 200).collect();
+        let scales: Vec<f32> = (0..C).map(|c| 0.003 + c as f32 * 2e-4).collect();
+        let mut m = vec![FixedMultiplier::default(); C];
+        let (qi, qo) = (QuantParams { scale: 0.05, zero_point: 3 }, QuantParams { scale: 0.2, zero_point: zp });
+        let p = DepthwiseParams::new(WindowSpec::new(Padding::Same, 3, 3, 1, 1), 1, Shape4::new(1, 3, up_w, C), qi, &scales, qo, FusedActivation::Relu, &mut m).unwrap();
+        for rows in [[Some(&rows_data[0][..]), Some(&rows_data[1][..]), Some(&rows_data[2][..])], [None, Some(&rows_data[0][..]), Some(&rows_data[0][..])]] {
+            let (mut want, mut got) = (vec![0_i8; up_w * C], vec![0x55_i8; up_w * C]);
+            upsampled_row::<C, { requant_form::EITHER }>(&Layer::<C>::new(&p, &filter, Some(&bias), false), &p, rows, &cols, &mut want);
+            upsampled_row::<C, { requant_form::EITHER }>(&Layer::<C>::new(&p, &filter, Some(&bias), true), &p, rows, &cols, &mut got);
+            assert_eq!(got, want, "C={C} zero point {zp}");
+        }
+    }
+
+    #[test]
+    fn upsampled_quads_equal_the_gathered_window() {
+        for zp in [-128, 6] {
+            check_upsampled_quads::<4>(1, zp);
+            check_upsampled_quads::<8>(2, zp);
+            check_upsampled_quads::<16>(3, zp);
         }
     }
 

@@ -145,13 +145,47 @@ pub(crate) fn quad_row3<const C: usize>(acc: &mut [i32; 4], run: &[i8], w: &[u32
     }
     #[cfg(not(nanou_dsp))]
     for tx in 0..3 {
-        let x = word(&run[tx * C..]);
+        quad_tap(acc, &run[tx * C..], [w[2 * tx], w[2 * tx + 1]]);
+    }
+}
+
+/// One tap of [`quad_row3`]: adds to `acc[k]` the product of channel byte `px[k]` with its
+/// weight, `w` being the tap's (0, 2) and (1, 3) weight pairs. For windows whose taps are not
+/// evenly spaced (an upsampled source read through its column map).
+#[inline(always)]
+pub(crate) fn quad_tap(acc: &mut [i32; 4], px: &[i8], w: [u32; 2]) {
+    let px = &px[..4];
+    #[cfg(nanou_dsp)]
+    // SAFETY: the load reads `px[0..4]` (in bounds, checked just above); the rest is registers.
+    unsafe {
+        core::arch::asm!(
+            "ldr {x}, [{p}]",
+            "sxtb16 {o}, {x}, ror #8",
+            "sxtb16 {x}, {x}",
+            "smlabb {a0}, {x}, {wa}, {a0}",
+            "smlatt {a2}, {x}, {wa}, {a2}",
+            "smlabb {a1}, {o}, {wb}, {a1}",
+            "smlatt {a3}, {o}, {wb}, {a3}",
+            p = in(reg) px.as_ptr(),
+            wa = in(reg) w[0],
+            wb = in(reg) w[1],
+            x = out(reg) _,
+            o = out(reg) _,
+            a0 = inout(reg) acc[0],
+            a1 = inout(reg) acc[1],
+            a2 = inout(reg) acc[2],
+            a3 = inout(reg) acc[3],
+            options(pure, readonly, nostack, preserves_flags),
+        );
+    }
+    #[cfg(not(nanou_dsp))]
+    {
+        let x = word(px);
         let (even, odd) = (even_bytes(x), odd_bytes(x));
-        let (we, wo) = (w[2 * tx], w[2 * tx + 1]);
-        acc[0] = mac_low(acc[0], even, we);
-        acc[2] = mac_high(acc[2], even, we);
-        acc[1] = mac_low(acc[1], odd, wo);
-        acc[3] = mac_high(acc[3], odd, wo);
+        acc[0] = mac_low(acc[0], even, w[0]);
+        acc[2] = mac_high(acc[2], even, w[0]);
+        acc[1] = mac_low(acc[1], odd, w[1]);
+        acc[3] = mac_high(acc[3], odd, w[1]);
     }
 }
 

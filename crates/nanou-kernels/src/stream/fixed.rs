@@ -11,14 +11,16 @@
 
 use crate::conv::ConvParams;
 use crate::depthwise_conv::DepthwiseParams;
+use core::ops::Range;
+
 use crate::error::{KernelError, check_size, invalid};
 use crate::pool::PoolParams;
+use crate::resize_nearest::{ResizeNearestParams, nearest_index};
 #[cfg(feature = "fast-paths")]
 use crate::quant::{ActivationRange, FixedMultiplier};
 use crate::quant::requant_form;
 use crate::shape::Shape4;
 
-#[cfg(feature = "fast-paths")]
 use super::depthwise_input_rows;
 use super::{LineBuffer, pool_input_rows};
 
@@ -92,6 +94,84 @@ pub fn depthwise_row_3x3<const C: usize, const FORM: u8>(p: &DepthwiseParams<'_>
     super::depthwise_row(p, input_shape, lines, filter, bias, out_row, out)
 }
 
+/// [`depthwise_row_3x3`] over the nearest upsampling (`resize`) of the image whose rows
+/// `lines` holds (`src`: its shape), read through the upsampling so that the upsampled rows
+/// never exist. `up` is the upsampled shape (the conv's input), `cols[ix]` the source column
+/// of upsampled column `ix` (TFLite's rule, [`nearest_index`]; the code generator tabulates it).
+#[allow(clippy::too_many_arguments)]
+pub fn depthwise_row_3x3_upsampled<const C: usize, const FORM: u8>(p: &DepthwiseParams<'_>, resize: ResizeNearestParams, src: Shape4, up: Shape4, lines: &LineBuffer<'_>, cols: &[u16], filter: &[i8], bias: Option<&[i32]>, out_row: usize, out: &mut [i8]) -> Result<(), KernelError> {
+    let w = &p.window;
+    let plain = w.stride_h == 1 && w.stride_w == 1 && w.dilation_h == 1 && w.dilation_w == 1;
+    if w.kernel_h != 3 || w.kernel_w != 3 || !plain || p.depth_multiplier != 1 {
+        return Err(invalid(DW, "window", "the upsampled 3×3 row stage needs a 3×3 stride-1 undilated window, multiplier 1"));
+    }
+    check_size(DW, "input.n", 1, src.n)?;
+    check_size(DW, "input.c", C, src.c)?;
+    check_size(DW, "upsampled.c", C, up.c)?;
+    check_size(DW, "line_buffer.row_len", src.w * C, lines.row_len())?;
+    check_size(DW, "output_row", w.out_w * C, out.len())?;
+    check_size(DW, "upsampled.w", w.out_w, up.w)?;
+    check_size(DW, "upsampled.h", w.out_h, up.h)?;
+    check_size(DW, "column_map", up.w, cols.len())?;
+    check_size(DW, "filter", 9 * C, filter.len())?;
+    check_size(DW, "multipliers", C, p.multipliers.len())?;
+    if let Some(b) = bias {
+        check_size(DW, "bias", C, b.len())?;
+    }
+    if cols.iter().any(|&c| c as usize >= src.w) {
+        return Err(invalid(DW, "column_map", "a source column past the source width"));
+    }
+    if out_row >= w.out_h {
+        return Err(invalid(DW, "out_row", "row index past the output height"));
+    }
+    check_form::<FORM>(DW, p.multipliers, p.output_offset, p.activation)?;
+    let mut rows: [Option<&[i8]>; 3] = [None; 3];
+    for (t, row) in rows.iter_mut().enumerate() {
+        let iy = (out_row + t) as isize - w.pad_top as isize;
+        if (0..up.h as isize).contains(&iy) {
+            let sr = nearest_index(resize, iy as usize, src.h, up.h);
+            *row = Some(lines.rows(DW, sr..sr + 1)?);
+        }
+    }
+    #[cfg(feature = "fast-paths")]
+    crate::depthwise_3x3::depthwise_3x3_upsampled::<C, FORM>(p, rows, cols, filter, bias, out);
+    #[cfg(not(feature = "fast-paths"))]
+    upsampled_general(p, rows, cols, filter, bias, out);
+    Ok(())
+}
+
+/// [`depthwise_row_3x3_upsampled`]'s arithmetic without the fast paths: TFLite's sum over the
+/// taps inside the image, one channel at a time.
+#[cfg(not(feature = "fast-paths"))]
+fn upsampled_general(p: &DepthwiseParams<'_>, rows: [Option<&[i8]>; 3], cols: &[u16], filter: &[i8], bias: Option<&[i32]>, out: &mut [i8]) {
+    let c_n = p.multipliers.len();
+    for (x, px) in out.chunks_exact_mut(c_n).enumerate() {
+        let ix0 = x as isize - p.window.pad_left as isize;
+        let (fx0, fx1) = crate::shape::valid_taps(ix0, 3, 1, cols.len());
+        for (c, o) in px.iter_mut().enumerate() {
+            let mut acc = bias.map_or(0, |b| b[c]);
+            for (ty, row) in rows.iter().enumerate() {
+                let Some(row) = row else { continue };
+                for tx in fx0..fx1 {
+                    let sx = cols[(ix0 + tx as isize) as usize] as usize;
+                    acc = acc.wrapping_add((row[sx * c_n + c] as i32 + p.input_offset) * filter[(ty * 3 + tx) * c_n + c] as i32);
+                }
+            }
+            *o = p.activation.clamp(p.multipliers[c].apply(acc).wrapping_add(p.output_offset)) as i8;
+        }
+    }
+}
+
+/// Source rows (of an `src_h`-row image) that output row `out_row` of
+/// [`depthwise_row_3x3_upsampled`] reads (`up_h`: the upsampled height).
+pub fn upsampled_depthwise_input_rows(p: &DepthwiseParams<'_>, resize: ResizeNearestParams, out_row: usize, src_h: usize, up_h: usize) -> Range<usize> {
+    let up = depthwise_input_rows(p, out_row, up_h);
+    if up.is_empty() {
+        return 0..0;
+    }
+    nearest_index(resize, up.start, src_h, up_h)..nearest_index(resize, up.end - 1, src_h, up_h) + 1
+}
+
 /// Rejects parameters that do not take the variant a [`requant_form::BYTE_FLOORED`] stage was
 /// compiled for (its arithmetic would be wrong for them).
 #[cfg(feature = "fast-paths")]
@@ -135,6 +215,7 @@ mod tests {
     use crate::quant::{FixedMultiplier, FusedActivation, QuantParams};
     use crate::shape::{Padding, WindowSpec};
     use crate::stream::{depthwise_row, max_pool_row, pointwise_row};
+    use crate::resize_nearest::{ResizeNearestParams, nearest_index};
 
     fn bytes(seed: u32, n: usize) -> Vec<i8> {
         let mut s = seed;
@@ -198,6 +279,52 @@ mod tests {
         check::<8, 16>();
         check::<16, 8>();
         check::<7, 5>();
+    }
+
+    /// The upsampled stage equals RESIZE_NEAREST_NEIGHBOR then the whole-tensor depthwise
+    /// kernel, for ×2 and ×3 factors, every nearest rule, both requantization forms.
+    fn check_upsampled<const C: usize>(src_h: usize, src_w: usize, f: usize, resize: ResizeNearestParams, qo: QuantParams, seed: u32) {
+        let (src, up) = (Shape4::new(1, src_h, src_w, C), Shape4::new(1, src_h * f, src_w * f, C));
+        let x = bytes(seed, src.len());
+        let mut upsampled = vec![0_i8; up.len()];
+        crate::resize_nearest::resize_nearest(resize, src, &x, up, &mut upsampled).unwrap();
+        let filter = bytes(seed ^ 0x77, 9 * C);
+        let bias: Vec<i32> = (0..C).map(|c| c as i32 * 53 - 250).collect();
+        let scales: Vec<f32> = (0..C).map(|c| 0.003 + c as f32 * 2e-4).collect();
+        let mut m = vec![FixedMultiplier::default(); C];
+        let p = DepthwiseParams::new(WindowSpec::new(Padding::Same, 3, 3, 1, 1), 1, up, QI, &scales, qo, FusedActivation::Relu, &mut m).unwrap();
+        let mut want = vec![0_i8; up.len()];
+        crate::depthwise_conv::depthwise_conv_2d(&p, up, &upsampled, Shape4::new(1, 3, 3, C), &filter, Some(&bias), up, &mut want).unwrap();
+        let cols: Vec<u16> = (0..up.w).map(|ix| nearest_index(resize, ix, src.w, up.w) as u16).collect();
+        let mut st = vec![0_i8; 3 * src.w * C];
+        let mut lines = LineBuffer::new(&mut st, src.w * C, 3).unwrap();
+        for r in 0..up.h {
+            let need = upsampled_depthwise_input_rows(&p, resize, r, src.h, up.h);
+            while lines.end() < need.end {
+                let rr = lines.end();
+                lines.push_with(|slot| slot.copy_from_slice(&x[rr * src.w * C..][..src.w * C]));
+            }
+            let mut got = vec![0_i8; up.w * C];
+            depthwise_row_3x3_upsampled::<C, { requant_form::EITHER }>(&p, resize, src, up, &lines, &cols, &filter, Some(&bias), r, &mut got).unwrap();
+            assert_eq!(got, want[r * up.w * C..][..up.w * C], "C={C} ×{f} {resize:?} row {r}");
+        }
+    }
+
+    #[test]
+    fn upsampled_stage_equals_resize_then_depthwise() {
+        let rules = [
+            ResizeNearestParams { align_corners: false, half_pixel_centers: false },
+            ResizeNearestParams { align_corners: false, half_pixel_centers: true },
+            ResizeNearestParams { align_corners: true, half_pixel_centers: false },
+        ];
+        let byte = QuantParams { scale: 0.3, zero_point: -128 };
+        for (i, &rule) in rules.iter().enumerate() {
+            let s = i as u32 * 10;
+            check_upsampled::<3>(3, 4, 2, rule, QO, s + 1);
+            check_upsampled::<4>(2, 3, 3, rule, byte, s + 2);
+            check_upsampled::<8>(3, 2, 2, rule, QO, s + 3);
+            check_upsampled::<16>(2, 5, 2, rule, byte, s + 4);
+        }
     }
 
     #[test]
