@@ -16,15 +16,12 @@ use core::ops::Range;
 use crate::error::{KernelError, check_size, invalid};
 use crate::pool::PoolParams;
 use crate::resize_nearest::{ResizeNearestParams, nearest_index};
-#[cfg(feature = "fast-paths")]
-use crate::quant::{ActivationRange, FixedMultiplier};
-use crate::quant::requant_form;
+use crate::quant::{ActivationRange, FixedMultiplier, requant_form};
 use crate::shape::Shape4;
 
 use super::depthwise_input_rows;
 use super::{LineBuffer, pool_input_rows};
 
-#[cfg(feature = "fast-paths")]
 const DW: &str = crate::depthwise_conv::OP;
 #[cfg(feature = "fast-paths")]
 const PW: &str = crate::conv::OP;
@@ -174,7 +171,6 @@ pub fn upsampled_depthwise_input_rows(p: &DepthwiseParams<'_>, resize: ResizeNea
 
 /// Rejects parameters that do not take the variant a [`requant_form::BYTE_FLOORED`] stage was
 /// compiled for (its arithmetic would be wrong for them).
-#[cfg(feature = "fast-paths")]
 fn check_form<const FORM: u8>(op: &'static str, multipliers: &[FixedMultiplier], output_offset: i32, act: ActivationRange) -> Result<(), KernelError> {
     if FORM == requant_form::BYTE_FLOORED && requant_form::of(multipliers, output_offset, act) != FORM {
         return Err(invalid(op, "requant_form", "compiled for byte-floored requantization, which these parameters do not take"));
