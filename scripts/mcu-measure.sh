@@ -2,20 +2,21 @@
 # Measures the nanou firmware on an emulated MCU: instructions per inference (QEMU insn plugin,
 # N vs 2N inferences so start-up cost cancels), stack high-water (painting), arena and flash.
 #
-# Usage: scripts/mcu-measure.sh MODEL.tflite [--target cortex-m|riscv] [--inferences N]
+# Usage: scripts/mcu-measure.sh MODEL.tflite [--target cortex-m|riscv] [--inferences N] [--fuse-upsampling]
 # Prints key=value lines, then the firmware's own `nanou-report` line (of the 2N run).
 # Instruction counts are a proxy for cycles on an in-order core: they are not milliseconds.
 # Needs: scripts/mcu-setup.sh (QEMU, rust targets, plugin).
 set -euo pipefail
 
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-usage() { echo "usage: $0 MODEL.tflite [--target cortex-m|riscv] [--inferences N]" >&2; exit 2; }
+usage() { echo "usage: $0 MODEL.tflite [--target cortex-m|riscv] [--inferences N] [--fuse-upsampling]" >&2; exit 2; }
 
-model="" target="cortex-m" n=2
+model="" target="cortex-m" n=2 features=()
 while [[ $# -gt 0 ]]; do
     case "$1" in
         --target) target="${2:?--target needs a value}"; shift 2 ;;
         --inferences) n="${2:?--inferences needs a value}"; shift 2 ;;
+        --fuse-upsampling) features=(--features fuse-upsampling); shift ;;
         -h|--help) usage ;;
         -*) echo "mcu-measure: unknown option $1" >&2; usage ;;
         *) [[ -z "$model" ]] || usage; model="$1"; shift ;;
@@ -43,7 +44,7 @@ mkdir -p "$work"
 # Builds the firmware for the model once; both runs use this very ELF (only the semihosting
 # argument differs), so nothing but the inference count can change between them.
 build() {
-    (cd "$crate" && NANOU_MODEL="$model" cargo build --release --quiet) >&2
+    (cd "$crate" && NANOU_MODEL="$model" cargo build --release --quiet "${features[@]}") >&2
     cp "${CARGO_TARGET_DIR:-$crate/target}/$triple/release/$bin" "$work/app.elf"
 }
 

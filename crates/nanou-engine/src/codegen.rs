@@ -30,7 +30,7 @@ use crate::exec::check_disjoint;
 use crate::lower::lower;
 use crate::plan::{ArenaPlan, plan};
 use crate::program::{Program, Step, StepKind};
-use crate::stream_plan::{RowPipeline, row_pipeline};
+use crate::stream_plan::{PipelineOptions, RowPipeline, row_pipeline_with};
 use nanou_kernels::quant::{ActivationRange, FixedMultiplier, QuantParams};
 use nanou_tflite::{DType, Graph, OpKind};
 
@@ -40,6 +40,8 @@ pub struct CodegenOptions {
     /// Absolute path of the model, for `include_bytes!` (a changed file triggers a rebuild).
     /// `None` leaves the dependency out (used by snapshot tests, whose paths vary).
     pub model_path: Option<String>,
+    /// How the row pipeline trades speed and flash for RAM.
+    pub pipeline: PipelineOptions,
 }
 
 /// Generates the inference module's items (no surrounding `mod`) for `graph`.
@@ -54,7 +56,7 @@ pub fn generate(graph: &Graph, options: &CodegenOptions) -> String {
     if let Err(e) = check_disjoint(&program, &plan) {
         return compile_error(&e.to_string());
     }
-    let pipeline = row_pipeline(&program);
+    let pipeline = row_pipeline_with(&program, options.pipeline);
     match emit(graph, &program, &plan, pipeline.as_ref(), options) {
         Ok(src) => src,
         Err(msg) => compile_error(&msg),

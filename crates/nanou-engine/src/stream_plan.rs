@@ -114,6 +114,10 @@ pub struct PipelineBuffer {
     /// pointwise conv, made and consumed within one step of the pull (its producer writes the
     /// row, the conv reads it at once), so all such tensors can share one row.
     pub scratch: bool,
+    /// Never held at all: the output of a nearest upsampling that its consumer, a 3×3
+    /// depthwise conv, reads through the upsampling from the source rows
+    /// ([`fuses_upsampling`]; `rows` is 0).
+    pub upsampled: bool,
 }
 
 impl PipelineBuffer {
@@ -136,9 +140,24 @@ pub struct RowPipeline {
     pub arena_bytes: usize,
 }
 
+/// How the row pipeline may trade speed and flash for RAM.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct PipelineOptions {
+    /// Read nearest upsamplings through in their 3×3 depthwise consumers
+    /// ([`fuses_upsampling`]) instead of holding 3 upsampled rows: less RAM (TinyAgri: 4 KB
+    /// of 17 KB; more at wider inputs), a little more code and time. Off by default.
+    pub fuse_upsampling: bool,
+}
+
+/// The row pipeline of `program` with the default [`PipelineOptions`].
+pub fn row_pipeline(program: &Program) -> Option<RowPipeline> {
+    row_pipeline_with(program, PipelineOptions::default())
+}
+
 /// The row pipeline of `program`, or `None` when it is not one streamable chain of int8
 /// single-image tensors from its only input to its only output.
-pub fn row_pipeline(program: &Program) -> Option<RowPipeline> {
+pub fn row_pipeline_with(program: &Program, options: PipelineOptions) -> Option<RowPipeline> {
+    let fused = |k: usize| options.fuse_upsampling && fuses_upsampling(program, k);
     let ([input], [output], Some(last)) = (&program.inputs[..], &program.outputs[..], program.steps.last()) else {
         return None;
     };
@@ -161,9 +180,17 @@ pub fn row_pipeline(program: &Program) -> Option<RowPipeline> {
     held.push((*output, 1, false));
     let mut buffers = Vec::with_capacity(held.len());
     let mut offset = 0;
-    for &(buffer, rows, scratch) in &held {
+    for (k, &(buffer, rows, scratch)) in held.iter().enumerate() {
         let b = &program.buffers[buffer];
-        let lb = PipelineBuffer { buffer, rows: rows.min(b.shape[1]).max(1), row_bytes: row_bytes(program, buffer), height: b.shape[1], offset, scratch };
+        // An upsampling's source holds what its fused consumer's window reads; its output
+        // holds nothing.
+        let upsampled = k > 0 && fused(k - 1);
+        let rows = match () {
+            _ if upsampled => 0,
+            _ if fused(k) => upsampled_source_rows(program, k),
+            _ => rows.min(b.shape[1]).max(1),
+        };
+        let lb = PipelineBuffer { buffer, rows, row_bytes: row_bytes(program, buffer), height: b.shape[1], offset, scratch, upsampled };
         if !scratch {
             offset += align_up(lb.bytes());
         }
@@ -174,6 +201,50 @@ pub fn row_pipeline(program: &Program) -> Option<RowPipeline> {
         b.offset = offset;
     }
     Some(RowPipeline { buffers, scratch: offset..offset + scratch_bytes, arena_bytes: offset + scratch_bytes })
+}
+
+/// Whether step `k`, a RESIZE_NEAREST_NEIGHBOR, runs fused into step `k + 1`: a 3×3,
+/// stride-1, undilated, multiplier-1 depthwise conv over exactly the upsampled tensor, which
+/// then reads the source rows through the upsampling
+/// (`nanou_kernels::stream::depthwise_row_3x3_upsampled`), so the upsampled rows never exist.
+pub fn fuses_upsampling(program: &Program, k: usize) -> bool {
+    let (Some(resize), Some(next)) = (program.steps.get(k), program.steps.get(k + 1)) else {
+        return false;
+    };
+    let (StepKind::ResizeNearest(_), StepKind::DepthwiseConv2D(d)) = (&resize.kind, &next.kind) else {
+        return false;
+    };
+    let w = &d.win;
+    next.inputs[..] == [resize.output]
+        && w.filter == [3, 3]
+        && w.stride == [1, 1]
+        && w.dilation == [1, 1]
+        && d.depth_multiplier == 1
+        && w.input == w.output
+        && w.input[3] <= MAX_UPSAMPLED_DEPTH
+}
+
+/// Deepest depthwise conv that reads through an upsampling (its per-channel arrays live on
+/// the stack, as the other depth-specialised stages').
+pub const MAX_UPSAMPLED_DEPTH: usize = 64;
+
+/// Source rows the fused consumer of upsampling step `k` needs at once: the most distinct
+/// source rows any of its output rows' windows reads.
+fn upsampled_source_rows(program: &Program, k: usize) -> usize {
+    let (StepKind::ResizeNearest(rs), StepKind::DepthwiseConv2D(d)) = (&program.steps[k].kind, &program.steps[k + 1].kind) else {
+        unreachable!("fuses_upsampling checked both kinds")
+    };
+    let (src_h, up_h, pad) = (rs.input[1], rs.output[1], d.win.pad[0]);
+    let source = |y: usize| nanou_kernels::resize_nearest::nearest_index(rs.params, y, src_h, up_h);
+    (0..up_h)
+        .map(|r| {
+            let lo = r.saturating_sub(pad);
+            let hi = (r + 3).saturating_sub(pad).min(up_h);
+            if lo < hi { source(hi - 1) - source(lo) + 1 } else { 0 }
+        })
+        .max()
+        .unwrap_or(1)
+        .max(1)
 }
 
 /// A 1×1, stride-1 CONV_2D: output row `r` reads exactly input row `r`.
@@ -354,6 +425,12 @@ mod tests {
         assert_eq!(rp.buffers.last().unwrap().buffer, p.outputs[0]);
         let mut end = 0;
         for (k, lb) in rp.buffers.iter().enumerate() {
+            if lb.upsampled {
+                // Read through its upsampling: never held, its source holds the rows instead.
+                assert!(k > 0 && fuses_upsampling(p, k - 1) && lb.rows == 0 && !lb.scratch);
+                assert!(rp.buffers[k - 1].rows >= 1 && !rp.buffers[k - 1].scratch);
+                continue;
+            }
             assert!(lb.rows >= 1 && lb.rows <= lb.height);
             if k < p.steps.len() {
                 assert_eq!(p.steps[k].inputs, vec![lb.buffer]);
@@ -392,12 +469,34 @@ mod tests {
         // conv's input comes from a pointwise conv, which reads the scratch itself).
         assert_eq!(rp.buffers.iter().filter(|b| b.scratch).count(), 14);
         assert_eq!(sp.compiled_arena_bytes(), rp.arena_bytes);
+        assert!(rp.buffers.iter().all(|b| !b.upsampled), "fusing upsampling is opt-in");
         // The budget check passes at exactly the compiled size and names both numbers above it.
         assert_eq!(sp.check_budget(rp.arena_bytes), Ok(()));
         let e = sp.check_budget(rp.arena_bytes - 1).unwrap_err();
         assert_eq!((e.needed, e.budget), (rp.arena_bytes, rp.arena_bytes - 1));
         let msg = e.to_string();
         assert!(msg.contains(&rp.arena_bytes.to_string()) && msg.contains("row pipeline") && msg.contains("by 1 B"), "{msg}");
+    }
+
+    #[test]
+    fn tiny_agri_reads_its_upsamplings_through_when_asked() {
+        let p = program("TinyAgri");
+        let plain = row_pipeline(&p).unwrap();
+        let rp = row_pipeline_with(&p, PipelineOptions { fuse_upsampling: true }).unwrap();
+        check_pipeline(&p, &rp);
+        // All three nearest upsamplings (×3, ×2, ×2) feed a 3×3 depthwise conv, which reads
+        // them through: 3 consecutive upsampled rows come from at most 2 source rows. Hand
+        // count of the saving: the 3 upsampled rows (20·16, 40·16, 80·8 B a row) become 2
+        // source rows (10·16, 20·16, 40·8 B) instead of 1.
+        let fused: Vec<usize> = (0..p.steps.len()).filter(|&k| fuses_upsampling(&p, k)).collect();
+        assert_eq!(fused.len(), 3);
+        for &k in &fused {
+            assert!(rp.buffers[k + 1].upsampled && rp.buffers[k + 1].bytes() == 0);
+            assert_eq!(rp.buffers[k].rows, 2, "source of upsampling step {k}");
+        }
+        let saved = 3 * (320 + 640 + 640) - (160 + 320 + 320);
+        assert!(plain.arena_bytes - rp.arena_bytes >= saved - 16 * 6, "{} → {}", plain.arena_bytes, rp.arena_bytes);
+        assert!(plain.arena_bytes - rp.arena_bytes <= saved + 16 * 6, "{} → {}", plain.arena_bytes, rp.arena_bytes);
     }
 
     #[test]

@@ -177,9 +177,18 @@ impl<const C: usize> Layer<C> {
     /// four-channel path where the depth allows it.
     #[inline(always)]
     fn new(p: &DepthwiseParams<'_>, filter: &[i8], bias: Option<&[i32]>, quads: bool) -> Self {
-        let mut w = [[0_i16; C]; 9];
-        let mut bias_c = [0_i32; C];
-        let mut folded_bias = [0_i32; C];
+        let (mut w, mut bias_c, mut folded_bias) = ([[0_i16; C]; 9], [0_i32; C], [0_i32; C]);
+        Self::weights(p, filter, bias, &mut w, &mut bias_c, &mut folded_bias);
+        let requant = ChannelRequant::<C>::new(p.multipliers, p.output_offset, p.activation);
+        let quads = quads && C % 4 == 0 && C <= MAX_QUAD_C;
+        let wq = if quads { pack_quads::<C>(&w) } else { [[[0; 6]; 3]; MAX_QUAD_C / 4] };
+        Self { w, bias: bias_c, folded_bias, requant, quads, wq }
+    }
+
+    /// Fills the weights per tap, the bias, and the bias with the input offset folded in.
+    /// (Out-parameters: returned as a tuple, the arrays cost the M4 build 1.2 KB of flash.)
+    #[inline(always)]
+    fn weights(p: &DepthwiseParams<'_>, filter: &[i8], bias: Option<&[i32]>, w: &mut [[i16; C]; 9], bias_c: &mut [i32; C], folded_bias: &mut [i32; C]) {
         for c in 0..C {
             let mut sum = 0_i32;
             for (t, wt) in w.iter_mut().enumerate() {
@@ -189,10 +198,6 @@ impl<const C: usize> Layer<C> {
             bias_c[c] = bias.map_or(0, |b| b[c]);
             folded_bias[c] = bias_c[c].wrapping_add(p.input_offset.wrapping_mul(sum));
         }
-        let requant = ChannelRequant::<C>::new(p.multipliers, p.output_offset, p.activation);
-        let quads = quads && C % 4 == 0 && C <= MAX_QUAD_C;
-        let wq = if quads { pack_quads::<C>(&w) } else { [[[0; 6]; 3]; MAX_QUAD_C / 4] };
-        Self { w, bias: bias_c, folded_bias, requant, quads, wq }
     }
 }
 
@@ -248,7 +253,11 @@ fn upsampled_row<const C: usize, const FORM: u8>(l: &Layer<C>, p: &DepthwisePara
 
 #[inline(always)]
 fn depthwise_3x3_impl<const C: usize, const FORM: u8>(p: &DepthwiseParams<'_>, s: Shape4, input: &[i8], filter: &[i8], bias: Option<&[i32]>, rows: Range<usize>, output: &mut [i8]) {
-    let Layer { w, bias: bias_c, folded_bias, requant, quads, wq } = Layer::<C>::new(p, filter, bias, QUADS);
+    let (mut w, mut bias_c, mut folded_bias) = ([[0_i16; C]; 9], [0_i32; C], [0_i32; C]);
+    Layer::<C>::weights(p, filter, bias, &mut w, &mut bias_c, &mut folded_bias);
+    let requant = ChannelRequant::<C>::new(p.multipliers, p.output_offset, p.activation);
+    let quads = QUADS && C % 4 == 0 && C <= MAX_QUAD_C;
+    let wq = if quads { pack_quads::<C>(&w) } else { [[[0; 6]; 3]; MAX_QUAD_C / 4] };
     let win = &p.window;
     let row_len = s.w * C;
     let out_row_len = win.out_w * C;

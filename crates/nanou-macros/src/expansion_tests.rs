@@ -88,7 +88,7 @@ fn tiny_graph() -> Graph {
 /// A chain: expands to the row-pipeline form.
 #[test]
 fn tiny_model_expansion_snapshot() {
-    let src = generate(&tiny_graph(), &CodegenOptions { model_path: None });
+    let src = generate(&tiny_graph(), &CodegenOptions { model_path: None, pipeline: Default::default() });
     // The source must parse as Rust items before it is worth snapshotting.
     syn::parse_str::<syn::File>(&src).expect("generated code parses");
     assert!(src.contains("pub const STREAMED: bool = true;"), "{src}");
@@ -101,7 +101,7 @@ fn tiny_whole_tensor_model_expansion_snapshot() {
     let mut g = tiny_graph();
     let OpKind::MaxPool2D(o) = g.operators[1].kind else { unreachable!() };
     g.operators[1].kind = OpKind::AveragePool2D(o);
-    let src = generate(&g, &CodegenOptions { model_path: None });
+    let src = generate(&g, &CodegenOptions { model_path: None, pipeline: Default::default() });
     syn::parse_str::<syn::File>(&src).expect("generated code parses");
     assert!(src.contains("pub const STREAMED: bool = false;"), "{src}");
     insta::assert_snapshot!(src);
@@ -118,7 +118,7 @@ fn unsupported_op_is_a_compile_error_naming_op_and_index() {
         outputs: vec![5],
     });
     g.outputs = vec![5];
-    let src = generate(&g, &CodegenOptions { model_path: None });
+    let src = generate(&g, &CodegenOptions { model_path: None, pipeline: Default::default() });
     assert!(src.starts_with("::core::compile_error!"), "{src}");
     assert!(src.contains("op 2 (LOGISTIC)"), "{src}");
 }

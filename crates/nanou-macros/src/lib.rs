@@ -11,7 +11,10 @@
 //! Forms:
 //! - `model!("path")`: path relative to the using crate's `CARGO_MANIFEST_DIR`;
 //! - `model!(env = "VAR", "path")`: the path in environment variable `VAR` at build time
-//!   (e.g. set by a build script with `cargo:rustc-env`), else `"path"`.
+//!   (e.g. set by a build script with `cargo:rustc-env`), else `"path"`;
+//! - either form followed by `, fuse_upsampling = true`: 3×3 depthwise convs read nearest
+//!   upsamplings through instead of holding upsampled rows (less RAM, a little more code and
+//!   time; `nanou_engine::stream_plan::PipelineOptions`).
 //!
 //! Expands to `ARENA_BYTES`, `STREAMED`, `INPUT_LEN`, `OUTPUT_LEN`, `OUTPUT_ROW_LEN`,
 //! `OUTPUT_ROWS`, `INPUT_QUANT`, `OUTPUT_QUANT`, `STEPS`, `MODEL_TFLITE` (`include_bytes!`, so
@@ -38,6 +41,7 @@ mod expansion_tests;
 struct ModelArgs {
     env: Option<LitStr>,
     path: LitStr,
+    fuse_upsampling: bool,
 }
 
 impl Parse for ModelArgs {
@@ -58,10 +62,20 @@ impl Parse for ModelArgs {
             None
         };
         let path = input.parse()?;
+        let mut fuse_upsampling = false;
+        if input.peek(Token![,]) {
+            input.parse::<Token![,]>()?;
+            let key: syn::Ident = input.parse()?;
+            if key != "fuse_upsampling" {
+                return Err(syn::Error::new(key.span(), "expected `fuse_upsampling = true|false` after the model path"));
+            }
+            input.parse::<Token![=]>()?;
+            fuse_upsampling = input.parse::<syn::LitBool>()?.value;
+        }
         if !input.is_empty() {
             return Err(input.error("unexpected tokens after the model path"));
         }
-        Ok(ModelArgs { env, path })
+        Ok(ModelArgs { env, path, fuse_upsampling })
     }
 }
 
@@ -74,7 +88,7 @@ pub fn model(input: TokenStream) -> TokenStream {
         Ok(p) => p,
         Err(msg) => return syn::Error::new(span, msg).to_compile_error().into(),
     };
-    let src = match expand(&path) {
+    let src = match expand(&path, args.fuse_upsampling) {
         Ok(s) => s,
         Err(msg) => return syn::Error::new(span, msg).to_compile_error().into(),
     };
@@ -104,13 +118,14 @@ fn resolve(args: &ModelArgs) -> Result<PathBuf, String> {
 }
 
 /// Reads, parses and generates the module source for `path`.
-fn expand(path: &std::path::Path) -> Result<String, String> {
+fn expand(path: &std::path::Path, fuse_upsampling: bool) -> Result<String, String> {
     let bytes = std::fs::read(path)
         .map_err(|e| format!("nanou: cannot read model {}: {e}", path.display()))?;
     let graph =
         nanou_tflite::read(&bytes).map_err(|e| format!("nanou: {}: {e}", path.display()))?;
     let options = codegen::CodegenOptions {
         model_path: Some(path.display().to_string()),
+        pipeline: nanou_engine::stream_plan::PipelineOptions { fuse_upsampling },
     };
     Ok(codegen::generate(&graph, &options))
 }

@@ -9,6 +9,10 @@ macro_rules! models {
     ($($name:ident => $file:literal, streamed: $streamed:literal;)*) => {
         $(mod $name {
             nanou_macros::model!($file);
+            /// The same model with its upsamplings read through by their depthwise consumers.
+            pub mod fused {
+                nanou_macros::model!($file, fuse_upsampling = true);
+            }
         })*
 
         #[test]
@@ -26,6 +30,24 @@ macro_rules! models {
                     assert_eq!(&again[..], &out[..], "second run on a used arena");
                 },
             );)*
+        }
+
+        #[test]
+        fn random_models_with_fused_upsampling_match_the_host_runtime() {
+            $(check(
+                concat!(stringify!($name), " (fused upsampling)"),
+                $name::MODEL_TFLITE,
+                $name::fused::ARENA_BYTES <= $name::ARENA_BYTES,
+                |input, out| {
+                    let mut arena = Box::new($name::fused::Arena::new());
+                    $name::fused::predict(&mut arena, input.try_into().unwrap(), out.try_into().unwrap()).unwrap();
+                },
+            );)*
+            // Not vacuous: some of the chains do have an upsampling read through.
+            let fused = [$($name::fused::ARENA_BYTES < $name::ARENA_BYTES),*];
+            let n = fused.iter().filter(|&&f| f).count();
+            eprintln!("{n} of {} random models read an upsampling through", fused.len());
+            assert!(n > 0, "no random model exercises the fused upsampling");
         }
     };
 }
@@ -48,6 +70,13 @@ models! {
     chain_34 => "tests/fixtures/chain_34.tflite", streamed: true;
     chain_44 => "tests/fixtures/chain_44.tflite", streamed: true;
     chain_45 => "tests/fixtures/chain_45.tflite", streamed: true;
+    // Seeds where a nearest upsampling feeds a 3×3 stride-1 depthwise conv (read through
+    // with `fuse_upsampling = true`).
+    chain_128 => "tests/fixtures/chain_128.tflite", streamed: true;
+    chain_544 => "tests/fixtures/chain_544.tflite", streamed: true;
+    chain_353 => "tests/fixtures/chain_353.tflite", streamed: true;
+    chain_695 => "tests/fixtures/chain_695.tflite", streamed: true;
+    chain_1454 => "tests/fixtures/chain_1454.tflite", streamed: true;
     whole_1 => "tests/fixtures/whole_1.tflite", streamed: false;
     whole_2 => "tests/fixtures/whole_2.tflite", streamed: false;
 }

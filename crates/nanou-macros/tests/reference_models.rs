@@ -7,6 +7,9 @@
 mod tinyagri {
     nanou_macros::model!("../../tests/fixtures/models/TinyAgri.tflite");
 }
+mod tinyagri_fused {
+    nanou_macros::model!("../../tests/fixtures/models/TinyAgri.tflite", fuse_upsampling = true);
+}
 mod botanic {
     nanou_macros::model!("../../tests/fixtures/models/BotanicGarden.tflite");
 }
@@ -44,6 +47,18 @@ fn tinyagri_macro_matches_host_runtime_byte_for_byte() {
         // Guard against a vacuous match (e.g. both saturated to one value).
         assert!(out.iter().any(|&v| v != out[0]), "output is constant");
     }
+}
+
+#[test]
+fn tinyagri_with_fused_upsampling_matches_host_runtime_in_less_ram() {
+    let mut arena = Box::new(tinyagri_fused::Arena::new());
+    let input: [i8; tinyagri_fused::INPUT_LEN] = test_input(3);
+    let mut out = [0i8; tinyagri_fused::OUTPUT_LEN];
+    tinyagri_fused::predict(&mut arena, &input, &mut out).expect("compiled model runs");
+    assert_eq!(out.to_vec(), host_output(tinyagri_fused::MODEL_TFLITE, &input));
+    assert!(out.iter().any(|&v| v != out[0]), "output is constant");
+    // The three upsamplings' 3-row buffers (20·16, 40·16, 80·8 B a row) become 2 source rows.
+    assert!(tinyagri_fused::ARENA_BYTES + 3_500 < tinyagri::ARENA_BYTES, "{} vs {}", tinyagri_fused::ARENA_BYTES, tinyagri::ARENA_BYTES);
 }
 
 #[test]

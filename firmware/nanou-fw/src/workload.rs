@@ -4,9 +4,16 @@
 
 /// The compiled model: constants in flash, code unrolled per op, arena owned by the caller.
 pub mod compiled {
+    #[cfg(not(feature = "fuse-upsampling"))]
     nanou_macros::model!(
         env = "NANOU_MODEL",
         "../../tests/fixtures/models/TinyAgri.tflite"
+    );
+    #[cfg(feature = "fuse-upsampling")]
+    nanou_macros::model!(
+        env = "NANOU_MODEL",
+        "../../tests/fixtures/models/TinyAgri.tflite",
+        fuse_upsampling = true
     );
 }
 

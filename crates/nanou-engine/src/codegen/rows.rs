@@ -14,6 +14,7 @@
 use std::fmt::Write as _;
 
 use nanou_kernels::quant::{ActivationRange, FixedMultiplier, requant_form};
+use nanou_kernels::resize_nearest::nearest_index;
 
 use super::{nhwc, shape_src};
 use crate::program::{Program, StepKind};
@@ -63,17 +64,18 @@ pub(super) fn pipeline(s: &mut String, program: &Program, rp: &RowPipeline) {
         len = first.row_bytes
     );
     s.push_str("/// The line buffer of every tensor, in pipeline order (input first), and the scratch row\n/// shared by the inputs of the pointwise convs (empty when there are none).\n#[allow(dead_code)]\nstruct Pipe<'a, 's> {\n    src: Source<'s>,\n    scratch: &'a mut [i8],\n");
-    for (k, lb) in rp.buffers.iter().enumerate() {
-        if !lb.scratch {
-            let _ = writeln!(s, "    l{k}: {K}::stream::LineBuffer<'a>,");
-        }
+    for (k, _) in held(rp) {
+        let _ = writeln!(s, "    l{k}: {K}::stream::LineBuffer<'a>,");
     }
     s.push_str("}\n");
     carve(s, rp);
+    column_maps(s, program, rp);
     fill_input(s);
     for k in 0..program.steps.len() {
-        // A step whose output lives in the scratch row runs inside its consumer's fill.
-        if !rp.buffers[k + 1].scratch {
+        // A step whose output lives in the scratch row runs inside its consumer's fill; an
+        // upsampling fused into its consumer has no fill at all.
+        let out = &rp.buffers[k + 1];
+        if !out.scratch && !out.upsampled {
             fill_step(s, program, rp, k);
         }
     }
@@ -104,7 +106,7 @@ fn carve(s: &mut String, rp: &RowPipeline) {
         "fn pipe<'a, 's>(a: &'a mut [i8], src: Source<'s>) -> ::core::result::Result<Pipe<'a, 's>, {K}::KernelError> {{"
     );
     let mut at = 0;
-    for (k, lb) in rp.buffers.iter().enumerate().filter(|(_, lb)| !lb.scratch) {
+    for (k, lb) in held(rp) {
         // Skip alignment padding, then take this buffer's bytes.
         let _ = writeln!(
             s,
@@ -121,7 +123,7 @@ fn carve(s: &mut String, rp: &RowPipeline) {
         rp.scratch.len()
     );
     s.push_str("    Ok(Pipe { src, scratch,");
-    for (k, lb) in rp.buffers.iter().enumerate().filter(|(_, lb)| !lb.scratch) {
+    for (k, lb) in held(rp) {
         let _ = write!(
             s,
             "\n        l{k}: {K}::stream::LineBuffer::new(s{k}, {}, {})?,",
@@ -129,6 +131,31 @@ fn carve(s: &mut String, rp: &RowPipeline) {
         );
     }
     s.push_str("\n    })\n}\n");
+}
+
+/// The buffers with a line buffer of their own (not in the scratch row, not read through an
+/// upsampling).
+fn held(rp: &RowPipeline) -> impl Iterator<Item = (usize, &PipelineBuffer)> {
+    rp.buffers.iter().enumerate().filter(|(_, lb)| !lb.scratch && !lb.upsampled)
+}
+
+/// `U{k}`: for each upsampling `k` fused into its consumer, the source column of every
+/// upsampled column (TFLite's nearest rule, evaluated here once).
+fn column_maps(s: &mut String, program: &Program, rp: &RowPipeline) {
+    for (k, step) in program.steps.iter().enumerate() {
+        let StepKind::ResizeNearest(rs) = &step.kind else { continue };
+        if !rp.buffers[k + 1].upsampled {
+            continue;
+        }
+        let cols: Vec<String> = (0..rs.output[2]).map(|ix| nearest_index(rs.params, ix, rs.input[2], rs.output[2]).to_string()).collect();
+        let _ = writeln!(s, "static U{k}: [u16; {}] = [{}];", cols.len(), cols.join(","));
+    }
+}
+
+/// The line buffer step `k` reads: its input's, or, when that input is an upsampling read
+/// through ([`PipelineBuffer::upsampled`]), the upsampling's source.
+fn source_of(rp: &RowPipeline, k: usize) -> usize {
+    if rp.buffers[k].upsampled { k - 1 } else { k }
 }
 
 fn fill_input(s: &mut String) {
@@ -153,6 +180,7 @@ fn fill_step(s: &mut String, program: &Program, rp: &RowPipeline, k: usize) {
         return fill_from_scratch(s, program, rp, k);
     }
     let (need, call) = stage(program, rp, k);
+    let x = source_of(rp, k);
     let _ = write!(
         s,
         "/// op {op} {name}: computes its output rows until row `end - 1` is held.\n\
@@ -160,8 +188,8 @@ fn fill_step(s: &mut String, program: &Program, rp: &RowPipeline, k: usize) {
          \x20   while p.l{o}.end() < end {{\n\
          \x20       let r = p.l{o}.end();\n\
          \x20       let need = {need};\n\
-         \x20       fill{k}(p, need.end)?;\n\
-         \x20       let x = &p.l{k};\n\
+         \x20       fill{x}(p, need.end)?;\n\
+         \x20       let x = &p.l{x};\n\
          \x20       let mut done = Ok(());\n\
          \x20       p.l{o}.push_with(|y| done = {call});\n\
          \x20       done?;\n\
@@ -189,7 +217,7 @@ fn fill_from_scratch(s: &mut String, program: &Program, rp: &RowPipeline, k: usi
         format!("{K}::stream::pointwise_row(&P{k}, {ci}, {co}, row, &W{k}, Some(&B{k}), y)")
     };
     let (need, call) = stage(program, rp, k - 1);
-    let (o, q) = (k + 1, k - 1);
+    let (o, q) = (k + 1, source_of(rp, k - 1));
     let _ = write!(
         s,
         "/// op {pop} {pname} → op {op} {name} (its input row in the scratch row): computes the\n\
@@ -231,6 +259,22 @@ fn stage(program: &Program, rp: &RowPipeline, k: usize) -> (String, String) {
     let (x, y): (&PipelineBuffer, &PipelineBuffer) = (&rp.buffers[k], &rp.buffers[k + 1]);
     let xs = shape_src(nhwc(&program.buffers[x.buffer].shape));
     let (need, call) = match kind {
+        StepKind::DepthwiseConv2D(d) if x.upsampled => {
+            let StepKind::ResizeNearest(rs) = &program.steps[k - 1].kind else {
+                unreachable!("an upsampled buffer is a resize's output")
+            };
+            let (src_h, up_h) = (rs.input[1], rs.output[1]);
+            (
+                format!("{K}::stream::upsampled_depthwise_input_rows(&P{k}, P{u}, r, {src_h}, {up_h})", u = k - 1),
+                format!(
+                    "{K}::stream::depthwise_row_3x3_upsampled::<{c}, {form}>(&P{k}, P{u}, {src}, {xs}, x, &U{u}, &W{k}, Some(&B{k}), r, y)",
+                    c = d.win.input[3],
+                    form = form_src(&d.multipliers, d.output_offset, d.range),
+                    u = k - 1,
+                    src = shape_src(rs.input),
+                ),
+            )
+        }
         StepKind::DepthwiseConv2D(d) => (
             format!("{K}::stream::depthwise_input_rows(&P{k}, r, {})", x.height),
             if plain_3x3(d.win.filter, d.win.stride, d.win.dilation) && d.depth_multiplier == 1 && d.win.input[3] <= MAX_FIXED_DEPTH {
