@@ -254,6 +254,11 @@ fn is_pointwise(step: &Step) -> bool {
 
 /// Finds the streamable chains of `program` and plans its arena with them streamed.
 pub fn stream_plan(program: &Program) -> StreamPlan {
+    stream_plan_with(program, PipelineOptions::default())
+}
+
+/// [`stream_plan`], its row pipeline built with `options` (as `model!` does with the same).
+pub fn stream_plan_with(program: &Program, options: PipelineOptions) -> StreamPlan {
     let chains = find_chains(program);
     let mut sizes: Vec<usize> = program.buffers.iter().map(|b| b.byte_len()).collect();
     let mut stages: Vec<StepIo> = Vec::new();
@@ -274,7 +279,7 @@ pub fn stream_plan(program: &Program) -> StreamPlan {
     }
     stages.extend(program.steps[next..].iter().map(Step::io));
     let arena = plan_io(&sizes, &stages, &program.inputs, &program.outputs);
-    StreamPlan { chains, arena, whole_tensor_peak_bytes: plan(program).peak_bytes, pipeline: row_pipeline(program) }
+    StreamPlan { chains, arena, whole_tensor_peak_bytes: plan(program).peak_bytes, pipeline: row_pipeline_with(program, options) }
 }
 
 /// Maximal chains of two or more steps.
@@ -350,7 +355,15 @@ impl fmt::Display for StreamPlan {
         writeln!(f, "arena: {} B streamed chains, {} B whole-tensor", self.arena.peak_bytes, self.whole_tensor_peak_bytes)?;
         match &self.pipeline {
             Some(p) => {
-                let bufs: Vec<String> = p.buffers.iter().map(|l| if l.scratch { format!("b{}:scratch", l.buffer) } else { format!("b{}:{}×{}B", l.buffer, l.rows, l.row_bytes) }).collect();
+                let bufs: Vec<String> = p
+                    .buffers
+                    .iter()
+                    .map(|l| match () {
+                        _ if l.scratch => format!("b{}:scratch", l.buffer),
+                        _ if l.upsampled => format!("b{}:read-through", l.buffer),
+                        _ => format!("b{}:{}×{}B", l.buffer, l.rows, l.row_bytes),
+                    })
+                    .collect();
                 writeln!(f, "row pipeline (whole program, input and output streamed too): {}", bufs.join(" "))?;
                 writeln!(f, "shared scratch row: {} B", p.scratch.len())?;
                 writeln!(f, "compiled arena: {} B (row pipeline)", self.compiled_arena_bytes())

@@ -107,7 +107,7 @@ fn pointwise_fixed_impl<const CI: usize, const CO: usize, const FORM: u8>(p: &Co
         folded_bias[oc] = bias.map_or(0, |b| b[oc]).wrapping_add(p.input_offset.wrapping_mul(sum));
     }
     let requant = ChannelRequant::<CO>::new(p.multipliers, p.output_offset, p.activation);
-    if DUAL && CI % 4 == 0 && CI <= 16 {
+    if DUAL && CI.is_multiple_of(4) && CI <= 16 {
         if requant.takes_byte_floored::<FORM>() {
             pointwise_pairs::<CI, CO, true>(input, filter, &folded_bias, &requant, output);
         } else {
@@ -227,20 +227,10 @@ mod tests {
     use std::vec::Vec;
 
     use super::*;
+    use crate::test_bytes::bytes;
     use crate::quant::{FixedMultiplier, FusedActivation, QuantParams};
     use crate::shape::{Padding, Shape4, WindowSpec};
 
-    fn bytes(seed: u32, n: usize) -> Vec<i8> {
-        let mut s = seed;
-        (0..n)
-            .map(|_| {
-                s ^= s << 13;
-                s ^= s >> 17;
-                s ^= s << 5;
-                (s >> 24) as i8
-            })
-            .collect()
-    }
 
     /// The lane-pair form (what Cortex-M4 runs) equals the plain dot product per output channel,
     /// for both requantization forms (ReLU at zero point -128: byte-floored; otherwise general).

@@ -83,7 +83,7 @@ const MAX_QUAD_C: usize = 16;
 /// (g+1, g+3), the order SXTB16 splits a word into.
 type QuadWeights = [[[u32; 6]; 3]; MAX_QUAD_C / 4];
 
-/// Packs `w` for [`quad_window_3x3`] (`C % 4 == 0`, `C <= MAX_QUAD_C`).
+/// Packs `w` for [`quad_window_3x3`] (`C.is_multiple_of(4)`, `C <= MAX_QUAD_C`).
 fn pack_quads<const C: usize>(w: &[[i16; C]; 9]) -> QuadWeights {
     let mut wq = [[[0; 6]; 3]; MAX_QUAD_C / 4];
     for (q, rows) in wq.iter_mut().enumerate().take(C / 4) {
@@ -120,7 +120,7 @@ fn store_quad<const C: usize, const BYTE_FLOORED: bool>(requant: &ChannelRequant
     }
 }
 
-/// Interior output pixels `cols` of one row, four channels per step (`C % 4 == 0`): the same
+/// Interior output pixels `cols` of one row, four channels per step (`C.is_multiple_of(4)`): the same
 /// sums as [`interior_channel_major`], with the channels of a tap split into even and odd
 /// 16-bit lanes ([`crate::dual16`]).
 #[allow(clippy::too_many_arguments)]
@@ -139,7 +139,7 @@ fn interior_quads<const C: usize, const BYTE_FLOORED: bool>(taps: &[i8], row_len
 /// folded bias applies as in the interior. Few pixels take it, so it stays out of line.
 #[inline(never)]
 fn border_pixel<const C: usize>(taps: &[[i8; C]; 9], w: &[[i16; C]; 9], wq: &QuadWeights, folded_bias: &[i32; C], requant: &ChannelRequant<C>, out: &mut [i8]) {
-    if QUADS && C % 4 == 0 && C <= MAX_QUAD_C {
+    if QUADS && C.is_multiple_of(4) && C <= MAX_QUAD_C {
         return border_quads::<C>(taps, wq, folded_bias, requant, out);
     }
     for (c, o) in out.iter_mut().enumerate().take(C) {
@@ -160,12 +160,11 @@ fn border_quads<const C: usize>(taps: &[[i8; C]; 9], wq: &QuadWeights, folded_bi
 }
 
 /// What every output row of one call needs: the weights per tap (i16: products of two
-/// i16-range values let SSE2 use 16-bit multiplies), the bias as given and with the input
-/// offset folded in, the requantization lanes, and, when the four-channel path runs
-/// (`quads`), the weights packed for it.
+/// i16-range values let SSE2 use 16-bit multiplies), the bias with the input offset folded
+/// in, the requantization lanes, and, when the four-channel path runs (`quads`), the weights
+/// packed for it.
 struct Layer<const C: usize> {
     w: [[i16; C]; 9],
-    bias: [i32; C],
     folded_bias: [i32; C],
     requant: ChannelRequant<C>,
     quads: bool,
@@ -180,9 +179,9 @@ impl<const C: usize> Layer<C> {
         let (mut w, mut bias_c, mut folded_bias) = ([[0_i16; C]; 9], [0_i32; C], [0_i32; C]);
         Self::weights(p, filter, bias, &mut w, &mut bias_c, &mut folded_bias);
         let requant = ChannelRequant::<C>::new(p.multipliers, p.output_offset, p.activation);
-        let quads = quads && C % 4 == 0 && C <= MAX_QUAD_C;
+        let quads = quads && C.is_multiple_of(4) && C <= MAX_QUAD_C;
         let wq = if quads { pack_quads::<C>(&w) } else { [[[0; 6]; 3]; MAX_QUAD_C / 4] };
-        Self { w, bias: bias_c, folded_bias, requant, quads, wq }
+        Self { w, folded_bias, requant, quads, wq }
     }
 
     /// Fills the weights per tap, the bias, and the bias with the input offset folded in.
@@ -256,7 +255,7 @@ fn depthwise_3x3_impl<const C: usize, const FORM: u8>(p: &DepthwiseParams<'_>, s
     let (mut w, mut bias_c, mut folded_bias) = ([[0_i16; C]; 9], [0_i32; C], [0_i32; C]);
     Layer::<C>::weights(p, filter, bias, &mut w, &mut bias_c, &mut folded_bias);
     let requant = ChannelRequant::<C>::new(p.multipliers, p.output_offset, p.activation);
-    let quads = QUADS && C % 4 == 0 && C <= MAX_QUAD_C;
+    let quads = QUADS && C.is_multiple_of(4) && C <= MAX_QUAD_C;
     let wq = if quads { pack_quads::<C>(&w) } else { [[[0; 6]; 3]; MAX_QUAD_C / 4] };
     let win = &p.window;
     let row_len = s.w * C;
@@ -368,20 +367,10 @@ mod tests {
     use std::vec::Vec;
 
     use super::*;
+    use crate::test_bytes::bytes;
     use crate::quant::{FixedMultiplier, FusedActivation, QuantParams};
     use crate::shape::{Padding, WindowSpec};
 
-    fn bytes(seed: u32, n: usize) -> Vec<i8> {
-        let mut s = seed;
-        (0..n)
-            .map(|_| {
-                s ^= s << 13;
-                s ^= s >> 17;
-                s ^= s << 5;
-                (s >> 24) as i8
-            })
-            .collect()
-    }
 
     /// The channel-major and four-channel interiors (what Cortex-M and RISC-V run) equal the
     /// kernel's output on every interior pixel, whichever form the host build runs.
@@ -415,7 +404,7 @@ mod tests {
             let taps = &x[(oy - 1) * row_len..][..3 * row_len];
             interior_channel_major::<C>(taps, row_len, &wt, &folded, &requant, 1..w - 1, 1, &mut got);
             assert_eq!(&got[..], &want[oy * row_len..][..row_len], "C={C} row {oy}");
-            if C % 4 == 0 {
+            if C.is_multiple_of(4) {
                 if requant.byte_floored() {
                     got[C..row_len - C].fill(0x55);
                     interior_quads::<C, true>(taps, row_len, &pack_quads(&wt), &folded, &requant, 1..w - 1, 1, &mut got);
@@ -457,7 +446,7 @@ mod tests {
                 let mut got = vec![0_i8; C];
                 border_pixel::<C>(&taps, &wt, &pack_quads(&wt), &folded, &requant, &mut got);
                 assert_eq!(got, want[(oy * w + ox) * C..][..C], "C={C} pixel ({oy}, {ox})");
-                if C % 4 == 0 {
+                if C.is_multiple_of(4) {
                     got.fill(0x55);
                     border_quads::<C>(&taps, &pack_quads(&wt), &folded, &requant, &mut got);
                     assert_eq!(got, want[(oy * w + ox) * C..][..C], "quads C={C} pixel ({oy}, {ox})");

@@ -80,6 +80,16 @@ pub(crate) fn dot2(acc: i32, a: u32, b: u32) -> i32 {
     }
 }
 
+/// The SXTB16 split of `{x}` into its even (back into `{x}`) and odd (`{o}`) bytes, and the
+/// four lane multiply-accumulates against the weight pairs `{wa}` (even) and `{wb}` (odd): the
+/// body of every four-channel tap in assembly.
+#[cfg(nanou_dsp)]
+macro_rules! lane_macs {
+    () => {
+        "sxtb16 {o}, {x}, ror #8\nsxtb16 {x}, {x}\nsmlabb {a0}, {x}, {wa}, {a0}\nsmlatt {a2}, {x}, {wa}, {a2}\nsmlabb {a1}, {o}, {wb}, {a1}\nsmlatt {a3}, {o}, {wb}, {a3}"
+    };
+}
+
 /// A whole 3×3 depthwise window over four channels: [`quad_row3`] for the three rows that
 /// start `row_len` bytes apart at `taps[at..]`, after one bounds check.
 #[inline(always)]
@@ -106,28 +116,13 @@ pub(crate) fn quad_row3<const C: usize>(acc: &mut [i32; 4], run: &[i8], w: &[u32
         core::arch::asm!(
             "ldr {x}, [{p}]",
             "ldrd {wa}, {wb}, [{w}]",
-            "sxtb16 {o}, {x}, ror #8",
-            "sxtb16 {x}, {x}",
-            "smlabb {a0}, {x}, {wa}, {a0}",
-            "smlatt {a2}, {x}, {wa}, {a2}",
-            "smlabb {a1}, {o}, {wb}, {a1}",
-            "smlatt {a3}, {o}, {wb}, {a3}",
+            lane_macs!(),
             "ldr {x}, [{p}, #{c1}]",
             "ldrd {wa}, {wb}, [{w}, #8]",
-            "sxtb16 {o}, {x}, ror #8",
-            "sxtb16 {x}, {x}",
-            "smlabb {a0}, {x}, {wa}, {a0}",
-            "smlatt {a2}, {x}, {wa}, {a2}",
-            "smlabb {a1}, {o}, {wb}, {a1}",
-            "smlatt {a3}, {o}, {wb}, {a3}",
+            lane_macs!(),
             "ldr {x}, [{p}, #{c2}]",
             "ldrd {wa}, {wb}, [{w}, #16]",
-            "sxtb16 {o}, {x}, ror #8",
-            "sxtb16 {x}, {x}",
-            "smlabb {a0}, {x}, {wa}, {a0}",
-            "smlatt {a2}, {x}, {wa}, {a2}",
-            "smlabb {a1}, {o}, {wb}, {a1}",
-            "smlatt {a3}, {o}, {wb}, {a3}",
+            lane_macs!(),
             p = in(reg) run.as_ptr(),
             w = in(reg) w.as_ptr(),
             c1 = const C,
@@ -160,12 +155,7 @@ pub(crate) fn quad_tap(acc: &mut [i32; 4], px: &[i8], w: [u32; 2]) {
     unsafe {
         core::arch::asm!(
             "ldr {x}, [{p}]",
-            "sxtb16 {o}, {x}, ror #8",
-            "sxtb16 {x}, {x}",
-            "smlabb {a0}, {x}, {wa}, {a0}",
-            "smlatt {a2}, {x}, {wa}, {a2}",
-            "smlabb {a1}, {o}, {wb}, {a1}",
-            "smlatt {a3}, {o}, {wb}, {a3}",
+            lane_macs!(),
             p = in(reg) px.as_ptr(),
             wa = in(reg) w[0],
             wb = in(reg) w[1],

@@ -88,6 +88,8 @@ pub mod resize_nearest;
 pub mod shape;
 pub mod softmax;
 pub mod stream;
+#[cfg(test)]
+mod test_bytes;
 
 pub use cpu::{fast_path_isa, set_avx2_enabled};
 pub use error::KernelError;

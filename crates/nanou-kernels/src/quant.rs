@@ -697,7 +697,7 @@ mod tests {
             s
         };
         for round in 0..20_000 {
-            let shift = -((round % 31) as i32) - 1;
+            let shift = -(round % 31) - 1;
             // m = 2^30 (×0.5) puts both roundings on exact ties for odd accumulators.
             let multiplier = if round % 5 == 0 { 1 << 30 } else { (next() as i32 & 0x3fff_ffff) | (1 << 30) };
             let m = FixedMultiplier { multiplier, shift };

@@ -57,8 +57,9 @@ fn tinyagri_with_fused_upsampling_matches_host_runtime_in_less_ram() {
     tinyagri_fused::predict(&mut arena, &input, &mut out).expect("compiled model runs");
     assert_eq!(out.to_vec(), host_output(tinyagri_fused::MODEL_TFLITE, &input));
     assert!(out.iter().any(|&v| v != out[0]), "output is constant");
-    // The three upsamplings' 3-row buffers (20·16, 40·16, 80·8 B a row) become 2 source rows.
-    assert!(tinyagri_fused::ARENA_BYTES + 3_500 < tinyagri::ARENA_BYTES, "{} vs {}", tinyagri_fused::ARENA_BYTES, tinyagri::ARENA_BYTES);
+    // The three upsamplings' 3-row buffers (20·16, 40·16, 80·8 B a row) become 2 source rows
+    // (both arenas are constants of the expansion, so this is checked when the test compiles).
+    const { assert!(tinyagri_fused::ARENA_BYTES + 3_500 < tinyagri::ARENA_BYTES) };
 }
 
 #[test]

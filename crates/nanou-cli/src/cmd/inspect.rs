@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 
 use anyhow::{Context, bail};
-use nanou_engine::stream_plan::{StreamPlan, stream_plan};
+use nanou_engine::stream_plan::{PipelineOptions, StreamPlan, stream_plan_with};
 use nanou_engine::{ArenaPlan, Program, lower, plan};
 use nanou_tflite::{Graph, OpKind, Tensor};
 use serde_json::{Value, json};
@@ -21,6 +21,10 @@ pub struct Args {
     /// `nanou_macros::model!`, what the firmware allocates) needs more than this many bytes.
     #[arg(long)]
     pub arena_budget: Option<usize>,
+    /// Plan as `model!(…, fuse_upsampling = true)` compiles: 3×3 depthwise convs read nearest
+    /// upsamplings through, so no upsampled rows are held (less RAM, a little more flash).
+    #[arg(long)]
+    pub fuse_upsampling: bool,
 }
 
 /// Weight and bias elements (inputs 1 and 2 of CONV_2D, DEPTHWISE_CONV_2D, FULLY_CONNECTED):
@@ -80,7 +84,7 @@ fn stream_json(sp: &StreamPlan) -> Value {
         let lbs: Vec<Value> = p
             .buffers
             .iter()
-            .map(|l| json!({ "buffer": l.buffer, "rows": l.rows, "row_bytes": l.row_bytes, "offset": l.offset }))
+            .map(|l| json!({ "buffer": l.buffer, "rows": l.rows, "row_bytes": l.row_bytes, "offset": l.offset, "scratch": l.scratch, "read_through": l.upsampled }))
             .collect();
         json!({ "line_buffers": lbs, "arena_bytes": p.arena_bytes })
     });
@@ -196,7 +200,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         .with_context(|| format!("reading {}", args.model.display()))?;
     let program = lower(&g).with_context(|| format!("lowering {}", args.model.display()))?;
     let arena = plan(&program);
-    let sp = stream_plan(&program);
+    let sp = stream_plan_with(&program, PipelineOptions { fuse_upsampling: args.fuse_upsampling });
     let compiled = sp.compiled_arena_bytes();
     let mut r = report(&args.model, &g, &program, &arena);
     r["stream_plan"] = stream_json(&sp);
@@ -229,4 +233,23 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         bail!("{}: {e} (whole-tensor plan: {} B)", args.model.display(), arena.peak_bytes);
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn tinyagri() -> PathBuf {
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../tests/fixtures/models/TinyAgri.tflite")
+    }
+
+    #[test]
+    fn arena_budget_sees_the_fused_upsampling_plan() {
+        // TinyAgri's row pipeline needs 17,280 B, 13,280 B with its upsamplings read through
+        // (stream_plan's tests count both): 14,000 B fits only the second.
+        let args = |fuse_upsampling| Args { model: tinyagri(), json: true, arena_budget: Some(14_000), fuse_upsampling };
+        assert!(run(args(true)).is_ok());
+        let e = run(args(false)).unwrap_err().to_string();
+        assert!(e.contains("TinyAgri.tflite") && e.contains("17280") && e.contains("14000"), "{e}");
+    }
 }

@@ -208,22 +208,12 @@ mod tests {
     use std::vec::Vec;
 
     use super::*;
+    use crate::test_bytes::bytes;
     use crate::quant::{FixedMultiplier, FusedActivation, QuantParams};
     use crate::shape::{Padding, WindowSpec};
     use crate::stream::{depthwise_row, max_pool_row, pointwise_row};
     use crate::resize_nearest::{ResizeNearestParams, nearest_index};
 
-    fn bytes(seed: u32, n: usize) -> Vec<i8> {
-        let mut s = seed;
-        (0..n)
-            .map(|_| {
-                s ^= s << 13;
-                s ^= s >> 17;
-                s ^= s << 5;
-                (s >> 24) as i8
-            })
-            .collect()
-    }
 
     const QI: QuantParams = QuantParams { scale: 0.05, zero_point: 7 };
     const QO: QuantParams = QuantParams { scale: 0.3, zero_point: -9 };
