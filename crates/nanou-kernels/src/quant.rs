@@ -253,6 +253,23 @@ pub fn per_channel_multipliers(
     true
 }
 
+/// One lane of [`ChannelRequant::store_byte_floored_quad`] in assembly: the lane's nudge,
+/// multiplier and shift at `{s}` + `$at`, accumulator `$acc`, result in `{hi}`.
+#[cfg(nanou_dsp)]
+macro_rules! floored_lane {
+    ($at:literal, $acc:literal) => {
+        concat!(
+            "ldrd {lo}, {hi}, [{s}, #{nudge}", $at, "]\n",
+            "ldr {m}, [{s}, #{mult}", $at, "]\n",
+            "ldr {sh}, [{s}, #{shift}", $at, "]\n",
+            "smlal {lo}, {hi}, ", $acc, ", {m}\n",
+            "asr {hi}, {hi}, {sh}\n",
+            "usat {hi}, #8, {hi}\n",
+            "eor {hi}, {hi}, #128"
+        )
+    };
+}
+
 /// Requantization of `C` channel accumulators at once (bias already added): the same
 /// arithmetic as [`FixedMultiplier::apply`] + output offset + activation clamp. The per-channel
 /// scale and the layer's output clamp are stored apart, so a loop over channels reads the
@@ -266,7 +283,6 @@ pub fn per_channel_multipliers(
 ///   `floor((y + k) / 2^rs)`, so TFLite's ties-up high multiply followed by its
 ///   half-up division by `2^rs` is exactly this single floor;
 /// - for a negative one, both forms give a value ≤ 0, which the clamp maps to `min`.
-
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct ChannelRequant<const C: usize> {
     scales: [LaneScale; C],
@@ -343,37 +359,13 @@ impl<const C: usize> ChannelRequant<C> {
         // `offset_of!`) and writes `out[0..4]` (in bounds); the rest is registers.
         unsafe {
             core::arch::asm!(
-                "ldrd {lo}, {hi}, [{s}, #{nudge}]",
-                "ldr {m}, [{s}, #{mult}]",
-                "ldr {sh}, [{s}, #{shift}]",
-                "smlal {lo}, {hi}, {a0}, {m}",
-                "asr {hi}, {hi}, {sh}",
-                "usat {hi}, #8, {hi}",
-                "eor {hi}, {hi}, #128",
+                floored_lane!("", "{a0}"),
                 "strb {hi}, [{o}]",
-                "ldrd {lo}, {hi}, [{s}, #{nudge} + {size}]",
-                "ldr {m}, [{s}, #{mult} + {size}]",
-                "ldr {sh}, [{s}, #{shift} + {size}]",
-                "smlal {lo}, {hi}, {a1}, {m}",
-                "asr {hi}, {hi}, {sh}",
-                "usat {hi}, #8, {hi}",
-                "eor {hi}, {hi}, #128",
+                floored_lane!(" + {size}", "{a1}"),
                 "strb {hi}, [{o}, #1]",
-                "ldrd {lo}, {hi}, [{s}, #{nudge} + 2 * {size}]",
-                "ldr {m}, [{s}, #{mult} + 2 * {size}]",
-                "ldr {sh}, [{s}, #{shift} + 2 * {size}]",
-                "smlal {lo}, {hi}, {a2}, {m}",
-                "asr {hi}, {hi}, {sh}",
-                "usat {hi}, #8, {hi}",
-                "eor {hi}, {hi}, #128",
+                floored_lane!(" + 2 * {size}", "{a2}"),
                 "strb {hi}, [{o}, #2]",
-                "ldrd {lo}, {hi}, [{s}, #{nudge} + 3 * {size}]",
-                "ldr {m}, [{s}, #{mult} + 3 * {size}]",
-                "ldr {sh}, [{s}, #{shift} + 3 * {size}]",
-                "smlal {lo}, {hi}, {a3}, {m}",
-                "asr {hi}, {hi}, {sh}",
-                "usat {hi}, #8, {hi}",
-                "eor {hi}, {hi}, #128",
+                floored_lane!(" + 3 * {size}", "{a3}"),
                 "strb {hi}, [{o}, #3]",
                 s = in(reg) lanes.as_ptr(),
                 o = in(reg) out.as_mut_ptr(),
