@@ -3,8 +3,14 @@
 //!
 //! Same arithmetic as the general kernel. With the channel count `C` known at compile time
 //! the 9 taps unroll into vector multiply-adds over channels. Interior pixels (all taps
-//! inside the image) use the input offset folded into the bias; border pixels add the
-//! offset per tap, because TFLite skips padded taps rather than reading them.
+//! inside the image) use the input offset folded into the bias; TFLite skips padded taps
+//! rather than reading them, so border pixels either add the offset per tap (x86-64) or read
+//! a window whose outside taps hold the input zero point (MCUs), where `x + offset` is 0.
+//!
+//! On the Arm DSP extension, depths divisible by 4 run four channels per word
+//! ([`crate::dual16`]); elsewhere the interior runs channel by channel (MCUs) or in pixel
+//! blocks that vectorize across channels (x86-64). [`depthwise_3x3_upsampled`] is the same
+//! conv over a nearest-upsampled image read through the upsampling's row and column maps.
 
 use core::ops::Range;
 
