@@ -4,7 +4,9 @@
 //!
 //! Pull model: output row `r` asks the last step for it; each step `k` asks its producer for
 //! the rows its window needs (`fill{k}`), recursively down to the input, and caches them in
-//! its input's line buffer (the last `rows` rows, [`PipelineBuffer::rows`]). Each `fill`
+//! its input's line buffer (the last `rows` rows, [`PipelineBuffer::rows`]). A nearest
+//! upsampling read through by its 3×3 depthwise consumer ([`PipelineBuffer::upsampled`]) has
+//! neither a fill nor a line buffer: the consumer pulls the source rows itself. Each `fill`
 //! function is emitted once and is not generic, so the code exists once however many entry
 //! points use it; only the input source (int8 or RGB8) and the output sink vary.
 //!

@@ -3,10 +3,12 @@
 //!
 //! A consumer asks for output row `r`; each stage knows which input rows that needs
 //! ([`depthwise_input_rows`]) and pulls them into a [`LineBuffer`] of `k` rows (3 for a
-//! 3×3 depthwise conv). RESIZE_NEAREST_NEIGHBOR is fused into the consumer's addressing:
-//! row `r` of the upsampled map is row [`nearest_index`](crate::resize_nearest::nearest_index)`(r)`
-//! of the source, its columns likewise ([`upsample_row`]), so the upsampled tensor is never
-//! stored either.
+//! 3×3 depthwise conv). RESIZE_NEAREST_NEIGHBOR is addressing: row `r` of the upsampled map
+//! is row [`nearest_index`](crate::resize_nearest::nearest_index)`(r)` of the source, its
+//! columns likewise, so the upsampled tensor is never stored whole. Either [`upsample_row`]
+//! writes upsampled rows into the consumer's line buffer, or a 3×3 depthwise consumer reads
+//! the source rows through the maps ([`depthwise_row_3x3_upsampled`]) and no upsampled row
+//! exists at all.
 //!
 //! The arithmetic is the kernels' own: [`depthwise_row`] runs the depthwise kernel's row
 //! function on a one-row window placed over the buffered rows, [`pointwise_row`] the 1×1
