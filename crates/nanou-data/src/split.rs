@@ -132,12 +132,18 @@ mod tests {
             for sp in Split::ALL {
                 prop_assert!(a.values().any(|&x| x == sp), "{:?} empty", sp);
             }
-            // Train's share is within one (largest) sequence of its target.
+            // Train's share is within one (largest) sequence of its target, except that val
+            // and test take at least one sequence each, which can cap train below that: at
+            // most everything but the two smallest sequences.
             let total: usize = seqs.values().sum();
             let largest = *seqs.values().max().unwrap();
+            let mut by_size: Vec<usize> = seqs.values().copied().collect();
+            by_size.sort_unstable();
+            let cap = total - by_size[0] - by_size[1];
             let train: usize = seqs.iter().filter(|(k, _)| a[*k] == Split::Train).map(|(_, v)| v).sum();
-            prop_assert!((train as f64 - 0.7 * total as f64).abs() <= largest as f64 + 1e-9,
-                "train {} of {}", train, total);
+            let target = 0.7 * total as f64;
+            prop_assert!(train as f64 <= target + largest as f64 + 1e-9, "train {} of {}", train, total);
+            prop_assert!(train as f64 >= (target - largest as f64).min(cap as f64) - 1e-9, "train {} of {} (cap {})", train, total, cap);
         }
     }
 }
