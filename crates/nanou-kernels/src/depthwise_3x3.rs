@@ -218,32 +218,43 @@ pub(crate) fn depthwise_3x3_upsampled<const C: usize, const FORM: u8>(p: &Depthw
 #[inline(always)]
 fn upsampled_row<const C: usize, const FORM: u8>(l: &Layer<C>, p: &DepthwiseParams<'_>, rows: [Option<&[i8]>; 3], cols: &[u16], out_row: &mut [i8]) {
     let zero_point = (-p.input_offset) as i8;
-    let full_rows = rows.iter().all(Option::is_some);
     let byte_floored = l.requant.takes_byte_floored::<FORM>();
+    // Window rows reading the same source row share one load: rows `0..kr` and `kr..3`.
+    let kr = match rows {
+        [Some(a), Some(b), Some(c)] => runs_of_two(core::ptr::eq(a, b), core::ptr::eq(b, c)),
+        _ => None,
+    };
+    let merged = match kr {
+        Some(kr) if l.quads => Some(merge_taps(l.w.as_flattened(), C, kr)),
+        _ => None,
+    };
     for (x, out) in out_row.chunks_exact_mut(C).enumerate().take(cols.len()) {
         let ix0 = x as isize - p.window.pad_left as isize;
         let (fx0, fx1) = valid_taps(ix0, 3, 1, cols.len());
-        if l.quads && full_rows && fx0 == 0 && fx1 == 3 {
-            let ix0 = ix0 as usize;
-            let src = [cols[ix0] as usize * C, cols[ix0 + 1] as usize * C, cols[ix0 + 2] as usize * C];
+        let interior = fx0 == 0 && fx1 == 3;
+        let at = |tx: usize| cols[ix0 as usize + tx] as usize * C;
+        let kc = if interior { runs_of_two(cols[ix0 as usize] == cols[ix0 as usize + 1], cols[ix0 as usize + 1] == cols[ix0 as usize + 2]) } else { None };
+        if let (Some(merged), Some(kr), Some(kc)) = (&merged, kr, kc) {
+            // At most 2×2 distinct source pixels: one tap each, with the weights of the
+            // window taps that read it summed (exact: integer sums of products).
+            let src_rows = [rows[0].unwrap_or_default(), rows[kr % 3].unwrap_or_default()];
+            let src_cols = [at(0), at(kc % 3)];
+            let (nr, nc) = (1 + (kr < 3) as usize, 1 + (kc < 3) as usize);
             for g in (0..C).step_by(4) {
                 let mut acc = [l.folded_bias[g], l.folded_bias[g + 1], l.folded_bias[g + 2], l.folded_bias[g + 3]];
-                for (row, wr) in rows.iter().zip(&l.wq[g / 4]) {
-                    let row = row.unwrap_or_default();
-                    for (tx, &at) in src.iter().enumerate() {
-                        quad_tap(&mut acc, &row[at + g..], [wr[2 * tx], wr[2 * tx + 1]]);
+                let w = &merged[kc - 1][g / 4];
+                for (rg, row) in src_rows.iter().enumerate().take(nr) {
+                    for (cg, &col) in src_cols.iter().enumerate().take(nc) {
+                        quad_tap(&mut acc, &row[col + g..], w[rg][cg]);
                     }
                 }
-                if byte_floored {
-                    store_quad::<C, true>(&l.requant, g, acc, out);
-                } else {
-                    store_quad::<C, false>(&l.requant, g, acc, out);
-                }
+                store_upsampled_quad::<C>(&l.requant, byte_floored, g, acc, out);
             }
             continue;
         }
-        // Border pixels (and depths without the four-channel path): the gathered window,
-        // its outside taps at the input zero point.
+        // Border pixels, depths without the four-channel path, and windows over three distinct
+        // source rows or columns (upsampling by less than 2): the gathered window, its outside
+        // taps at the input zero point.
         let mut taps = [[zero_point; C]; 9];
         for (ty, row) in rows.iter().enumerate() {
             let Some(row) = row else { continue };
@@ -254,6 +265,65 @@ fn upsampled_row<const C: usize, const FORM: u8>(l: &Layer<C>, p: &DepthwisePara
         }
         border_pixel::<C>(&taps, &l.w, &l.wq, &l.folded_bias, &l.requant, out);
     }
+}
+
+/// [`store_quad`] with the variant chosen per call.
+#[inline(always)]
+fn store_upsampled_quad<const C: usize>(requant: &ChannelRequant<C>, byte_floored: bool, g: usize, acc: [i32; 4], out: &mut [i8]) {
+    if byte_floored {
+        store_quad::<C, true>(requant, g, acc, out);
+    } else {
+        store_quad::<C, false>(requant, g, acc, out);
+    }
+}
+
+/// Where three window taps (rows or columns) that read monotonic source indices split into
+/// at most two runs of equal sources, given whether taps 0 = 1 and 1 = 2: the first run is
+/// `0..k` and the second `k..3` (`k = 3`: one run). `None`: three distinct sources.
+fn runs_of_two(first_two: bool, last_two: bool) -> Option<usize> {
+    match (first_two, last_two) {
+        (true, true) => Some(3),
+        (true, false) => Some(2),
+        (false, true) => Some(1),
+        (false, false) => None,
+    }
+}
+
+/// The window taps' weights summed per (row run, column run) pair ([`runs_of_two`]: rows
+/// `0..kr` / `kr..3`, columns `0..kc` / `kc..3`), indexed `[kc - 1][group][row run][column
+/// run]` and packed as lane pairs for [`quad_tap`]. Sums of at most 9 int8 weights fit the
+/// 16-bit lanes. Once per row, out of line.
+type MergedTaps = [[[[[u32; 2]; 2]; 2]; MAX_QUAD_C / 4]; 3];
+
+#[inline(never)]
+fn merge_taps(w: &[i16], c: usize, kr: usize) -> MergedTaps {
+    // Run-time depth (`w` is 9 taps of `c` weights, `c <= MAX_QUAD_C`): one instance for
+    // every depth, since it runs once per row.
+    // Rows first: per row run and window column, the sum over the run's rows.
+    let mut by_rows = [[[0_i16; MAX_QUAD_C]; 3]; 2];
+    for (t, wt) in w.chunks_exact(c).enumerate().take(9) {
+        let (ty, tx) = (t / 3, t % 3);
+        for (sum, &v) in by_rows[(ty >= kr) as usize][tx].iter_mut().zip(wt) {
+            *sum += v;
+        }
+    }
+    let mut merged = [[[[[0; 2]; 2]; 2]; MAX_QUAD_C / 4]; 3];
+    for (kc_idx, per_kc) in merged.iter_mut().enumerate() {
+        for (rg, cols) in by_rows.iter().enumerate() {
+            let mut sums = [[0_i16; MAX_QUAD_C]; 2];
+            for (tx, col) in cols.iter().enumerate() {
+                for (sum, &v) in sums[(tx > kc_idx) as usize].iter_mut().zip(col) {
+                    *sum += v;
+                }
+            }
+            for (q, group) in per_kc.iter_mut().enumerate().take(c / 4) {
+                for (cg, s) in sums.iter().enumerate() {
+                    group[rg][cg] = [pack(s[4 * q], s[4 * q + 2]), pack(s[4 * q + 1], s[4 * q + 3])];
+                }
+            }
+        }
+    }
+    merged
 }
 
 #[inline(always)]
@@ -461,23 +531,28 @@ mod tests {
         }
     }
 
-    /// The four-channel gather over an upsampled source (what Cortex-M4 runs) equals the
-    /// gathered-window path, which `stream::fixed`'s tests tie to resize + depthwise.
+    /// The four-channel gather over an upsampled source (what Cortex-M4 runs), with the taps
+    /// that read one source pixel merged or not, equals the gathered-window path, which
+    /// `stream::fixed`'s tests tie to resize + depthwise.
     fn check_upsampled_quads<const C: usize>(seed: u32, zp: i32) {
-        let (src_w, up_w) = (4, 8);
-        let rows_data: Vec<Vec<i8>> = (0..3).map(|r| bytes(seed + r, src_w * C)).collect();
-        let cols: Vec<u16> = (0..up_w).map(|ix| (ix / 2) as u16).collect();
+        let (src_w, up_w) = (4, 12);
+        let data: Vec<Vec<i8>> = (0..3).map(|r| bytes(seed + r, src_w * C)).collect();
+        let (a, b, c) = (Some(&data[0][..]), Some(&data[1][..]), Some(&data[2][..]));
         let filter = bytes(seed ^ 0x99, 9 * C);
         let bias: Vec<i32> = (0..C).map(|c| c as i32 * 41 - 200).collect();
         let scales: Vec<f32> = (0..C).map(|c| 0.003 + c as f32 * 2e-4).collect();
         let mut m = vec![FixedMultiplier::default(); C];
         let (qi, qo) = (QuantParams { scale: 0.05, zero_point: 3 }, QuantParams { scale: 0.2, zero_point: zp });
         let p = DepthwiseParams::new(WindowSpec::new(Padding::Same, 3, 3, 1, 1), 1, Shape4::new(1, 3, up_w, C), qi, &scales, qo, FusedActivation::Relu, &mut m).unwrap();
-        for rows in [[Some(&rows_data[0][..]), Some(&rows_data[1][..]), Some(&rows_data[2][..])], [None, Some(&rows_data[0][..]), Some(&rows_data[0][..])]] {
-            let (mut want, mut got) = (vec![0_i8; up_w * C], vec![0x55_i8; up_w * C]);
-            upsampled_row::<C, { requant_form::EITHER }>(&Layer::<C>::new(&p, &filter, Some(&bias), false), &p, rows, &cols, &mut want);
-            upsampled_row::<C, { requant_form::EITHER }>(&Layer::<C>::new(&p, &filter, Some(&bias), true), &p, rows, &cols, &mut got);
-            assert_eq!(got, want, "C={C} zero point {zp}");
+        // Column maps of ×3, ×2 (padded to the width) and ×1 (no two taps share a pixel).
+        let maps: [Vec<u16>; 3] = [(0..up_w).map(|ix| (ix / 3) as u16).collect(), (0..up_w).map(|ix| (ix / 2).min(src_w - 1) as u16).collect(), (0..up_w).map(|ix| (ix % src_w) as u16).collect()];
+        for rows in [[a, a, b], [a, b, b], [a, a, a], [a, b, c], [None, a, a]] {
+            for cols in &maps {
+                let (mut want, mut got) = (vec![0_i8; up_w * C], vec![0x55_i8; up_w * C]);
+                upsampled_row::<C, { requant_form::EITHER }>(&Layer::<C>::new(&p, &filter, Some(&bias), false), &p, rows, cols, &mut want);
+                upsampled_row::<C, { requant_form::EITHER }>(&Layer::<C>::new(&p, &filter, Some(&bias), true), &p, rows, cols, &mut got);
+                assert_eq!(got, want, "C={C} zero point {zp} cols {cols:?}");
+            }
         }
     }
 
