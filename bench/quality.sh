@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # Training quality benchmark (issue "Training in Rust", not a test): the default synthetic
-# terrain, 2,000 frames in 20 sequences, the cpu-quick preset on this machine's cores:
-#   teacher → student by QAD + KD → the same student by QAD without KD (alpha = 0)
+# terrain, 2,000 frames in 20 sequences, on this machine's cores:
+#   teacher (presets/cpu-quick.toml) → student by QAD + KD (presets/cpu-bench.toml, the
+#   cpu-quick-class student schedule tuned on validation for this benchmark) → the same student
+#   by QAD without KD (cpu-bench with alpha = 0)
 # then each is scored on the test split. Prints per-phase wall time and a result table.
 #
 #   bench/quality.sh [OUT_DIR]        (default runs/quality; rerun to resume)
@@ -13,9 +15,10 @@ mkdir -p "$out"
 cd "$root"
 cargo build --release --quiet -p nanou-cli
 nanou="${CARGO_TARGET_DIR:-$root/target}/release/nanou"
-preset="$root/presets/cpu-quick.toml"
-# The no-KD control: the same preset with the distillation weight at 0.
-sed 's/^alpha = .*/alpha = 0.0/' "$preset" > "$out/cpu-quick-no-kd.toml"
+teacher_preset="$root/presets/cpu-quick.toml"
+preset="$root/presets/cpu-bench.toml"
+# The no-KD control: the same student preset with the distillation weight at 0.
+sed 's/^alpha = .*/alpha = 0.0/' "$preset" > "$out/cpu-bench-no-kd.toml"
 
 phase() { # name, command...
     local name="$1" t0; shift
@@ -28,10 +31,10 @@ phase() { # name, command...
 echo "machine: $(nproc) CPUs, load $(cut -d' ' -f1-3 /proc/loadavg), $(date -u +%FT%TZ)" | tee -a "$out/times.txt"
 [[ -f "$out/data/split.json" ]] || phase synth "$nanou" synth --out "$out/data" --sequences 20 --frames 100 --seed 1
 resume() { [[ -f "$1/last.ckpt" ]] && echo --resume || true; }
-phase teacher "$nanou" train teacher --data "$out/data" --out "$out/teacher" --config "$preset" $(resume "$out/teacher")
+phase teacher "$nanou" train teacher --data "$out/data" --out "$out/teacher" --config "$teacher_preset" $(resume "$out/teacher")
 phase student_kd "$nanou" train student --data "$out/data" --out "$out/student-kd" --config "$preset" \
     --teacher "$out/teacher/best.ckpt" $(resume "$out/student-kd")
-phase student_no_kd "$nanou" train student --data "$out/data" --out "$out/student-no-kd" --config "$out/cpu-quick-no-kd.toml" \
+phase student_no_kd "$nanou" train student --data "$out/data" --out "$out/student-no-kd" --config "$out/cpu-bench-no-kd.toml" \
     --teacher "$out/teacher/best.ckpt" $(resume "$out/student-no-kd")
 
 echo "| model | test mIoU | F1 |"

@@ -216,7 +216,7 @@ mod tests {
     #[test]
     fn presets_parse_and_validate() {
         let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../presets");
-        for (file, t, a) in [("botanic-garden.toml", 8.0, 0.3), ("tinyagri.toml", 4.0, 0.5), ("cpu-quick.toml", 4.0, 0.5)] {
+        for (file, t, a) in [("botanic-garden.toml", 8.0, 0.3), ("tinyagri.toml", 4.0, 0.5), ("cpu-quick.toml", 4.0, 0.5), ("cpu-bench.toml", 4.0, 0.5)] {
             let c = TrainConfig::from_toml_file(&dir.join(file)).unwrap_or_else(|e| panic!("{file}: {e}"));
             assert_eq!((c.distill.temperature, c.distill.alpha), (t, a), "{file}");
         }
