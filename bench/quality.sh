@@ -7,6 +7,8 @@
 # then each is scored on the test split. Prints per-phase wall time and a result table.
 #
 #   bench/quality.sh [OUT_DIR]        (default runs/quality; rerun to resume)
+#   STUDENT_SEED=43 bench/quality.sh runs/quality-s43   (students' seed; the result swings by
+#                                     ~0.08 mIoU between seeds, see bench/README.md)
 set -euo pipefail
 
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -31,11 +33,12 @@ phase() { # name, command...
 echo "machine: $(nproc) CPUs, load $(cut -d' ' -f1-3 /proc/loadavg), $(date -u +%FT%TZ)" | tee -a "$out/times.txt"
 [[ -f "$out/data/split.json" ]] || phase synth "$nanou" synth --out "$out/data" --sequences 20 --frames 100 --seed 1
 resume() { [[ -f "$1/last.ckpt" ]] && echo --resume || true; }
+seed=(); [[ -n "${STUDENT_SEED:-}" ]] && seed=(--seed "$STUDENT_SEED")
 phase teacher "$nanou" train teacher --data "$out/data" --out "$out/teacher" --config "$teacher_preset" $(resume "$out/teacher")
 phase student_kd "$nanou" train student --data "$out/data" --out "$out/student-kd" --config "$preset" \
-    --teacher "$out/teacher/best.ckpt" $(resume "$out/student-kd")
+    --teacher "$out/teacher/best.ckpt" "${seed[@]}" $(resume "$out/student-kd")
 phase student_no_kd "$nanou" train student --data "$out/data" --out "$out/student-no-kd" --config "$out/cpu-bench-no-kd.toml" \
-    --teacher "$out/teacher/best.ckpt" $(resume "$out/student-no-kd")
+    --teacher "$out/teacher/best.ckpt" "${seed[@]}" $(resume "$out/student-no-kd")
 
 echo "| model | test mIoU | F1 |"
 echo "|---|---|---|"
