@@ -59,23 +59,11 @@ pub fn depthwise_row_3x3<const C: usize, const FORM: u8>(p: &DepthwiseParams<'_>
     #[cfg(feature = "fast-paths")]
     {
         let w = &p.window;
-        let plain = w.stride_h == 1 && w.stride_w == 1 && w.dilation_h == 1 && w.dilation_w == 1;
-        if w.kernel_h != 3 || w.kernel_w != 3 || !plain || p.depth_multiplier != 1 {
-            return Err(invalid(DW, "window", "the 3×3 row stage needs a 3×3 stride-1 undilated window, multiplier 1"));
-        }
+        check_3x3_layer::<C, FORM>(p, filter, bias, out_row)?;
         check_size(DW, "input.n", 1, input_shape.n)?;
         check_size(DW, "input.c", C, input_shape.c)?;
         check_size(DW, "line_buffer.row_len", input_shape.w * C, lines.row_len())?;
         check_size(DW, "output_row", w.out_w * C, out.len())?;
-        check_size(DW, "filter", 9 * C, filter.len())?;
-        check_size(DW, "multipliers", C, p.multipliers.len())?;
-        if let Some(b) = bias {
-            check_size(DW, "bias", C, b.len())?;
-        }
-        if out_row >= w.out_h {
-            return Err(invalid(DW, "out_row", "row index past the output height"));
-        }
-        check_form::<FORM>(DW, p.multipliers, p.output_offset, p.activation)?;
         let rows = depthwise_input_rows(p, out_row, input_shape.h);
         let data = lines.rows(DW, rows.clone())?;
         // The window shifted onto the buffered rows, as in `depthwise_row`.
@@ -98,10 +86,7 @@ pub fn depthwise_row_3x3<const C: usize, const FORM: u8>(p: &DepthwiseParams<'_>
 #[allow(clippy::too_many_arguments)]
 pub fn depthwise_row_3x3_upsampled<const C: usize, const FORM: u8>(p: &DepthwiseParams<'_>, resize: ResizeNearestParams, src: Shape4, up: Shape4, lines: &LineBuffer<'_>, cols: &[u16], filter: &[i8], bias: Option<&[i32]>, out_row: usize, out: &mut [i8]) -> Result<(), KernelError> {
     let w = &p.window;
-    let plain = w.stride_h == 1 && w.stride_w == 1 && w.dilation_h == 1 && w.dilation_w == 1;
-    if w.kernel_h != 3 || w.kernel_w != 3 || !plain || p.depth_multiplier != 1 {
-        return Err(invalid(DW, "window", "the upsampled 3×3 row stage needs a 3×3 stride-1 undilated window, multiplier 1"));
-    }
+    check_3x3_layer::<C, FORM>(p, filter, bias, out_row)?;
     check_size(DW, "input.n", 1, src.n)?;
     check_size(DW, "input.c", C, src.c)?;
     check_size(DW, "upsampled.c", C, up.c)?;
@@ -110,18 +95,9 @@ pub fn depthwise_row_3x3_upsampled<const C: usize, const FORM: u8>(p: &Depthwise
     check_size(DW, "upsampled.w", w.out_w, up.w)?;
     check_size(DW, "upsampled.h", w.out_h, up.h)?;
     check_size(DW, "column_map", up.w, cols.len())?;
-    check_size(DW, "filter", 9 * C, filter.len())?;
-    check_size(DW, "multipliers", C, p.multipliers.len())?;
-    if let Some(b) = bias {
-        check_size(DW, "bias", C, b.len())?;
-    }
     if cols.iter().any(|&c| c as usize >= src.w) {
         return Err(invalid(DW, "column_map", "a source column past the source width"));
     }
-    if out_row >= w.out_h {
-        return Err(invalid(DW, "out_row", "row index past the output height"));
-    }
-    check_form::<FORM>(DW, p.multipliers, p.output_offset, p.activation)?;
     let mut rows: [Option<&[i8]>; 3] = [None; 3];
     for (t, row) in rows.iter_mut().enumerate() {
         let iy = (out_row + t) as isize - w.pad_top as isize;
@@ -167,6 +143,27 @@ pub fn upsampled_depthwise_input_rows(p: &DepthwiseParams<'_>, resize: ResizeNea
         return 0..0;
     }
     nearest_index(resize, up.start, src_h, up_h)..nearest_index(resize, up.end - 1, src_h, up_h) + 1
+}
+
+/// The checks both 3×3 depthwise row stages make of the layer: a 3×3, stride-1, undilated,
+/// multiplier-1 window over `C` channels, its filter, multipliers and bias sizes, the output
+/// row, and the requantization variant.
+#[inline(always)]
+fn check_3x3_layer<const C: usize, const FORM: u8>(p: &DepthwiseParams<'_>, filter: &[i8], bias: Option<&[i32]>, out_row: usize) -> Result<(), KernelError> {
+    let w = &p.window;
+    let plain = w.stride_h == 1 && w.stride_w == 1 && w.dilation_h == 1 && w.dilation_w == 1;
+    if w.kernel_h != 3 || w.kernel_w != 3 || !plain || p.depth_multiplier != 1 {
+        return Err(invalid(DW, "window", "the 3×3 row stages need a 3×3 stride-1 undilated window, multiplier 1"));
+    }
+    check_size(DW, "filter", 9 * C, filter.len())?;
+    check_size(DW, "multipliers", C, p.multipliers.len())?;
+    if let Some(b) = bias {
+        check_size(DW, "bias", C, b.len())?;
+    }
+    if out_row >= w.out_h {
+        return Err(invalid(DW, "out_row", "row index past the output height"));
+    }
+    check_form::<FORM>(DW, p.multipliers, p.output_offset, p.activation)
 }
 
 /// Rejects parameters that do not take the variant a [`requant_form::BYTE_FLOORED`] stage was
