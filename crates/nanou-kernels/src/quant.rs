@@ -523,6 +523,17 @@ impl LaneScale {
 mod tests {
     use super::*;
 
+    /// A xorshift64 stream from `seed` (non-zero), for the sweeps.
+    fn xorshift64(mut s: u64) -> impl FnMut() -> u64 {
+        move || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            s
+        }
+    }
+
+
     #[test]
     fn single_rounding_rounds_ties_up_once() {
         // m = 2^30 is ×0.5. Shift 0: 3 → 1.5 → 2 and -3 → -1.5 → -1 (ties toward +∞).
@@ -650,13 +661,7 @@ mod tests {
     fn channel_requant_equals_scalar_requant_on_a_sweep() {
         // Every shift the exporter can produce (left and right), random accumulators and
         // multipliers, including the saturating corner (x = m = i32::MIN).
-        let mut s = 0x9e37_79b9_7f4a_7c15_u64;
-        let mut next = || {
-            s ^= s << 13;
-            s ^= s >> 7;
-            s ^= s << 17;
-            s
-        };
+        let mut next = xorshift64(0x9e37_79b9_7f4a_7c15_u64);
         let act = ActivationRange { min: -128, max: 127 };
         for round in 0..4000 {
             let ms: [FixedMultiplier; 4] = core::array::from_fn(|c| {
@@ -681,13 +686,7 @@ mod tests {
         // ReLU-family ranges (floor at or above the zero point) take the single-shift form:
         // every right shift, multipliers over [2^30, 2^31), accumulators of every magnitude
         // and sign, ties included (acc = 2^k).
-        let mut s = 0x2545_f491_4f6c_dd1d_u64;
-        let mut next = || {
-            s ^= s << 13;
-            s ^= s >> 7;
-            s ^= s << 17;
-            s
-        };
+        let mut next = xorshift64(0x2545_f491_4f6c_dd1d_u64);
         for round in 0..20_000 {
             let shift = -(round % 31) - 1;
             // m = 2^30 (×0.5) puts both roundings on exact ties for odd accumulators.
