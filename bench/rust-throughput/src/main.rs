@@ -3,7 +3,8 @@
 //! as `bench/keras_twin.py`; prints one JSON line per case.
 //!
 //! `nanou-rust-throughput [--width 1.0] [--student-batch 16] [--teacher-batch 8] [--windows 5]
-//! [--steps 3] [--warmup 2]`
+//! [--steps 3] [--warmup 2] [--cases student_float,teacher_train]` (`--cases`: a comma-separated
+//! subset, e.g. to profile one case; default all)
 //!
 //! Inputs are random tensors made once before timing: no data loading is measured.
 
@@ -24,10 +25,21 @@ struct Opts {
     windows: usize,
     steps: usize,
     warmup: usize,
+    /// Cases to run; empty = all.
+    cases: Vec<String>,
 }
 
+impl Opts {
+    fn runs(&self, case: &str) -> bool {
+        self.cases.is_empty() || self.cases.iter().any(|c| c == case)
+    }
+}
+
+const CASES: [&str; 5] =
+    ["student_qad_kd_teacher_fwd", "student_qad_kd_precomputed", "student_float", "teacher_train", "teacher_forward"];
+
 fn parse_opts() -> anyhow::Result<Opts> {
-    let mut o = Opts { width: 1.0, student_batch: 16, teacher_batch: 8, windows: 5, steps: 3, warmup: 2 };
+    let mut o = Opts { width: 1.0, student_batch: 16, teacher_batch: 8, windows: 5, steps: 3, warmup: 2, cases: Vec::new() };
     let mut args = std::env::args().skip(1);
     while let Some(flag) = args.next() {
         let value = args.next().with_context(|| format!("{flag} needs a value"))?;
@@ -39,11 +51,15 @@ fn parse_opts() -> anyhow::Result<Opts> {
             "--windows" => o.windows = value.parse().map_err(|e| bad(&e))?,
             "--steps" => o.steps = value.parse().map_err(|e| bad(&e))?,
             "--warmup" => o.warmup = value.parse().map_err(|e| bad(&e))?,
+            "--cases" => o.cases = value.split(',').map(str::to_owned).collect(),
             _ => bail!("unknown option {flag}"),
         }
     }
     if o.windows == 0 || o.steps == 0 || o.student_batch == 0 || o.teacher_batch == 0 {
         bail!("--windows, --steps and the batch sizes must be at least 1");
+    }
+    if let Some(c) = o.cases.iter().find(|c| !CASES.contains(&c.as_str())) {
+        bail!("--cases: unknown case {c} (cases: {})", CASES.join(", "));
     }
     Ok(o)
 }
@@ -174,10 +190,20 @@ fn main() -> anyhow::Result<()> {
     // The frozen teacher lives on the plain device: no autodiff graph is recorded for it.
     let teacher = BuNetConfig::new().with_width_multiplier(o.width).init(&plain)?.valid();
     let (sb, tb) = (o.student_batch, o.teacher_batch);
-    report("student_qad_kd_teacher_fwd", sb, &o, &student_qad(&o, &teacher, &plain, &device, false)?);
-    report("student_qad_kd_precomputed", sb, &o, &student_qad(&o, &teacher, &plain, &device, true)?);
-    report("student_float", sb, &o, &student_float(&o, &device)?);
-    report("teacher_train", tb, &o, &teacher_train(&o, &device)?);
-    report("teacher_forward", tb, &o, &teacher_forward(&o, &teacher, &plain)?);
+    if o.runs(CASES[0]) {
+        report(CASES[0], sb, &o, &student_qad(&o, &teacher, &plain, &device, false)?);
+    }
+    if o.runs(CASES[1]) {
+        report(CASES[1], sb, &o, &student_qad(&o, &teacher, &plain, &device, true)?);
+    }
+    if o.runs(CASES[2]) {
+        report(CASES[2], sb, &o, &student_float(&o, &device)?);
+    }
+    if o.runs(CASES[3]) {
+        report(CASES[3], tb, &o, &teacher_train(&o, &device)?);
+    }
+    if o.runs(CASES[4]) {
+        report(CASES[4], tb, &o, &teacher_forward(&o, &teacher, &plain)?);
+    }
     Ok(())
 }

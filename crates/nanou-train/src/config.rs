@@ -98,6 +98,22 @@ impl AugmentConfig {
     }
 }
 
+/// Best of several starts for a fresh student (see [`crate::restarts`]).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RestartConfig {
+    /// Candidates, from seeds `seed, seed + 1, …`; 1 = train the one seed, no probing.
+    pub count: usize,
+    /// Epochs each candidate trains before the best on validation is kept and continued.
+    pub epochs: usize,
+}
+
+impl Default for RestartConfig {
+    fn default() -> Self {
+        Self { count: 1, epochs: 4 }
+    }
+}
+
 /// Metric that selects the best epoch (and drives early stopping).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -122,6 +138,8 @@ pub struct TrainConfig {
     pub teacher: PhaseConfig,
     /// Student phase.
     pub student: PhaseConfig,
+    /// Best of several student starts.
+    pub restarts: RestartConfig,
     /// Distillation temperature and weight.
     pub distill: DistillLoss,
     /// LR schedule.
@@ -148,6 +166,7 @@ impl Default for TrainConfig {
             teacher_width: 1.0,
             teacher: PhaseConfig::teacher(),
             student: PhaseConfig::student(),
+            restarts: RestartConfig::default(),
             distill: DistillLoss { temperature: 4.0, alpha: 0.5 },
             plateau: PlateauConfig::default(),
             augment: AugmentConfig::default(),
@@ -204,6 +223,12 @@ impl TrainConfig {
         }
         if !(self.plateau.factor > 0.0 && self.plateau.factor < 1.0) {
             return bad("plateau.factor", format!("{} is outside (0, 1)", self.plateau.factor));
+        }
+        if self.restarts.count == 0 {
+            return bad("restarts.count", "must be ≥ 1 (1 = no restarts)".into());
+        }
+        if self.restarts.count > 1 && self.restarts.epochs == 0 {
+            return bad("restarts.epochs", "must be ≥ 1 when restarts.count > 1".into());
         }
         Ok(())
     }

@@ -9,6 +9,7 @@
 //!   float weights + observed ranges for the exporter).
 //! * Training: [`DistillLoss`], [`ReduceLrOnPlateau`], [`EarlyStopping`], [`TrainConfig`]
 //!   (TOML presets), [`train_teacher`]/[`train_student`], [`Checkpoint`], [`RunManifest`].
+//! * Best of several student starts: [`restarts`] (`[restarts]` in a preset).
 //! * Transfer: [`train_student_from`] with a [`StudentInit`] (init checkpoint + [`Freeze`]).
 //! * Cross-validation: [`cv`] (grid points, job list, persisted fold results, ranking).
 
@@ -34,6 +35,7 @@ pub mod plateau;
 pub mod qconv_bn;
 pub mod qconv_head;
 pub mod quant_point;
+pub mod restarts;
 pub mod teacher_dwsep;
 pub mod trainer;
 

@@ -52,6 +52,26 @@ pub enum Event {
     },
     /// An epoch finished (after validation).
     Epoch(EpochRecord),
+    /// A restart candidate starts (or resumes) training (see [`crate::restarts`]).
+    Candidate {
+        /// Its seed.
+        seed: u64,
+        /// 0-based index among the candidates.
+        index: usize,
+        /// Number of candidates.
+        count: usize,
+        /// Epochs it trains.
+        epochs: usize,
+    },
+    /// The candidate that goes on was chosen.
+    Chosen {
+        /// Its seed.
+        seed: u64,
+        /// Its best value of the selection metric.
+        metric: f64,
+        /// Epochs the continued run trains in all.
+        epochs: usize,
+    },
 }
 
 /// Inputs shared by both loops.
@@ -175,6 +195,8 @@ pub fn train_student(spec: &RunSpec<'_>, teacher_ckpt: &Path, events: &mut dyn F
 /// [`train_student`], starting from `init` (a trained student's weights and observers, with
 /// its leading stages frozen as `init.freeze` says) instead of a fresh model. On `resume` the
 /// weights come from `last.ckpt`; pass the same `init` so the same stages stay frozen.
+/// A fresh student (`init` = `None`) with `restarts.count > 1` is the best of several starts
+/// ([`crate::restarts`]).
 pub fn train_student_from(
     spec: &RunSpec<'_>,
     teacher_ckpt: &Path,
@@ -182,6 +204,19 @@ pub fn train_student_from(
     events: &mut dyn FnMut(&Event),
 ) -> Result<TrainSummary> {
     spec.config.validate()?;
+    if init.is_none() && spec.config.restarts.count > 1 {
+        return crate::restarts::train_best_of(spec, teacher_ckpt, events);
+    }
+    train_one_student(spec, teacher_ckpt, init, events)
+}
+
+/// One student run with `spec.config.seed` (no restarts).
+pub(crate) fn train_one_student(
+    spec: &RunSpec<'_>,
+    teacher_ckpt: &Path,
+    init: Option<&crate::freeze::StudentInit<'_>>,
+    events: &mut dyn FnMut(&Event),
+) -> Result<TrainSummary> {
     let device = spec.device.clone().autodiff();
     let teacher = load_teacher(teacher_ckpt, &spec.device)?;
     let (model, quant, frozen_stages) = match init {
@@ -273,6 +308,16 @@ fn fresh_state(spec: &RunSpec<'_>, kind: ModelKind, phase: &PhaseConfig, observe
     })
 }
 
+/// A resumed run that ended at its epoch limit goes on when resumed with a larger one; an
+/// early-stopped run stays stopped (its patience ran out, a larger limit does not change that).
+fn extended(mut state: CheckpointState, phase: &PhaseConfig) -> CheckpointState {
+    let stopped_early = state.early_stopping.wait >= state.early_stopping.patience;
+    if state.finished && !stopped_early && state.position.epoch < phase.epochs {
+        state.finished = false;
+    }
+    state
+}
+
 /// The loop shared by both phases.
 fn run<T: Task>(
     spec: &RunSpec<'_>,
@@ -308,7 +353,7 @@ fn run<T: Task>(
         if let Some(q) = ckpt.state.observers.clone() {
             task.restore_observers(q);
         }
-        ckpt.state
+        extended(ckpt.state, phase)
     } else {
         fresh_state(spec, kind, phase, task.observers())?
     };

@@ -227,17 +227,20 @@ fn train_phase(
         stop: Arc::new(AtomicBool::new(false)),
         data_root: data_root.display().to_string(),
     };
-    let mut on_event = |e: &Event| {
-        if let Event::Epoch(r) = e {
-            eprintln!(
-                "  {name} epoch {}: train loss {:.4}, val loss {:.4}, val mIoU {:.4} ({:.0} s)",
-                r.epoch + 1,
-                r.train_loss,
-                r.val_loss,
-                r.val_miou,
-                r.seconds
-            );
+    let mut on_event = |e: &Event| match e {
+        Event::Epoch(r) => eprintln!(
+            "  {name} epoch {}: train loss {:.4}, val loss {:.4}, val mIoU {:.4} ({:.0} s)",
+            r.epoch + 1,
+            r.train_loss,
+            r.val_loss,
+            r.val_miou,
+            r.seconds
+        ),
+        Event::Candidate { seed, index, count, epochs } => {
+            eprintln!("  {name} restart candidate {}/{count}: seed {seed}, {epochs} epochs", index + 1)
         }
+        Event::Chosen { seed, metric, .. } => eprintln!("  {name}: chose seed {seed} (best validation metric {metric:.4})"),
+        Event::Batch { .. } => {}
     };
     let summary = match teacher {
         None => train_teacher(&spec, &mut on_event)?,

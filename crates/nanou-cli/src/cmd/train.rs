@@ -267,17 +267,32 @@ fn report(bar: &ProgressBar, e: &Event) {
         Event::Batch { batch, batches, loss, .. } => bar.set_message(format!("batch {}/{batches} loss {loss:.4}", batch + 1)),
         Event::Epoch(r) => {
             bar.set_position(r.epoch as u64 + 1);
-            let line = format!(
-                "epoch {:>3}  train_loss {:.4}  val_loss {:.4}  val_mIoU {:.4}  lr {:.1e}  {:.1}s",
-                r.epoch, r.train_loss, r.val_loss, r.val_miou, r.lr, r.seconds
+            print_line(
+                bar,
+                format!(
+                    "epoch {:>3}  train_loss {:.4}  val_loss {:.4}  val_mIoU {:.4}  lr {:.1e}  {:.1}s",
+                    r.epoch, r.train_loss, r.val_loss, r.val_miou, r.lr, r.seconds
+                ),
             );
-            // A hidden bar drops println: off a TTY (logs, `nanou cv` jobs) print plainly.
-            if bar.is_hidden() {
-                eprintln!("{line}");
-            } else {
-                bar.println(line);
-            }
         }
+        Event::Candidate { seed, index, count, epochs } => {
+            bar.set_length(*epochs as u64);
+            bar.set_position(0);
+            print_line(bar, format!("restart candidate {}/{count}: seed {seed}, {epochs} epochs", index + 1));
+        }
+        Event::Chosen { seed, metric, epochs } => {
+            bar.set_length(*epochs as u64);
+            print_line(bar, format!("chosen: seed {seed} (best validation metric {metric:.4}); continuing to {epochs} epochs"));
+        }
+    }
+}
+
+/// A hidden bar drops println: off a TTY (logs, `nanou cv` jobs) print plainly.
+fn print_line(bar: &ProgressBar, line: String) {
+    if bar.is_hidden() {
+        eprintln!("{line}");
+    } else {
+        bar.println(line);
     }
 }
 

@@ -1,0 +1,122 @@
+//! Best of several starts for a fresh student.
+//!
+//! A 4,212-parameter student's result depends on its seed more than on any setting tried
+//! (bench/README.md: the same preset ends at 0.77 or 0.89 validation mIoU), and the good starts
+//! already lead after a few epochs. So `[restarts] count = K` trains K candidates from seeds
+//! `seed, seed + 1, …` for `restarts.epochs` epochs each, under `OUT/restarts/seed-N/`, keeps
+//! the one with the best validation metric and continues it in `OUT` to the full epoch count.
+//! The result is the very run that seed alone would have given (a finished run resumed with a
+//! larger epoch limit goes on bit-exactly), chosen on validation only.
+//!
+//! Every step resumes: candidates from their own checkpoints, and once the winner is copied to
+//! `OUT/last.ckpt` the run resumes from there like any other.
+
+use std::path::Path;
+
+use serde::Serialize;
+
+use crate::atomic_write::write_atomic;
+use crate::config::{SelectBy, TrainConfig};
+use crate::error::{Result, TrainError};
+use crate::trainer::{train_one_student, Event, RunSpec, TrainSummary};
+
+/// One candidate's outcome, as `OUT/restarts.json` records it.
+#[derive(Clone, Debug, Serialize)]
+struct Candidate {
+    seed: u64,
+    best_epoch: Option<usize>,
+    best_metric: Option<f64>,
+}
+
+/// Trains the candidates (or resumes them), then continues the best; see the module docs.
+pub fn train_best_of(spec: &RunSpec<'_>, teacher_ckpt: &Path, events: &mut dyn FnMut(&Event)) -> Result<TrainSummary> {
+    let config = spec.config;
+    if spec.resume && spec.out_dir.join("last.ckpt").is_file() {
+        // The winner was chosen and copied before the interruption; its seed is in the checkpoint.
+        return train_one_student(spec, teacher_ckpt, None, events);
+    }
+    let count = config.restarts.count;
+    let mut candidates = Vec::with_capacity(count);
+    for index in 0..count {
+        let seed = config.seed + index as u64;
+        events(&Event::Candidate { seed, index, count, epochs: config.restarts.epochs });
+        let dir = candidate_dir(spec.out_dir, seed);
+        let probe = TrainConfig {
+            seed,
+            student: crate::config::PhaseConfig { epochs: config.restarts.epochs, ..config.student.clone() },
+            ..config.clone()
+        };
+        let summary = train_one_student(&sub_spec(spec, &probe, &dir, spec.resume && dir.join("last.ckpt").is_file()), teacher_ckpt, None, events)?;
+        if summary.interrupted {
+            return Ok(summary);
+        }
+        candidates.push(Candidate { seed, best_epoch: summary.best_epoch, best_metric: summary.best_metric });
+    }
+    let winner = best(&candidates, config.select_by).ok_or_else(|| TrainError::Config {
+        field: "restarts",
+        reason: "no candidate finished an epoch".into(),
+    })?;
+    events(&Event::Chosen { seed: winner.seed, metric: winner.best_metric.unwrap_or(f64::NAN), epochs: config.student.epochs });
+    adopt(spec.out_dir, &candidate_dir(spec.out_dir, winner.seed), &candidates, winner.seed)?;
+    let chosen = TrainConfig { seed: winner.seed, ..config.clone() };
+    train_one_student(&sub_spec(spec, &chosen, spec.out_dir, true), teacher_ckpt, None, events)
+}
+
+fn candidate_dir(out: &Path, seed: u64) -> std::path::PathBuf {
+    out.join("restarts").join(format!("seed-{seed}"))
+}
+
+fn sub_spec<'a>(spec: &RunSpec<'a>, config: &'a TrainConfig, out_dir: &'a Path, resume: bool) -> RunSpec<'a> {
+    RunSpec {
+        config,
+        train: spec.train,
+        val: spec.val,
+        out_dir,
+        device: spec.device.clone(),
+        resume,
+        stop: spec.stop.clone(),
+        data_root: spec.data_root.clone(),
+    }
+}
+
+/// The candidate with the best selection metric; the earliest seed wins ties.
+fn best(candidates: &[Candidate], select_by: SelectBy) -> Option<&Candidate> {
+    let better = |a: f64, b: f64| match select_by {
+        SelectBy::ValMiou => a > b,
+        SelectBy::ValLoss => a < b,
+    };
+    candidates.iter().filter(|c| c.best_metric.is_some_and(f64::is_finite)).fold(None, |acc: Option<&Candidate>, c| match acc {
+        Some(a) if !better(c.best_metric.unwrap_or_default(), a.best_metric.unwrap_or_default()) => Some(a),
+        _ => Some(c),
+    })
+}
+
+/// Copies the winner's files into `out`, `last.ckpt` last: its presence means "chosen".
+fn adopt(out: &Path, from: &Path, candidates: &[Candidate], seed: u64) -> Result<()> {
+    let record = serde_json::json!({ "chosen_seed": seed, "candidates": candidates });
+    write_atomic(&out.join("restarts.json"), format!("{record:#}\n").as_bytes())?;
+    for name in ["metrics.csv", "best.ckpt", "last.ckpt"] {
+        let src = from.join(name);
+        let bytes = std::fs::read(&src).map_err(|source| TrainError::Io { op: "read restart candidate", path: src, source })?;
+        write_atomic(&out.join(name), &bytes)?;
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn c(seed: u64, m: Option<f64>) -> Candidate {
+        Candidate { seed, best_epoch: m.map(|_| 0), best_metric: m }
+    }
+
+    #[test]
+    fn best_follows_the_selection_goal_and_skips_unfinished_candidates() {
+        let cs = [c(1, Some(0.7)), c(2, None), c(3, Some(0.8)), c(4, Some(f64::NAN)), c(5, Some(0.6))];
+        assert_eq!(best(&cs, SelectBy::ValMiou).map(|c| c.seed), Some(3));
+        assert_eq!(best(&cs, SelectBy::ValLoss).map(|c| c.seed), Some(5));
+        assert_eq!(best(&[c(7, Some(0.5)), c(8, Some(0.5))], SelectBy::ValMiou).map(|c| c.seed), Some(7));
+        assert!(best(&[c(1, None)], SelectBy::ValMiou).is_none());
+    }
+}
