@@ -7,8 +7,8 @@
 # then each is scored on the test split. Prints per-phase wall time and a result table.
 #
 #   bench/quality.sh [OUT_DIR]        (default runs/quality; rerun to resume)
-#   STUDENT_SEED=43 bench/quality.sh runs/quality-s43   (students' seed; the result swings by
-#                                     ~0.08 mIoU between seeds, see bench/README.md)
+#   STUDENT_SEED=45 bench/quality.sh runs/quality-s45   (students' base seed: candidates 45, 46, 47;
+#                                     one seed alone swings by ~0.1 mIoU, see bench/README.md)
 set -euo pipefail
 
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
