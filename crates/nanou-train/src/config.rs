@@ -4,6 +4,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
+use crate::early_stop::Goal;
 use crate::error::{Result, TrainError};
 use crate::loss::DistillLoss;
 
@@ -122,6 +123,16 @@ pub enum SelectBy {
     ValMiou,
     /// Lowest validation loss.
     ValLoss,
+}
+
+impl SelectBy {
+    /// The direction in which the metric improves.
+    pub fn goal(self) -> Goal {
+        match self {
+            SelectBy::ValMiou => Goal::Maximize,
+            SelectBy::ValLoss => Goal::Minimize,
+        }
+    }
 }
 
 /// A complete training configuration (a preset).

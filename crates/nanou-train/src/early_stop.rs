@@ -11,6 +11,16 @@ pub enum Goal {
     Maximize,
 }
 
+impl Goal {
+    /// Whether `value` is strictly better than `than`.
+    pub fn better(self, value: f64, than: f64) -> bool {
+        match self {
+            Goal::Minimize => value < than,
+            Goal::Maximize => value > than,
+        }
+    }
+}
+
 /// Stops after `patience` epochs without a strict improvement and remembers the best epoch.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct EarlyStopping {
@@ -45,18 +55,19 @@ impl EarlyStopping {
 
     /// Records the value of `epoch`. Non-finite values never improve.
     pub fn step(&mut self, epoch: usize, value: f64) -> Verdict {
-        let better = |b: f64| match self.goal {
-            Goal::Minimize => value < b,
-            Goal::Maximize => value > b,
-        };
-        if value.is_finite() && self.best.is_none_or(better) {
+        if value.is_finite() && self.best.is_none_or(|b| self.goal.better(value, b)) {
             self.best = Some(value);
             self.best_epoch = Some(epoch);
             self.wait = 0;
             return Verdict::Improved;
         }
         self.wait += 1;
-        if self.wait >= self.patience { Verdict::Stop } else { Verdict::Continue }
+        if self.exhausted() { Verdict::Stop } else { Verdict::Continue }
+    }
+
+    /// Patience ran out: the run stopped (or would stop) here.
+    pub fn exhausted(&self) -> bool {
+        self.wait >= self.patience
     }
 }
 

@@ -79,16 +79,19 @@ fn sub_spec<'a>(spec: &RunSpec<'a>, config: &'a TrainConfig, out_dir: &'a Path, 
     }
 }
 
-/// The candidate with the best selection metric; the earliest seed wins ties.
+/// The candidate with the best selection metric; the earliest seed wins ties, and unfinished
+/// or non-finite candidates never win.
 fn best(candidates: &[Candidate], select_by: SelectBy) -> Option<&Candidate> {
-    let better = |a: f64, b: f64| match select_by {
-        SelectBy::ValMiou => a > b,
-        SelectBy::ValLoss => a < b,
-    };
-    candidates.iter().filter(|c| c.best_metric.is_some_and(f64::is_finite)).fold(None, |acc: Option<&Candidate>, c| match acc {
-        Some(a) if !better(c.best_metric.unwrap_or_default(), a.best_metric.unwrap_or_default()) => Some(a),
-        _ => Some(c),
-    })
+    let goal = select_by.goal();
+    let mut best: Option<(&Candidate, f64)> = None;
+    for c in candidates {
+        if let Some(m) = c.best_metric.filter(|m| m.is_finite())
+            && best.is_none_or(|(_, b)| goal.better(m, b))
+        {
+            best = Some((c, m));
+        }
+    }
+    best.map(|(c, _)| c)
 }
 
 /// Copies the winner's files into `out`, `last.ckpt` last: its presence means "chosen".

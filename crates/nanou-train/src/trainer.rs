@@ -23,7 +23,7 @@ use crate::batch::{batch_rng, epoch_order, make_batch, Batch};
 use crate::bunet::{BuNet, BuNetConfig};
 use crate::checkpoint::{Checkpoint, CheckpointState, EpochRecord, EpochSums, ModelKind, Position};
 use crate::config::{PhaseConfig, SelectBy, TrainConfig};
-use crate::early_stop::{EarlyStopping, Goal, Verdict};
+use crate::early_stop::{EarlyStopping, Verdict};
 use crate::init::seeded_init;
 use crate::error::{Result, TrainError};
 use crate::loss::{bce_with_logits, DistillLoss};
@@ -289,10 +289,7 @@ fn optimizer_for(phase: &PhaseConfig) -> ModuleOptimizer {
 /// Fresh state of a new run.
 fn fresh_state(spec: &RunSpec<'_>, kind: ModelKind, phase: &PhaseConfig, observers: Option<QuantState>) -> Result<CheckpointState> {
     let config = spec.config;
-    let goal = match config.select_by {
-        SelectBy::ValMiou => Goal::Maximize,
-        SelectBy::ValLoss => Goal::Minimize,
-    };
+    let goal = config.select_by.goal();
     let config_json = serde_json::to_value(config).map_err(|e| TrainError::Config { field: "config", reason: e.to_string() })?;
     Ok(CheckpointState {
         kind,
@@ -311,8 +308,7 @@ fn fresh_state(spec: &RunSpec<'_>, kind: ModelKind, phase: &PhaseConfig, observe
 /// A resumed run that ended at its epoch limit goes on when resumed with a larger one; an
 /// early-stopped run stays stopped (its patience ran out, a larger limit does not change that).
 fn extended(mut state: CheckpointState, phase: &PhaseConfig) -> CheckpointState {
-    let stopped_early = state.early_stopping.wait >= state.early_stopping.patience;
-    if state.finished && !stopped_early && state.position.epoch < phase.epochs {
+    if state.finished && !state.early_stopping.exhausted() && state.position.epoch < phase.epochs {
         state.finished = false;
     }
     state
@@ -361,7 +357,7 @@ fn run<T: Task>(
     let batches = train.len().div_ceil(phase.batch_size);
     let device = model.devices().first().cloned().unwrap_or_else(|| spec.device.clone().autodiff());
     let mut interrupted = false;
-    let mut early_stopped = state.finished && state.early_stopping.wait >= state.early_stopping.patience;
+    let mut early_stopped = state.finished && state.early_stopping.exhausted();
     while !state.finished && state.position.epoch < phase.epochs {
         let epoch = state.position.epoch;
         let started = Instant::now();
