@@ -54,13 +54,14 @@ pub struct Args {
     /// Teacher checkpoint (student only), e.g. runs/teacher/best.ckpt.
     #[arg(long)]
     pub teacher: Option<PathBuf>,
-    /// Continue from OUT/last.ckpt.
+    /// Continue from OUT/last.ckpt (also a finished run, with a larger --epochs; an early-stopped
+    /// run stays stopped).
     #[arg(long)]
     pub resume: bool,
     /// Override the number of epochs.
     #[arg(long)]
     pub epochs: Option<usize>,
-    /// Override the seed.
+    /// Override the seed (with `[restarts]`, the first candidate's seed).
     #[arg(long)]
     pub seed: Option<u64>,
     /// Override the distillation temperature T (student only).
