@@ -9,7 +9,7 @@
 //! larger epoch limit goes on bit-exactly), chosen on validation only.
 //!
 //! Every step resumes: candidates from their own checkpoints, and once the winner is copied to
-//! `OUT/last.ckpt` the run resumes from there like any other.
+//! `OUT` (`OUT/restarts.json` written) the run resumes from `OUT/last.ckpt` like any other.
 
 use std::path::Path;
 
@@ -31,9 +31,19 @@ struct Candidate {
 /// Trains the candidates (or resumes them), then continues the best; see the module docs.
 pub fn train_best_of(spec: &RunSpec<'_>, teacher_ckpt: &Path, events: &mut dyn FnMut(&Event)) -> Result<TrainSummary> {
     let config = spec.config;
-    if spec.resume && spec.out_dir.join("last.ckpt").is_file() {
+    let record = spec.out_dir.join(RECORD);
+    if spec.resume && record.is_file() {
         // The winner was chosen and copied before the interruption; its seed is in the checkpoint.
         return train_one_student(spec, teacher_ckpt, None, events);
+    }
+    if !spec.resume {
+        // A fresh run in an old run's folder: its record must not pass for this run's choice.
+        match std::fs::remove_file(&record) {
+            Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+                return Err(TrainError::Io { op: "remove stale restart record", path: record, source: e });
+            }
+            _ => {}
+        }
     }
     let count = config.restarts.count;
     let mut candidates = Vec::with_capacity(count);
@@ -61,6 +71,9 @@ pub fn train_best_of(spec: &RunSpec<'_>, teacher_ckpt: &Path, events: &mut dyn F
     let chosen = TrainConfig { seed: winner.seed, ..config.clone() };
     train_one_student(&sub_spec(spec, &chosen, spec.out_dir, true), teacher_ckpt, None, events)
 }
+
+/// `OUT/restarts.json`: the candidates and the choice, written once the winner is in `OUT`.
+const RECORD: &str = "restarts.json";
 
 fn candidate_dir(out: &Path, seed: u64) -> std::path::PathBuf {
     out.join("restarts").join(format!("seed-{seed}"))
@@ -94,16 +107,15 @@ fn best(candidates: &[Candidate], select_by: SelectBy) -> Option<&Candidate> {
     best.map(|(c, _)| c)
 }
 
-/// Copies the winner's files into `out`, `last.ckpt` last: its presence means "chosen".
+/// Copies the winner's files into `out`, then writes the record: its presence means "chosen".
 fn adopt(out: &Path, from: &Path, candidates: &[Candidate], seed: u64) -> Result<()> {
-    let record = serde_json::json!({ "chosen_seed": seed, "candidates": candidates });
-    write_atomic(&out.join("restarts.json"), format!("{record:#}\n").as_bytes())?;
     for name in ["metrics.csv", "best.ckpt", "last.ckpt"] {
         let src = from.join(name);
         let bytes = std::fs::read(&src).map_err(|source| TrainError::Io { op: "read restart candidate", path: src, source })?;
         write_atomic(&out.join(name), &bytes)?;
     }
-    Ok(())
+    let record = serde_json::json!({ "chosen_seed": seed, "candidates": candidates });
+    write_atomic(&out.join(RECORD), format!("{record:#}\n").as_bytes())
 }
 
 #[cfg(test)]

@@ -84,7 +84,8 @@ fn resuming_a_finished_run_with_more_epochs_equals_the_longer_run() {
 
 /// Best of two one-epoch starts, continued to three epochs: the result is the plain run of the
 /// chosen seed, the chosen seed is the candidate with the better validation mIoU, and an
-/// interruption inside the second candidate resumes to the same result.
+/// interruption inside the second candidate resumes to the same result, also in the folder of
+/// an older run.
 #[test]
 fn best_of_restarts_continues_the_best_candidate_bit_exactly() {
     let dir = tempfile::tempdir().unwrap();
@@ -109,14 +110,16 @@ fn best_of_restarts_continues_the_best_candidate_bit_exactly() {
     student_run_with(&plain, &teacher, &TrainConfig { seed: chosen, ..config(3) }, false, |_| false);
     assert_same_run(&plain, &out, "best of 2");
 
+    // In the folder of an older, plain run: its last.ckpt must not pass for the chosen one.
     let resumed = dir.path().join("resumed");
+    student_run(&resumed, &teacher, 1, None, false);
     let mut in_second = false;
     let stop_in_second = |e: &Event| {
         in_second |= matches!(e, Event::Candidate { index: 1, .. });
         in_second && matches!(e, Event::Batch { batch: 0, .. })
     };
     assert!(student_run_with(&resumed, &teacher, &best_of, false, stop_in_second).interrupted);
-    assert!(!resumed.join("last.ckpt").exists(), "no winner before both candidates finish");
+    assert!(!resumed.join("restarts.json").exists(), "no winner before both candidates finish");
     student_run_with(&resumed, &teacher, &best_of, true, |_| false);
     assert_same_run(&out, &resumed, "best of 2, resumed");
 }
