@@ -184,6 +184,8 @@ fn teacher_forward(o: &Opts, teacher: &BuNet, plain: &Device) -> anyhow::Result<
 
 fn main() -> anyhow::Result<()> {
     let o = parse_opts()?;
+    // As `nanou` does: reuse freed tensor memory (see nanou_train::allocator).
+    nanou_train::allocator::keep_freed_memory();
     let plain = Device::flex();
     let device = plain.clone().autodiff();
     device.seed(1);

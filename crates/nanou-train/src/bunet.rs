@@ -4,6 +4,7 @@ use burn::prelude::*;
 use burn::tensor::module::{interpolate, max_pool2d};
 use burn::tensor::ops::{InterpolateMode, InterpolateOptions, MaxPoolOptions, PadMode};
 
+use crate::conv;
 use crate::error::{Result as TrainResult, TrainError};
 use crate::teacher_dwsep::{TeacherDwSep, TeacherDwSepConfig};
 
@@ -155,7 +156,7 @@ impl BuNet {
             let up = interpolate(x, InterpolateOptions::new(InterpolateMode::Nearest).with_output_size([sh, sw]));
             x = block.forward(Tensor::cat(vec![up, skip], 1));
         }
-        let y = self.head.forward(x);
+        let y = conv::conv2d(x, self.head.weight.val(), self.head.bias.as_ref().map(|b| b.val()));
         y.slice(s![.., .., top..top + h, left..left + w])
     }
 }

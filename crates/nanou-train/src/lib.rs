@@ -13,11 +13,13 @@
 //! * Transfer: [`train_student_from`] with a [`StudentInit`] (init checkpoint + [`Freeze`]).
 //! * Cross-validation: [`cv`] (grid points, job list, persisted fold results, ranking).
 
+pub mod allocator;
 pub mod atomic_write;
 pub mod batch;
 pub mod bunet;
 pub mod checkpoint;
 pub mod config;
+pub mod conv;
 pub mod cv;
 pub mod dwsep;
 pub mod early_stop;

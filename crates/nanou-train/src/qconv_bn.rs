@@ -3,10 +3,9 @@
 use burn::module::{Param, RunningState};
 use burn::nn::Initializer;
 use burn::prelude::*;
-use burn::tensor::module::conv2d;
-use burn::tensor::ops::ConvOptions;
 use nanou_kernels::quant::QuantParams;
 
+use crate::conv;
 use crate::error::Result as TrainResult;
 use crate::observer::QuantState;
 use crate::quant_point::{quantize_activation, quantized_conv_parameters};
@@ -102,16 +101,12 @@ impl QConvBnConfig {
 }
 
 impl QConvBn {
-    fn options(&self) -> ConvOptions<2> {
-        ConvOptions::new([1, 1], [self.padding, self.padding], [1, 1], self.groups)
-    }
-
     /// Batch statistics (training on an autodiff device) or running statistics.
     fn statistics(&self, x: &Tensor<4>) -> (Tensor<1>, Tensor<1>) {
         if !x.device().is_autodiff() {
             return (self.running_mean.value(), self.running_var.value());
         }
-        let z = conv2d(x.clone(), self.weight.val(), None, self.options());
+        let z = conv::conv2d(x.clone(), self.weight.val(), None);
         let [_, c, _, _] = z.dims();
         let mean = z.clone().mean_dims(&[0, 2, 3]).reshape([c]);
         let centered = z - mean.clone().reshape([1, c, 1, 1]);
@@ -144,7 +139,7 @@ impl QConvBn {
         let (mean, var) = self.statistics(&x);
         let (weight, bias) = self.fold(mean, var);
         let (weight, bias, requant) = quantized_conv_parameters(weight, bias, qs.mode, input_q);
-        let y = burn::tensor::activation::relu(conv2d(x, weight, Some(bias), self.options()));
+        let y = burn::tensor::activation::relu(conv::conv2d(x, weight, Some(bias)));
         quantize_activation(y, qs, requant)
     }
 
@@ -168,7 +163,15 @@ mod tests {
     use super::*;
     use crate::observer::QuantMode;
     use burn::tensor::Distribution;
-    use burn::tensor::module::{batch_norm, batch_norm_train};
+    use burn::tensor::module::{batch_norm, batch_norm_train, conv2d};
+    use burn::tensor::ops::ConvOptions;
+
+    impl QConvBn {
+        /// burn's own convolution options for this layer: the tests' oracle.
+        fn options(&self) -> ConvOptions<2> {
+            ConvOptions::new([1, 1], [self.padding, self.padding], [1, 1], self.groups)
+        }
+    }
 
     fn layer(device: &Device, depthwise: bool) -> QConvBn {
         let (ci, co) = if depthwise { (5, 5) } else { (5, 7) };

@@ -3,10 +3,9 @@
 use burn::module::Param;
 use burn::nn::Initializer;
 use burn::prelude::*;
-use burn::tensor::module::conv2d;
-use burn::tensor::ops::ConvOptions;
 use nanou_kernels::quant::QuantParams;
 
+use crate::conv;
 use crate::error::Result as TrainResult;
 use crate::observer::QuantState;
 use crate::qconv_bn::FoldedConv;
@@ -52,7 +51,7 @@ impl QConvHead {
         qs: &mut QuantState,
     ) -> TrainResult<(Tensor<4>, Option<QuantParams>)> {
         let (weight, bias, requant) = quantized_conv_parameters(self.weight.val(), self.bias.val(), qs.mode, input_q);
-        let y = conv2d(x, weight, Some(bias), ConvOptions::new([1, 1], [0, 0], [1, 1], 1));
+        let y = conv::conv2d(x, weight, Some(bias));
         quantize_activation(y, qs, requant)
     }
 

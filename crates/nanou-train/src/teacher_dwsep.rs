@@ -4,6 +4,8 @@ use burn::nn::conv::{Conv2d, Conv2dConfig};
 use burn::nn::{BatchNorm, BatchNormConfig, PaddingConfig2d};
 use burn::prelude::*;
 
+use crate::conv;
+
 /// Configuration of a [`TeacherDwSep`].
 #[derive(Config, Debug)]
 pub struct TeacherDwSepConfig {
@@ -53,10 +55,57 @@ impl TeacherDwSepConfig {
 }
 
 impl TeacherDwSep {
-    /// Forward pass.
+    /// Forward pass. Training goes conv → BN (batch statistics) → conv → BN → ReLU; inference
+    /// folds each BN into its conv, which saves four passes over every activation.
     pub fn forward(&self, x: Tensor<4>) -> Tensor<4> {
-        let x = self.bn_depthwise.forward(self.depthwise.forward(x));
-        let x = self.bn_pointwise.forward(self.pointwise.forward(x));
+        let x = if x.device().is_autodiff() {
+            let x = self.bn_depthwise.forward(conv::conv2d(x, self.depthwise.weight.val(), None));
+            self.bn_pointwise.forward(conv::conv2d(x, self.pointwise.weight.val(), None))
+        } else {
+            let x = folded(x, &self.depthwise, &self.bn_depthwise);
+            folded(x, &self.pointwise, &self.bn_pointwise)
+        };
         burn::tensor::activation::relu(x)
+    }
+}
+
+/// `bn(conv(x))` with running statistics as one conv: `w·s` and bias `β − μ·s` for the
+/// per-output-channel scale `s = γ/√(var + ε)`.
+fn folded(x: Tensor<4>, conv: &Conv2d, bn: &BatchNorm) -> Tensor<4> {
+    let scale = bn.gamma.val() / bn.running_var.value().add_scalar(bn.epsilon).sqrt();
+    let [c] = scale.dims();
+    let weight = conv.weight.val() * scale.clone().reshape([c, 1, 1, 1]);
+    let bias = bn.beta.val() - bn.running_mean.value() * scale;
+    conv::conv2d(x, weight, Some(bias))
+}
+
+#[cfg(test)]
+mod tests {
+    use burn::module::RunningState;
+    use burn::tensor::Distribution;
+
+    use super::*;
+
+    /// The folded inference path against burn's own conv and batch norm.
+    #[test]
+    fn folded_inference_equals_conv_then_batch_norm() {
+        let device = Device::flex();
+        device.seed(3);
+        let mut layer = TeacherDwSepConfig::new(6, 10).init(&device);
+        let u = |c: usize, lo: f64, hi: f64| Tensor::<1>::random([c], Distribution::Uniform(lo, hi), &device);
+        for (bn, c) in [(&mut layer.bn_depthwise, 6), (&mut layer.bn_pointwise, 10)] {
+            bn.gamma = burn::module::Param::from_tensor(u(c, 0.5, 2.0));
+            bn.beta = burn::module::Param::from_tensor(u(c, -1.0, 1.0));
+            bn.running_mean = RunningState::new(u(c, -0.5, 0.5));
+            bn.running_var = RunningState::new(u(c, 0.2, 3.0));
+        }
+        let x = Tensor::<4>::random([2, 6, 7, 9], Distribution::Normal(0.0, 1.0), &device);
+        let reference = {
+            let y = layer.bn_depthwise.forward(layer.depthwise.forward(x.clone()));
+            burn::tensor::activation::relu(layer.bn_pointwise.forward(layer.pointwise.forward(y)))
+        };
+        let diff = (layer.forward(x) - reference.clone()).abs().max().into_scalar::<f32>();
+        let scale = reference.abs().max().into_scalar::<f32>();
+        assert!(diff <= 1e-5 * scale, "max difference {diff} (activations up to {scale})");
     }
 }

@@ -1,0 +1,352 @@
+//! CPU kernels of the two convolutions the networks are made of, forward and gradients, on
+//! contiguous NCHW `f32` slices: the pointwise (1×1, one group) and the depthwise (k×k, one
+//! filter per channel, stride 1, SAME padding `k/2`).
+//!
+//! burn's generic backward builds the gradients from transposed and grouped convolutions, one
+//! group at a time; on the CPU backend that costs 10–20 forward passes per layer. Here each pass
+//! is one sweep: GEMMs for the pointwise conv, shifted multiply-adds over whole rows for the
+//! depthwise, parallel over independent outputs. Every output element is summed in a fixed
+//! order whatever the thread count, so training stays bit-for-bit reproducible.
+
+use rayon::prelude::*;
+
+/// Batch items whose weight-gradient partials are summed together; fixed (not per thread) so
+/// the summation order does not depend on the machine.
+const BATCH_CHUNK: usize = 4;
+
+/// Shape of an NCHW activation.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Nchw {
+    /// Batch.
+    pub n: usize,
+    /// Channels.
+    pub c: usize,
+    /// Height.
+    pub h: usize,
+    /// Width.
+    pub w: usize,
+}
+
+impl Nchw {
+    fn plane(&self) -> usize {
+        self.h * self.w
+    }
+
+    fn len(&self) -> usize {
+        self.n * self.c * self.plane()
+    }
+}
+
+/// `dst[m×n] (+)= lhs[m×k] · rhs[k×n]`, each operand given by (row stride, column stride).
+#[allow(clippy::too_many_arguments)]
+fn gemm(
+    (m, n, k): (usize, usize, usize),
+    dst: &mut [f32],
+    accumulate: bool,
+    lhs: &[f32],
+    (lhs_rs, lhs_cs): (usize, usize),
+    rhs: &[f32],
+    (rhs_rs, rhs_cs): (usize, usize),
+) {
+    debug_assert!(dst.len() >= m * n);
+    debug_assert!(m == 0 || k == 0 || lhs.len() > (m - 1) * lhs_rs + (k - 1) * lhs_cs);
+    debug_assert!(k == 0 || n == 0 || rhs.len() > (k - 1) * rhs_rs + (n - 1) * rhs_cs);
+    // SAFETY: the asserts above bound every index gemm reads or writes; `dst` is exclusively
+    // borrowed and does not alias the shared inputs.
+    unsafe {
+        gemm::gemm(
+            m,
+            n,
+            k,
+            dst.as_mut_ptr(),
+            1,
+            n as isize,
+            accumulate,
+            lhs.as_ptr(),
+            lhs_cs as isize,
+            lhs_rs as isize,
+            rhs.as_ptr(),
+            rhs_cs as isize,
+            rhs_rs as isize,
+            1.0,
+            1.0,
+            false,
+            false,
+            false,
+            gemm::Parallelism::None,
+        );
+    }
+}
+
+/// Sums per-chunk partials in chunk order (deterministic), each computed in parallel.
+fn sum_over_batch(len: usize, n: usize, partial: impl Fn(usize, &mut [f32]) + Sync) -> Vec<f32> {
+    let chunks: Vec<Vec<f32>> = (0..n.div_ceil(BATCH_CHUNK))
+        .into_par_iter()
+        .map(|chunk| {
+            let mut acc = vec![0.0; len];
+            for item in chunk * BATCH_CHUNK..((chunk + 1) * BATCH_CHUNK).min(n) {
+                partial(item, &mut acc);
+            }
+            acc
+        })
+        .collect();
+    let mut chunks = chunks.into_iter();
+    let mut total = chunks.next().unwrap_or_else(|| vec![0.0; len]);
+    for part in chunks {
+        total.iter_mut().zip(&part).for_each(|(t, p)| *t += p);
+    }
+    total
+}
+
+/// Pointwise conv `y[n, o, p] = Σ_i w[o, i] · x[n, i, p]`; `weight` is `[out, in]`.
+pub fn pointwise_forward(x: Nchw, out: usize, weight: &[f32], input: &[f32]) -> Vec<f32> {
+    let p = x.plane();
+    let mut y = vec![0.0; x.n * out * p];
+    y.par_chunks_mut(out * p).zip(input.par_chunks(x.c * p)).for_each(|(y, xn)| {
+        gemm((out, p, x.c), y, false, weight, (x.c, 1), xn, (p, 1));
+    });
+    y
+}
+
+/// Depthwise conv `y[n, c, r, s] = Σ_(a, b) w[c, a, b] · x[n, c, r + a − pad, s + b − pad]`
+/// (zero outside), one plane per task, one tap at a time over whole rows.
+pub fn depthwise_forward(x: Nchw, k: usize, weight: &[f32], input: &[f32]) -> Vec<f32> {
+    let (h, w, pad) = (x.h, x.w, k / 2);
+    let mut y = vec![0.0; x.len()];
+    y.par_chunks_mut(x.plane()).zip(input.par_chunks(x.plane())).enumerate().for_each(|(plane, (y, xs))| {
+        let taps = &weight[(plane % x.c) * k * k..][..k * k];
+        for a in 0..k {
+            let (r0, r1) = tap_range(a, pad, h);
+            for b in 0..k {
+                let (c0, c1) = tap_range(b, pad, w);
+                let tap = taps[a * k + b];
+                for r in r0..r1 {
+                    let u = r + a - pad;
+                    let src = &xs[u * w + c0 + b - pad..u * w + c1 + b - pad];
+                    let dst = &mut y[r * w + c0..r * w + c1];
+                    dst.iter_mut().zip(src).for_each(|(d, s)| *d += tap * s);
+                }
+            }
+        }
+    });
+    y
+}
+
+/// Input gradient of `y = W·x` per pixel: `gx[n, i, p] = Σ_o w[o, i] · gy[n, o, p]`.
+/// `weight` is `[out, in]`, `gy` has `out` channels, the result has `x.c` channels.
+pub fn pointwise_input_grad(x: Nchw, out: usize, weight: &[f32], gy: &[f32]) -> Vec<f32> {
+    let p = x.plane();
+    let mut gx = vec![0.0; x.len()];
+    gx.par_chunks_mut(x.c * p).zip(gy.par_chunks(out * p)).for_each(|(gx, gy)| {
+        // gx[i×p] = Wᵀ[i×o] · gy[o×p]
+        gemm((x.c, p, out), gx, false, weight, (1, x.c), gy, (p, 1));
+    });
+    gx
+}
+
+/// Weight gradient of the pointwise conv: `gw[o, i] = Σ_n Σ_p gy[n, o, p] · x[n, i, p]`.
+pub fn pointwise_weight_grad(x: Nchw, out: usize, input: &[f32], gy: &[f32]) -> Vec<f32> {
+    let p = x.plane();
+    sum_over_batch(out * x.c, x.n, |n, acc| {
+        let gy = &gy[n * out * p..(n + 1) * out * p];
+        let xn = &input[n * x.c * p..(n + 1) * x.c * p];
+        // acc[o×i] += gy[o×p] · xᵀ[p×i]
+        gemm((out, x.c, p), acc, true, gy, (p, 1), xn, (1, p));
+    })
+}
+
+/// The overlap of a kernel tap `d` (offset `d − pad`) with `len` positions: the output range
+/// `lo..hi` whose input `o + d − pad` is in bounds.
+fn tap_range(d: usize, pad: usize, len: usize) -> (usize, usize) {
+    let lo = pad.saturating_sub(d);
+    let hi = (len + pad).saturating_sub(d).min(len);
+    (lo, hi.max(lo))
+}
+
+/// Input gradient of the depthwise conv: every tap scatters `w[c, a, b] · gy` back onto the input
+/// pixels it read (`gx[u, v] += w[a, b] · gy[u − a + pad, v − b + pad]`).
+pub fn depthwise_input_grad(x: Nchw, k: usize, weight: &[f32], gy: &[f32]) -> Vec<f32> {
+    let (h, w, pad) = (x.h, x.w, k / 2);
+    let mut gx = vec![0.0; x.len()];
+    gx.par_chunks_mut(x.plane()).zip(gy.par_chunks(x.plane())).enumerate().for_each(|(plane, (gx, gy))| {
+        let taps = &weight[(plane % x.c) * k * k..][..k * k];
+        for a in 0..k {
+            let (r0, r1) = tap_range(a, pad, h);
+            for b in 0..k {
+                let (c0, c1) = tap_range(b, pad, w);
+                let tap = taps[a * k + b];
+                for r in r0..r1 {
+                    let src = &gy[r * w + c0..r * w + c1];
+                    let u = r + a - pad;
+                    let dst = &mut gx[u * w + c0 + b - pad..u * w + c1 + b - pad];
+                    dst.iter_mut().zip(src).for_each(|(d, s)| *d += tap * s);
+                }
+            }
+        }
+    });
+    gx
+}
+
+/// Weight gradient of the depthwise conv: `gw[c, a, b] = Σ_n Σ_(r, s) gy[n, c, r, s] ·
+/// x[n, c, r + a − pad, s + b − pad]`, one channel per task.
+pub fn depthwise_weight_grad(x: Nchw, k: usize, input: &[f32], gy: &[f32]) -> Vec<f32> {
+    let (h, w, pad, plane) = (x.h, x.w, k / 2, x.plane());
+    let mut gw = vec![0.0; x.c * k * k];
+    gw.par_chunks_mut(k * k).enumerate().for_each(|(c, taps)| {
+        for n in 0..x.n {
+            let offset = (n * x.c + c) * plane;
+            let (xs, gy) = (&input[offset..offset + plane], &gy[offset..offset + plane]);
+            for a in 0..k {
+                let (r0, r1) = tap_range(a, pad, h);
+                for b in 0..k {
+                    let (c0, c1) = tap_range(b, pad, w);
+                    let mut sum = 0.0f32;
+                    for r in r0..r1 {
+                        let g = &gy[r * w + c0..r * w + c1];
+                        let u = r + a - pad;
+                        let xr = &xs[u * w + c0 + b - pad..u * w + c1 + b - pad];
+                        sum += dot(g, xr);
+                    }
+                    taps[a * k + b] += sum;
+                }
+            }
+        }
+    });
+    gw
+}
+
+/// Dot product in eight independent lanes (vectorizes; the lane order is fixed).
+fn dot(a: &[f32], b: &[f32]) -> f32 {
+    let mut lanes = [0.0f32; 8];
+    let (ca, cb) = (a.chunks_exact(8), b.chunks_exact(8));
+    let tail: f32 = ca.remainder().iter().zip(cb.remainder()).map(|(x, y)| x * y).sum();
+    for (x, y) in ca.zip(cb) {
+        for l in 0..8 {
+            lanes[l] += x[l] * y[l];
+        }
+    }
+    lanes.iter().sum::<f32>() + tail
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Direct definition of the depthwise conv, the oracle of the sweeps. Every gradient is the
+    /// adjoint of a linear map, so `⟨gy, f(x)⟩ = ⟨grad_x, x⟩` must hold as well.
+    fn depthwise_direct(x: Nchw, k: usize, weight: &[f32], input: &[f32]) -> Vec<f32> {
+        let pad = k as isize / 2;
+        let mut y = vec![0.0; x.len()];
+        for n in 0..x.n {
+            for c in 0..x.c {
+                for r in 0..x.h {
+                    for s in 0..x.w {
+                        let mut acc = 0.0;
+                        for a in 0..k {
+                            for b in 0..k {
+                                let (u, v) = (r as isize + a as isize - pad, s as isize + b as isize - pad);
+                                if u >= 0 && v >= 0 && (u as usize) < x.h && (v as usize) < x.w {
+                                    acc += weight[c * k * k + a * k + b]
+                                        * input[((n * x.c + c) * x.h + u as usize) * x.w + v as usize];
+                                }
+                            }
+                        }
+                        y[((n * x.c + c) * x.h + r) * x.w + s] = acc;
+                    }
+                }
+            }
+        }
+        y
+    }
+
+    fn pointwise_direct(x: Nchw, out: usize, weight: &[f32], input: &[f32]) -> Vec<f32> {
+        let p = x.plane();
+        let mut y = vec![0.0; x.n * out * p];
+        for n in 0..x.n {
+            for o in 0..out {
+                for i in 0..x.c {
+                    for q in 0..p {
+                        y[(n * out + o) * p + q] += weight[o * x.c + i] * input[(n * x.c + i) * p + q];
+                    }
+                }
+            }
+        }
+        y
+    }
+
+    /// Small integers: every product and sum is exact in f32, so the checks are equalities.
+    fn ints(len: usize, seed: u32) -> Vec<f32> {
+        (0..len as u32).map(|i| ((i.wrapping_mul(2_654_435_761).wrapping_add(seed) >> 27) as f32) - 16.0).collect()
+    }
+
+    fn inner(a: &[f32], b: &[f32]) -> f64 {
+        a.iter().zip(b).map(|(x, y)| *x as f64 * *y as f64).sum()
+    }
+
+    /// The gradient of `L = ⟨gy, y⟩` w.r.t. the input (or weight) of a linear map is its adjoint
+    /// applied to `gy`: `⟨gy, f(x)⟩ = ⟨gx, x⟩` for every `x`. Probing with unit vectors turns
+    /// that into an element-by-element check against the direct forward.
+    #[test]
+    fn depthwise_gradients_are_the_adjoint_of_the_forward() {
+        for (shape, k) in [(Nchw { n: 2, c: 3, h: 5, w: 7 }, 3), (Nchw { n: 5, c: 2, h: 4, w: 3 }, 5), (Nchw { n: 1, c: 1, h: 1, w: 9 }, 3)] {
+            let (input, weight, gy) = (ints(shape.len(), 1), ints(shape.c * k * k, 2), ints(shape.len(), 3));
+            let gx = depthwise_input_grad(shape, k, &weight, &gy);
+            let gw = depthwise_weight_grad(shape, k, &input, &gy);
+            for probe in 0..shape.len() {
+                let mut e = vec![0.0; shape.len()];
+                e[probe] = 1.0;
+                assert_eq!(inner(&gy, &depthwise_direct(shape, k, &weight, &e)), gx[probe] as f64, "{shape:?} k{k} x[{probe}]");
+            }
+            for probe in 0..weight.len() {
+                let mut e = vec![0.0; weight.len()];
+                e[probe] = 1.0;
+                assert_eq!(inner(&gy, &depthwise_direct(shape, k, &e, &input)), gw[probe] as f64, "{shape:?} k{k} w[{probe}]");
+            }
+        }
+    }
+
+    #[test]
+    fn pointwise_gradients_are_the_adjoint_of_the_forward() {
+        for (shape, out) in [(Nchw { n: 6, c: 3, h: 2, w: 5 }, 4), (Nchw { n: 1, c: 5, h: 3, w: 1 }, 1)] {
+            let (input, weight, gy) = (ints(shape.len(), 4), ints(out * shape.c, 5), ints(shape.n * out * shape.plane(), 6));
+            let gx = pointwise_input_grad(shape, out, &weight, &gy);
+            let gw = pointwise_weight_grad(shape, out, &input, &gy);
+            for probe in 0..shape.len() {
+                let mut e = vec![0.0; shape.len()];
+                e[probe] = 1.0;
+                assert_eq!(inner(&gy, &pointwise_direct(shape, out, &weight, &e)), gx[probe] as f64, "{shape:?} x[{probe}]");
+            }
+            for probe in 0..weight.len() {
+                let mut e = vec![0.0; weight.len()];
+                e[probe] = 1.0;
+                assert_eq!(inner(&gy, &pointwise_direct(shape, out, &e, &input)), gw[probe] as f64, "{shape:?} w[{probe}]");
+            }
+        }
+    }
+
+    /// The sweeps against the definitions, on small integers (exact in f32).
+    #[test]
+    fn forwards_equal_the_definitions() {
+        for (shape, k) in [(Nchw { n: 2, c: 3, h: 5, w: 7 }, 3), (Nchw { n: 3, c: 2, h: 4, w: 3 }, 5), (Nchw { n: 1, c: 1, h: 1, w: 9 }, 1)] {
+            let (input, weight) = (ints(shape.len(), 7), ints(shape.c * k * k, 8));
+            assert_eq!(depthwise_forward(shape, k, &weight, &input), depthwise_direct(shape, k, &weight, &input), "{shape:?} k{k}");
+            let out = k + 1;
+            let weight = ints(out * shape.c, 9);
+            assert_eq!(pointwise_forward(shape, out, &weight, &input), pointwise_direct(shape, out, &weight, &input), "{shape:?} out {out}");
+        }
+    }
+
+    #[test]
+    fn tap_ranges_cover_exactly_the_in_bounds_outputs() {
+        for len in 1..6 {
+            for k in [1, 3, 5] {
+                let pad = k / 2;
+                for d in 0..k {
+                    let (lo, hi) = tap_range(d, pad, len);
+                    let expected: Vec<usize> = (0..len).filter(|&o| (o + d).checked_sub(pad).is_some_and(|i| i < len)).collect();
+                    assert_eq!((lo..hi).collect::<Vec<_>>(), expected, "len {len} k {k} d {d}");
+                }
+            }
+        }
+    }
+}
