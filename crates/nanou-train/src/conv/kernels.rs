@@ -163,28 +163,11 @@ fn tap_range(d: usize, pad: usize, len: usize) -> (usize, usize) {
     (lo, hi.max(lo))
 }
 
-/// Input gradient of the depthwise conv: every tap scatters `w[c, a, b] · gy` back onto the input
-/// pixels it read (`gx[u, v] += w[a, b] · gy[u − a + pad, v − b + pad]`).
+/// Input gradient of the depthwise conv: its adjoint is the same SAME conv with every filter
+/// rotated by 180° (tap `(a, b)` ↔ `(k−1−a, k−1−b)`, since `pad = (k−1)/2`).
 pub fn depthwise_input_grad(x: Nchw, k: usize, weight: &[f32], gy: &[f32]) -> Vec<f32> {
-    let (h, w, pad) = (x.h, x.w, k / 2);
-    let mut gx = vec![0.0; x.len()];
-    gx.par_chunks_mut(x.plane()).zip(gy.par_chunks(x.plane())).enumerate().for_each(|(plane, (gx, gy))| {
-        let taps = &weight[(plane % x.c) * k * k..][..k * k];
-        for a in 0..k {
-            let (r0, r1) = tap_range(a, pad, h);
-            for b in 0..k {
-                let (c0, c1) = tap_range(b, pad, w);
-                let tap = taps[a * k + b];
-                for r in r0..r1 {
-                    let src = &gy[r * w + c0..r * w + c1];
-                    let u = r + a - pad;
-                    let dst = &mut gx[u * w + c0 + b - pad..u * w + c1 + b - pad];
-                    dst.iter_mut().zip(src).for_each(|(d, s)| *d += tap * s);
-                }
-            }
-        }
-    });
-    gx
+    let rotated: Vec<f32> = weight.chunks(k * k).flat_map(|taps| taps.iter().rev().copied()).collect();
+    depthwise_forward(x, k, &rotated, gy)
 }
 
 /// Weight gradient of the depthwise conv: `gw[c, a, b] = Σ_n Σ_(r, s) gy[n, c, r, s] ·
@@ -283,25 +266,24 @@ mod tests {
         a.iter().zip(b).map(|(x, y)| *x as f64 * *y as f64).sum()
     }
 
-    /// The gradient of `L = ⟨gy, y⟩` w.r.t. the input (or weight) of a linear map is its adjoint
-    /// applied to `gy`: `⟨gy, f(x)⟩ = ⟨gx, x⟩` for every `x`. Probing with unit vectors turns
-    /// that into an element-by-element check against the direct forward.
+    /// The gradient of `L = ⟨gy, f(x)⟩` for a linear `f` is its adjoint applied to `gy`:
+    /// `grad[i] = ⟨gy, f(e_i)⟩` for every unit vector `e_i`, checked against the definition.
+    fn assert_adjoint(grad: &[f32], gy: &[f32], f: impl Fn(&[f32]) -> Vec<f32>, what: &str) {
+        for probe in 0..grad.len() {
+            let mut e = vec![0.0; grad.len()];
+            e[probe] = 1.0;
+            assert_eq!(inner(gy, &f(&e)), grad[probe] as f64, "{what}[{probe}]");
+        }
+    }
+
     #[test]
     fn depthwise_gradients_are_the_adjoint_of_the_forward() {
         for (shape, k) in [(Nchw { n: 2, c: 3, h: 5, w: 7 }, 3), (Nchw { n: 5, c: 2, h: 4, w: 3 }, 5), (Nchw { n: 1, c: 1, h: 1, w: 9 }, 3)] {
             let (input, weight, gy) = (ints(shape.len(), 1), ints(shape.c * k * k, 2), ints(shape.len(), 3));
             let gx = depthwise_input_grad(shape, k, &weight, &gy);
+            assert_adjoint(&gx, &gy, |e| depthwise_direct(shape, k, &weight, e), &format!("{shape:?} k{k} x"));
             let gw = depthwise_weight_grad(shape, k, &input, &gy);
-            for probe in 0..shape.len() {
-                let mut e = vec![0.0; shape.len()];
-                e[probe] = 1.0;
-                assert_eq!(inner(&gy, &depthwise_direct(shape, k, &weight, &e)), gx[probe] as f64, "{shape:?} k{k} x[{probe}]");
-            }
-            for probe in 0..weight.len() {
-                let mut e = vec![0.0; weight.len()];
-                e[probe] = 1.0;
-                assert_eq!(inner(&gy, &depthwise_direct(shape, k, &e, &input)), gw[probe] as f64, "{shape:?} k{k} w[{probe}]");
-            }
+            assert_adjoint(&gw, &gy, |e| depthwise_direct(shape, k, e, &input), &format!("{shape:?} k{k} w"));
         }
     }
 
@@ -310,17 +292,9 @@ mod tests {
         for (shape, out) in [(Nchw { n: 6, c: 3, h: 2, w: 5 }, 4), (Nchw { n: 1, c: 5, h: 3, w: 1 }, 1)] {
             let (input, weight, gy) = (ints(shape.len(), 4), ints(out * shape.c, 5), ints(shape.n * out * shape.plane(), 6));
             let gx = pointwise_input_grad(shape, out, &weight, &gy);
+            assert_adjoint(&gx, &gy, |e| pointwise_direct(shape, out, &weight, e), &format!("{shape:?} x"));
             let gw = pointwise_weight_grad(shape, out, &input, &gy);
-            for probe in 0..shape.len() {
-                let mut e = vec![0.0; shape.len()];
-                e[probe] = 1.0;
-                assert_eq!(inner(&gy, &pointwise_direct(shape, out, &weight, &e)), gx[probe] as f64, "{shape:?} x[{probe}]");
-            }
-            for probe in 0..weight.len() {
-                let mut e = vec![0.0; weight.len()];
-                e[probe] = 1.0;
-                assert_eq!(inner(&gy, &pointwise_direct(shape, out, &e, &input)), gw[probe] as f64, "{shape:?} w[{probe}]");
-            }
+            assert_adjoint(&gw, &gy, |e| pointwise_direct(shape, out, e, &input), &format!("{shape:?} w"));
         }
     }
 
