@@ -5,7 +5,9 @@
 //! straight through (`x + (fq(x) - x).detach()` gives an exact identity Jacobian).
 
 use burn::prelude::*;
+use burn::tensor::TensorData;
 use nanou_kernels::quant::QuantParams;
+use rayon::prelude::*;
 
 /// Lowest int8 value used by activations.
 const QMIN: i32 = -128;
@@ -64,9 +66,13 @@ pub fn round_half_away<const D: usize>(x: Tensor<D>) -> Tensor<D> {
 /// away, clamp so that `q + zero_point` stays in [-128, 127], multiply back by the scale (the
 /// product of an f32 and a small integer rounds once, as the f64 product cast to f32 does).
 pub fn fake_quant_value<const D: usize>(x: Tensor<D>, q: QuantParams) -> Tensor<D> {
-    let lo = (QMIN - q.zero_point) as f32;
-    let hi = (QMAX - q.zero_point) as f32;
+    let (lo, hi) = code_range(q);
     round_half_away(x.div_scalar(q.scale)).clamp(lo, hi).mul_scalar(q.scale)
+}
+
+/// The codes `q − zero_point` can take, as floats.
+fn code_range(q: QuantParams) -> (f32, f32) {
+    ((QMIN - q.zero_point) as f32, (QMAX - q.zero_point) as f32)
 }
 
 /// Per-channel `2^right_shift` of the INT8 kernel's requantization multiplier
@@ -94,15 +100,50 @@ pub fn requant_factors(input_scale: f32, weight_scales: &[f32], output_scale: f3
 /// `2^rs` rounding half away. The first rounding can push a value just below a half step over
 /// it, so a single `round(x / s)` disagrees with the kernel by 1 LSB on a fraction of a percent
 /// of pixels, and those flips compound through 29 layers. `factors` is `[1, c, 1, 1]` of
-/// [`requant_factors`]; `x / s_out` stands for `acc · M` (equal up to f32 rounding).
-pub fn fake_requant_value(x: Tensor<4>, q: QuantParams, factors: Tensor<4>) -> Tensor<4> {
-    let lo = (QMIN - q.zero_point) as f32;
-    let hi = (QMAX - q.zero_point) as f32;
+/// [`requant_factors`], one per channel; `x / s_out` stands for `acc · M` (equal up to f32
+/// rounding).
+pub fn fake_requant_value(x: Tensor<4>, q: QuantParams, factors: &[f32]) -> Tensor<4> {
+    let (lo, hi) = code_range(q);
+    map_channels_on_cpu(&x, |c, v| requant_one(v, q.scale, (lo, hi), factors[c]))
+        .unwrap_or_else(|| tensor_requant(x, q, factors))
+}
+
+/// [`fake_requant_value`] as tensor operations, for backends other than the CPU.
+fn tensor_requant(x: Tensor<4>, q: QuantParams, factors: &[f32]) -> Tensor<4> {
+    let (lo, hi) = code_range(q);
+    let [_, c, _, _] = x.dims();
+    let factors = Tensor::<1>::from_data(TensorData::new(factors.to_vec(), [c]), &x.device()).reshape([1, c, 1, 1]);
     // Clamping one step outside the range first keeps `v · 2^rs` within f32's exact integers
     // and leaves the clamped result unchanged.
     let v = x.div_scalar(q.scale).clamp(lo - 1.0, hi + 1.0) * factors.clone();
     let first = v.add_scalar(0.5).floor();
     round_half_away(first / factors).clamp(lo, hi).mul_scalar(q.scale)
+}
+
+/// [`fake_requant_value`] of one element of a channel with factor `f`: the same f32 operations
+/// in the same order as the tensor version (`f32::round` rounds half away).
+fn requant_one(x: f32, scale: f32, (lo, hi): (f32, f32), f: f32) -> f32 {
+    let v = (x / scale).clamp(lo - 1.0, hi + 1.0) * f;
+    ((v + 0.5).floor() / f).round().clamp(lo, hi) * scale
+}
+
+/// `f(channel, value)` over every element of an NCHW tensor in one parallel pass, on the CPU
+/// backend, where the dozen tensor operations of the emulation would each be a pass of their
+/// own; `None` on other backends. The result carries no gradient.
+fn map_channels_on_cpu(x: &Tensor<4>, f: impl Fn(usize, f32) -> f32 + Sync) -> Option<Tensor<4>> {
+    if !crate::conv::on_cpu(&x.device()) {
+        return None;
+    }
+    let autodiff = x.device().is_autodiff();
+    let plain = if autodiff { x.clone().detach().inner() } else { x.clone() };
+    let [n, c, h, w] = plain.dims();
+    let device = plain.device();
+    let mut values = plain.into_data().try_into_vec::<f32>().ok()?;
+    values.par_chunks_mut(h * w).enumerate().for_each(|(plane, vs)| {
+        vs.iter_mut().for_each(|v| *v = f(plane % c, *v));
+    });
+    let y = Tensor::<4>::from_data(TensorData::new(values, [n, c, h, w]), &device);
+    Some(if autodiff { Tensor::from_inner(y) } else { y })
 }
 
 /// Straight-through estimator: forward value `fq(x)`, gradient identity.
@@ -228,8 +269,12 @@ mod tests {
             }
         }
         let x = Tensor::<4>::from_data(TensorData::new(xs, [1, c, 1, accs.len()]), &device());
-        let f = Tensor::<4>::from_data(TensorData::new(factors, [1, c, 1, 1]), &device());
-        let got = to_vec(fake_requant_value(x, out, f));
+        let got = to_vec(fake_requant_value(x.clone(), out, &factors));
+        // The one-pass CPU map and the tensor operations (other backends) agree bit for bit,
+        // and the map hands every element its own channel.
+        assert_eq!(got, to_vec(tensor_requant(x.clone(), out, &factors)));
+        let channels = to_vec(map_channels_on_cpu(&x, |c, _| c as f32).expect("flex is the CPU backend"));
+        assert!(channels.iter().enumerate().all(|(i, &c)| c as usize == i / accs.len()));
         let differ = got.iter().zip(&want).filter(|(g, w)| g != w).count();
         // f32 stands in for the exact product, so a value within ~1e-7 of a rounding boundary
         // may land on the other side; everything else is bit-equal.

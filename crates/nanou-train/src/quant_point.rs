@@ -57,11 +57,9 @@ pub fn quantize_activation(
     }
     let q = qs.observers[index].qparams().ok_or(TrainError::UncalibratedObserver { index })?;
     let Some(r) = requant else { return Ok((fake_quant(x, q), Some(q))) };
-    let [_, c, _, _] = x.dims();
     let scales = r.weight_scales.into_data().try_to_vec::<f32>().unwrap_or_default();
     let factors = requant_factors(r.input_scale, &scales, q.scale);
-    let factors = Tensor::<1>::from_data(TensorData::new(factors, [c]), &x.device()).reshape([1, c, 1, 1]);
-    let fq = fake_requant_value(x.clone().detach(), q, factors);
+    let fq = fake_requant_value(x.clone().detach(), q, &factors);
     Ok((straight_through(x, fq), Some(q)))
 }
 

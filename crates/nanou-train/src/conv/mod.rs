@@ -44,14 +44,18 @@ fn kind(channels: usize, weight: [usize; 4]) -> Option<Kind> {
     }
 }
 
+/// Whether `device` is the CPU (flex) backend, with or without autodiff.
+pub(crate) fn on_cpu(device: &Device) -> bool {
+    matches!(device.as_dispatch().clone().inner(), DispatchDevice::Flex(_))
+}
+
 /// `conv2d(x, weight, bias)` with stride 1 and SAME padding (`weight` square and odd), as
 /// `burn::tensor::module::conv2d` (equal up to float summation order), with the CPU kernels.
 pub fn conv2d(x: Tensor<4>, weight: Tensor<4>, bias: Option<Tensor<1>>) -> Tensor<4> {
     let [_, channels, _, _] = x.dims();
     let dims = weight.dims();
     let options = options(channels, dims);
-    let on_cpu = matches!(x.device().as_dispatch().clone().inner(), DispatchDevice::Flex(_));
-    if !on_cpu || kind(channels, dims).is_none() {
+    if !on_cpu(&x.device()) || kind(channels, dims).is_none() {
         return module::conv2d(x, weight, bias, options);
     }
     let y = Tensor::<4>::from_dispatch(<burn::backend::Dispatch as SameConv>::same_conv(
