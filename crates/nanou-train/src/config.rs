@@ -42,7 +42,7 @@ impl Default for PhaseConfig {
     }
 }
 
-/// ReduceLROnPlateau settings (on validation loss).
+/// ReduceLROnPlateau settings.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct PlateauConfig {
@@ -52,11 +52,13 @@ pub struct PlateauConfig {
     pub patience: usize,
     /// LR floor.
     pub min_lr: f64,
+    /// The validation value watched for a plateau (default: the loss, as Keras).
+    pub monitor: SelectBy,
 }
 
 impl Default for PlateauConfig {
     fn default() -> Self {
-        Self { factor: 0.2, patience: 10, min_lr: 1e-6 }
+        Self { factor: 0.2, patience: 10, min_lr: 1e-6, monitor: SelectBy::ValLoss }
     }
 }
 
@@ -126,6 +128,22 @@ pub enum SelectBy {
 }
 
 impl SelectBy {
+    /// The metric's value from one epoch's validation.
+    pub fn pick(self, val_loss: f64, val_miou: f64) -> f64 {
+        match self {
+            SelectBy::ValMiou => val_miou,
+            SelectBy::ValLoss => val_loss,
+        }
+    }
+
+    /// The metric as a value to minimize (mIoU negated), for ReduceLROnPlateau.
+    pub fn to_minimize(self, val_loss: f64, val_miou: f64) -> f64 {
+        match self.goal() {
+            Goal::Maximize => -self.pick(val_loss, val_miou),
+            Goal::Minimize => self.pick(val_loss, val_miou),
+        }
+    }
+
     /// The direction in which the metric improves.
     pub fn goal(self) -> Goal {
         match self {
@@ -256,6 +274,24 @@ mod tests {
             let c = TrainConfig::from_toml_file(&dir.join(file)).unwrap_or_else(|e| panic!("{file}: {e}"));
             assert_eq!((c.distill.temperature, c.distill.alpha), (t, a), "{file}");
         }
+    }
+
+    /// The LR schedule watches what `[plateau] monitor` names: a rising mIoU counts as progress
+    /// even while the validation loss rises.
+    #[test]
+    fn plateau_monitor_chooses_the_watched_value() {
+        let c: TrainConfig = toml::from_str("[plateau]\nmonitor = \"val_miou\"\npatience = 1\nfactor = 0.5").unwrap();
+        assert_eq!(c.plateau.monitor, SelectBy::ValMiou);
+        assert_eq!(TrainConfig::default().plateau.monitor, SelectBy::ValLoss);
+        assert_eq!(SelectBy::ValMiou.to_minimize(0.3, 0.8), -0.8);
+        assert_eq!(SelectBy::ValLoss.to_minimize(0.3, 0.8), 0.3);
+        let epochs = [(0.30, 0.70), (0.35, 0.75), (0.40, 0.80)]; // loss worsens, mIoU improves
+        let lr_after = |monitor: SelectBy| {
+            let mut s = crate::plateau::ReduceLrOnPlateau::new(1.0, c.plateau.factor, c.plateau.patience, 0.0);
+            epochs.iter().fold(1.0, |_, &(loss, miou)| s.step(monitor.to_minimize(loss, miou)))
+        };
+        assert_eq!(lr_after(SelectBy::ValMiou), 1.0);
+        assert_eq!(lr_after(SelectBy::ValLoss), 0.25);
     }
 
     #[test]

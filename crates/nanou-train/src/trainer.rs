@@ -22,7 +22,7 @@ use nanou_eval::{Confusion, Metrics};
 use crate::batch::{batch_rng, epoch_order, make_batch, Batch};
 use crate::bunet::{BuNet, BuNetConfig};
 use crate::checkpoint::{Checkpoint, CheckpointState, EpochRecord, EpochSums, ModelKind, Position};
-use crate::config::{PhaseConfig, SelectBy, TrainConfig};
+use crate::config::{PhaseConfig, TrainConfig};
 use crate::early_stop::{EarlyStopping, Verdict};
 use crate::init::seeded_init;
 use crate::error::{Result, TrainError};
@@ -402,11 +402,8 @@ fn run<T: Task>(
             seconds: started.elapsed().as_secs_f64(),
         };
         state.history.push(record);
-        state.scheduler.step(val_loss);
-        let metric = match spec.config.select_by {
-            SelectBy::ValMiou => val_miou,
-            SelectBy::ValLoss => val_loss,
-        };
+        state.scheduler.step(spec.config.plateau.monitor.to_minimize(val_loss, val_miou));
+        let metric = spec.config.select_by.pick(val_loss, val_miou);
         let verdict = state.early_stopping.step(epoch, metric);
         state.position = Position { epoch: epoch + 1, batch: 0 };
         state.sums = EpochSums::default();
