@@ -51,7 +51,7 @@ echo "| model | test mIoU | F1 |"
 echo "|---|---|---|"
 for m in teacher student-kd student-no-kd; do
     "$nanou" eval --model "$out/$m/best.ckpt" --data "$out/data" --split test --json > "$out/$m.eval.json"
-    python3 -c 'import json,sys; d=json.load(open(sys.argv[1])); m=d["summary"]["metrics"]; print(f"| {sys.argv[2]} ({d["kind"]}) | {m["miou"]:.4f} | {m["f1"]:.4f} |")' "$out/$m.eval.json" "$m"
+    python3 -c 'import json,sys; d=json.load(open(sys.argv[1])); m=d["summary"]["metrics"]; print("| %s (%s) | %.4f | %.4f |" % (sys.argv[2], d["kind"], m["miou"], m["f1"]))' "$out/$m.eval.json" "$m"
 done
 # The students run side by side: the wall time is the teacher's plus the longer student's.
 awk '/^phase/ {t[$2] += $3}
