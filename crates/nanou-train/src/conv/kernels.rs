@@ -4,8 +4,8 @@
 //!
 //! burn's generic backward builds the gradients from transposed and grouped convolutions, one
 //! group at a time; on the CPU backend that costs 10–20 forward passes per layer. Here each pass
-//! is one sweep: GEMMs for the pointwise conv, one contiguous multiply-add per tap over a
-//! zero-bordered copy of each plane for the depthwise, parallel over independent outputs. Every output element is summed in a fixed
+//! is one sweep: GEMMs for the pointwise conv, shifted multiply-adds over whole rows for the
+//! depthwise, parallel over independent outputs. Every output element is summed in a fixed
 //! order whatever the thread count, so training stays bit-for-bit reproducible.
 
 use rayon::prelude::*;
@@ -109,44 +109,27 @@ pub fn pointwise_forward(x: Nchw, out: usize, weight: &[f32], input: &[f32]) -> 
 }
 
 /// Depthwise conv `y[n, c, r, s] = Σ_(a, b) w[c, a, b] · x[n, c, r + a − pad, s + b − pad]`
-/// (zero outside), one plane per task. The plane is copied into a zero-bordered buffer once,
-/// so that every tap is a single multiply-add over one contiguous run (rows `pad` columns
-/// wider than the output, the extra columns dropped at the end) instead of one short loop
-/// per row: the teacher's deep stages are hundreds of 4×5 planes.
+/// (zero outside), one plane per task, one tap at a time over whole rows.
 pub fn depthwise_forward(x: Nchw, k: usize, weight: &[f32], input: &[f32]) -> Vec<f32> {
+    let (h, w, pad) = (x.h, x.w, k / 2);
     let mut y = vec![0.0; x.len()];
-    if y.is_empty() {
-        return y;
-    }
-    let pw = x.w + k - 1;
-    let run = (x.h - 1) * pw + x.w;
-    y.par_chunks_mut(x.plane()).zip(input.par_chunks(x.plane())).enumerate().for_each_init(
-        || (Vec::new(), Vec::new()),
-        |(padded, acc), (plane, (y, xs))| {
-            bordered(xs, x, k, padded);
-            acc.clear();
-            acc.resize(run, 0.0);
-            let taps = &weight[(plane % x.c) * k * k..][..k * k];
-            for (t, &tap) in taps.iter().enumerate() {
-                let src = &padded[(t / k) * pw + t % k..][..run];
-                acc.iter_mut().zip(src).for_each(|(d, s)| *d += tap * s);
+    y.par_chunks_mut(x.plane()).zip(input.par_chunks(x.plane())).enumerate().for_each(|(plane, (y, xs))| {
+        let taps = &weight[(plane % x.c) * k * k..][..k * k];
+        for a in 0..k {
+            let (r0, r1) = tap_range(a, pad, h);
+            for b in 0..k {
+                let (c0, c1) = tap_range(b, pad, w);
+                let tap = taps[a * k + b];
+                for r in r0..r1 {
+                    let u = r + a - pad;
+                    let src = &xs[u * w + c0 + b - pad..u * w + c1 + b - pad];
+                    let dst = &mut y[r * w + c0..r * w + c1];
+                    dst.iter_mut().zip(src).for_each(|(d, s)| *d += tap * s);
+                }
             }
-            for (row, out) in y.chunks_mut(x.w).enumerate() {
-                out.copy_from_slice(&acc[row * pw..row * pw + x.w]);
-            }
-        },
-    );
+        }
+    });
     y
-}
-
-/// `plane` (`x.h × x.w`) inside a zero border of `k/2`, rows of width `x.w + k − 1`.
-fn bordered(plane: &[f32], x: Nchw, k: usize, out: &mut Vec<f32>) {
-    let (pad, pw) = (k / 2, x.w + k - 1);
-    out.clear();
-    out.resize((x.h + k - 1) * pw, 0.0);
-    for (r, row) in plane.chunks(x.w).enumerate() {
-        out[(r + pad) * pw + pad..][..x.w].copy_from_slice(row);
-    }
 }
 
 /// Input gradient of `y = W·x` per pixel: `gx[n, i, p] = Σ_o w[o, i] · gy[n, o, p]`.
@@ -172,6 +155,14 @@ pub fn pointwise_weight_grad(x: Nchw, out: usize, input: &[f32], gy: &[f32]) -> 
     })
 }
 
+/// The overlap of a kernel tap `d` (offset `d − pad`) with `len` positions: the output range
+/// `lo..hi` whose input `o + d − pad` is in bounds.
+fn tap_range(d: usize, pad: usize, len: usize) -> (usize, usize) {
+    let lo = pad.saturating_sub(d);
+    let hi = (len + pad).saturating_sub(d).min(len);
+    (lo, hi.max(lo))
+}
+
 /// Input gradient of the depthwise conv: its adjoint is the same SAME conv with every filter
 /// rotated by 180° (tap `(a, b)` ↔ `(k−1−a, k−1−b)`, since `pad = (k−1)/2`).
 pub fn depthwise_input_grad(x: Nchw, k: usize, weight: &[f32], gy: &[f32]) -> Vec<f32> {
@@ -180,33 +171,30 @@ pub fn depthwise_input_grad(x: Nchw, k: usize, weight: &[f32], gy: &[f32]) -> Ve
 }
 
 /// Weight gradient of the depthwise conv: `gw[c, a, b] = Σ_n Σ_(r, s) gy[n, c, r, s] ·
-/// x[n, c, r + a − pad, s + b − pad]`, one channel per task. With `x` bordered as in
-/// [`depthwise_forward`] and `gy` laid out on the same wider rows (zeros in the extra
-/// columns), each tap is one dot product over a contiguous run.
+/// x[n, c, r + a − pad, s + b − pad]`, one channel per task.
 pub fn depthwise_weight_grad(x: Nchw, k: usize, input: &[f32], gy: &[f32]) -> Vec<f32> {
-    let pw = x.w + k - 1;
-    let run = (x.h - 1) * pw + x.w;
+    let (h, w, pad, plane) = (x.h, x.w, k / 2, x.plane());
     let mut gw = vec![0.0; x.c * k * k];
-    if x.len() == 0 {
-        return gw;
-    }
-    gw.par_chunks_mut(k * k).enumerate().for_each_init(
-        || (Vec::new(), Vec::new()),
-        |(padded, wide), (c, taps)| {
-            for n in 0..x.n {
-                let plane = (n * x.c + c) * x.plane()..(n * x.c + c + 1) * x.plane();
-                bordered(&input[plane.clone()], x, k, padded);
-                wide.clear();
-                wide.resize(run, 0.0);
-                for (r, row) in gy[plane].chunks(x.w).enumerate() {
-                    wide[r * pw..r * pw + x.w].copy_from_slice(row);
-                }
-                for (t, tap) in taps.iter_mut().enumerate() {
-                    *tap += dot(wide, &padded[(t / k) * pw + t % k..][..run]);
+    gw.par_chunks_mut(k * k).enumerate().for_each(|(c, taps)| {
+        for n in 0..x.n {
+            let offset = (n * x.c + c) * plane;
+            let (xs, gy) = (&input[offset..offset + plane], &gy[offset..offset + plane]);
+            for a in 0..k {
+                let (r0, r1) = tap_range(a, pad, h);
+                for b in 0..k {
+                    let (c0, c1) = tap_range(b, pad, w);
+                    let mut sum = 0.0f32;
+                    for r in r0..r1 {
+                        let g = &gy[r * w + c0..r * w + c1];
+                        let u = r + a - pad;
+                        let xr = &xs[u * w + c0 + b - pad..u * w + c1 + b - pad];
+                        sum += dot(g, xr);
+                    }
+                    taps[a * k + b] += sum;
                 }
             }
-        },
-    );
+        }
+    });
     gw
 }
 
@@ -319,6 +307,20 @@ mod tests {
             let out = k + 1;
             let weight = ints(out * shape.c, 9);
             assert_eq!(pointwise_forward(shape, out, &weight, &input), pointwise_direct(shape, out, &weight, &input), "{shape:?} out {out}");
+        }
+    }
+
+    #[test]
+    fn tap_ranges_cover_exactly_the_in_bounds_outputs() {
+        for len in 1..6 {
+            for k in [1, 3, 5] {
+                let pad = k / 2;
+                for d in 0..k {
+                    let (lo, hi) = tap_range(d, pad, len);
+                    let expected: Vec<usize> = (0..len).filter(|&o| (o + d).checked_sub(pad).is_some_and(|i| i < len)).collect();
+                    assert_eq!((lo..hi).collect::<Vec<_>>(), expected, "len {len} k {k} d {d}");
+                }
+            }
         }
     }
 }
