@@ -99,9 +99,8 @@ pub fn requant_factors(input_scale: f32, weight_scales: &[f32], output_scale: f3
 /// rounds `acc · M · 2^rs` to an integer (ties up), then `RoundingDivideByPOT` divides by
 /// `2^rs` rounding half away. The first rounding can push a value just below a half step over
 /// it, so a single `round(x / s)` disagrees with the kernel by 1 LSB on a fraction of a percent
-/// of pixels, and those flips compound through 29 layers. `factors` is `[1, c, 1, 1]` of
-/// [`requant_factors`], one per channel; `x / s_out` stands for `acc · M` (equal up to f32
-/// rounding).
+/// of pixels, and those flips compound through 29 layers. `factors` holds [`requant_factors`],
+/// one per channel; `x / s_out` stands for `acc · M` (equal up to f32 rounding).
 pub fn fake_requant_value(x: Tensor<4>, q: QuantParams, factors: &[f32]) -> Tensor<4> {
     let (lo, hi) = code_range(q);
     map_channels_on_cpu(&x, |c, v| requant_one(v, q.scale, (lo, hi), factors[c]))
@@ -139,7 +138,8 @@ fn map_channels_on_cpu(x: &Tensor<4>, f: impl Fn(usize, f32) -> f32 + Sync) -> O
     let [n, c, h, w] = plain.dims();
     let device = plain.device();
     let mut values = plain.into_data().try_into_vec::<f32>().ok()?;
-    values.par_chunks_mut(h * w).enumerate().for_each(|(plane, vs)| {
+    // `par_chunks_mut(0)` panics; an empty tensor has nothing to map.
+    values.par_chunks_mut((h * w).max(1)).enumerate().for_each(|(plane, vs)| {
         vs.iter_mut().for_each(|v| *v = f(plane % c, *v));
     });
     let y = Tensor::<4>::from_data(TensorData::new(values, [n, c, h, w]), &device);
