@@ -1,10 +1,9 @@
 //! The BU-Net teacher (SPEC §3) with properly aligned skips.
 
 use burn::prelude::*;
-use burn::tensor::module::{interpolate, max_pool2d};
-use burn::tensor::ops::{InterpolateMode, InterpolateOptions, MaxPoolOptions, PadMode};
+use burn::tensor::ops::PadMode;
 
-use crate::conv;
+use crate::{conv, resample};
 use crate::error::{Result as TrainResult, TrainError};
 use crate::teacher_dwsep::{TeacherDwSep, TeacherDwSepConfig};
 
@@ -147,14 +146,12 @@ impl BuNet {
         for block in &self.encoder {
             let y = block.forward(x);
             skips.push(y.clone());
-            x = max_pool2d(y, MaxPoolOptions::new([2, 2]).with_stride([2, 2]));
+            x = resample::max_pool2(y);
         }
         x = self.bottleneck.forward(x);
         for block in &self.decoder {
             let skip = skips.pop().expect("one skip per decoder block");
-            let [_, _, sh, sw] = skip.dims();
-            let up = interpolate(x, InterpolateOptions::new(InterpolateMode::Nearest).with_output_size([sh, sw]));
-            x = block.forward(Tensor::cat(vec![up, skip], 1));
+            x = block.forward(resample::upsample_cat(x, skip));
         }
         let y = conv::conv2d(x, self.head.weight.val(), self.head.bias.as_ref().map(|b| b.val()));
         y.slice(s![.., .., top..top + h, left..left + w])

@@ -4,6 +4,7 @@ use burn::nn::conv::{Conv2d, Conv2dConfig};
 use burn::nn::{BatchNorm, BatchNormConfig, PaddingConfig2d};
 use burn::prelude::*;
 
+use crate::batch_norm::batch_norm;
 use crate::conv;
 
 /// Configuration of a [`TeacherDwSep`].
@@ -55,28 +56,30 @@ impl TeacherDwSepConfig {
 }
 
 impl TeacherDwSep {
-    /// Forward pass. Training goes conv → BN (batch statistics) → conv → BN → ReLU; inference
-    /// folds each BN into its conv, which saves four passes over every activation.
+    /// Forward pass. Training goes conv → BN (batch statistics) → conv → BN + ReLU (fused on
+    /// the CPU); inference folds each BN into its conv, which saves four passes over every
+    /// activation.
     pub fn forward(&self, x: Tensor<4>) -> Tensor<4> {
-        let x = if x.device().is_autodiff() {
-            let x = self.bn_depthwise.forward(conv::conv2d(x, self.depthwise.weight.val(), None));
-            self.bn_pointwise.forward(conv::conv2d(x, self.pointwise.weight.val(), None))
+        if x.device().is_autodiff() {
+            let x = batch_norm(&self.bn_depthwise, conv::conv2d(x, self.depthwise.weight.val(), None), false);
+            batch_norm(&self.bn_pointwise, conv::conv2d(x, self.pointwise.weight.val(), None), true)
         } else {
-            let x = folded(x, &self.depthwise, &self.bn_depthwise);
-            folded(x, &self.pointwise, &self.bn_pointwise)
-        };
-        burn::tensor::activation::relu(x)
+            let (weight, bias) = folded(&self.depthwise, &self.bn_depthwise);
+            let x = conv::conv2d(x, weight, Some(bias));
+            let (weight, bias) = folded(&self.pointwise, &self.bn_pointwise);
+            conv::conv2d_relu(x, weight, Some(bias))
+        }
     }
 }
 
-/// `bn(conv(x))` with running statistics as one conv: `w·s` and bias `β − μ·s` for the
+/// `bn(conv(x))` with running statistics as one conv: weight `w·s` and bias `β − μ·s` for the
 /// per-output-channel scale `s = γ/√(var + ε)`.
-fn folded(x: Tensor<4>, conv: &Conv2d, bn: &BatchNorm) -> Tensor<4> {
+fn folded(conv: &Conv2d, bn: &BatchNorm) -> (Tensor<4>, Tensor<1>) {
     let scale = bn.gamma.val() / bn.running_var.value().add_scalar(bn.epsilon).sqrt();
     let [c] = scale.dims();
     let weight = conv.weight.val() * scale.clone().reshape([c, 1, 1, 1]);
     let bias = bn.beta.val() - bn.running_mean.value() * scale;
-    conv::conv2d(x, weight, Some(bias))
+    (weight, bias)
 }
 
 #[cfg(test)]

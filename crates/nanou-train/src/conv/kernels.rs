@@ -10,32 +10,13 @@
 
 use rayon::prelude::*;
 
+use crate::lanes::dot;
+use crate::simd::wide_fn;
+pub use crate::nchw::Nchw;
+
 /// Batch items whose weight-gradient partials are summed together; fixed (not per thread) so
 /// the summation order does not depend on the machine.
 const BATCH_CHUNK: usize = 4;
-
-/// Shape of an NCHW activation.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct Nchw {
-    /// Batch.
-    pub n: usize,
-    /// Channels.
-    pub c: usize,
-    /// Height.
-    pub h: usize,
-    /// Width.
-    pub w: usize,
-}
-
-impl Nchw {
-    fn plane(&self) -> usize {
-        self.h * self.w
-    }
-
-    fn len(&self) -> usize {
-        self.n * self.c * self.plane()
-    }
-}
 
 /// `dst[m×n] (+)= lhs[m×k] · rhs[k×n]`, each operand given by (row stride, column stride).
 #[allow(clippy::too_many_arguments)]
@@ -98,23 +79,73 @@ fn sum_over_batch(len: usize, n: usize, partial: impl Fn(usize, &mut [f32]) + Sy
     total
 }
 
-/// Pointwise conv `y[n, o, p] = Σ_i w[o, i] · x[n, i, p]`; `weight` is `[out, in]`.
-pub fn pointwise_forward(x: Nchw, out: usize, weight: &[f32], input: &[f32]) -> Vec<f32> {
+/// What a forward adds after the sum, in the same sweep: a per-output-channel bias, then ReLU.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Epilogue<'a> {
+    /// Bias, one per output channel.
+    pub bias: Option<&'a [f32]>,
+    /// Whether ReLU follows.
+    pub relu: bool,
+}
+
+impl Epilogue<'_> {
+    /// No bias, no activation: the plain linear map (what the gradients are adjoints of).
+    pub const LINEAR: Epilogue<'static> = Epilogue { bias: None, relu: false };
+
+    fn start(&self, channel: usize) -> f32 {
+        self.bias.map_or(0.0, |b| b[channel])
+    }
+
+    fn finish(&self, plane: &mut [f32]) {
+        if self.relu {
+            relu_in_place(plane);
+        }
+    }
+}
+
+wide_fn! {
+    /// `max(v, 0)`; `<=` keeps a NaN, so a diverged run still shows in the loss.
+    fn relu_in_place(values: &mut [f32]) {
+        values.iter_mut().for_each(|v| *v = if *v <= 0.0 { 0.0 } else { *v });
+    }
+}
+
+/// Pointwise conv `y[n, o, p] = Σ_i w[o, i] · x[n, i, p]` (+ epilogue); `weight` is `[out, in]`.
+pub fn pointwise_forward(x: Nchw, out: usize, weight: &[f32], input: &[f32], epilogue: Epilogue) -> Vec<f32> {
     let p = x.plane();
     let mut y = vec![0.0; x.n * out * p];
     y.par_chunks_mut(out * p).zip(input.par_chunks(x.c * p)).for_each(|(y, xn)| {
-        gemm((out, p, x.c), y, false, weight, (x.c, 1), xn, (p, 1));
+        if epilogue.bias.is_some() {
+            y.chunks_mut(p).enumerate().for_each(|(o, plane)| plane.fill(epilogue.start(o)));
+        }
+        gemm((out, p, x.c), y, epilogue.bias.is_some(), weight, (x.c, 1), xn, (p, 1));
+        epilogue.finish(y);
     });
     y
 }
 
 /// Depthwise conv `y[n, c, r, s] = Σ_(a, b) w[c, a, b] · x[n, c, r + a − pad, s + b − pad]`
-/// (zero outside), one plane per task, one tap at a time over whole rows.
-pub fn depthwise_forward(x: Nchw, k: usize, weight: &[f32], input: &[f32]) -> Vec<f32> {
-    let (h, w, pad) = (x.h, x.w, k / 2);
+/// (zero outside, + epilogue), one plane per task.
+pub fn depthwise_forward(x: Nchw, k: usize, weight: &[f32], input: &[f32], epilogue: Epilogue) -> Vec<f32> {
     let mut y = vec![0.0; x.len()];
     y.par_chunks_mut(x.plane()).zip(input.par_chunks(x.plane())).enumerate().for_each(|(plane, (y, xs))| {
-        let taps = &weight[(plane % x.c) * k * k..][..k * k];
+        let c = plane % x.c;
+        let taps = &weight[c * k * k..][..k * k];
+        y.fill(epilogue.start(c));
+        if k == 3 {
+            depthwise3_plane(x.w, taps, xs, y);
+        } else {
+            depthwise_plane(x.h, x.w, k, taps, xs, y);
+        }
+        epilogue.finish(y);
+    });
+    y
+}
+
+wide_fn! {
+    /// One plane of any odd `k`: one tap at a time over whole rows.
+    fn depthwise_plane(h: usize, w: usize, k: usize, taps: &[f32], xs: &[f32], y: &mut [f32]) {
+        let pad = k / 2;
         for a in 0..k {
             let (r0, r1) = tap_range(a, pad, h);
             for b in 0..k {
@@ -128,8 +159,31 @@ pub fn depthwise_forward(x: Nchw, k: usize, weight: &[f32], input: &[f32]) -> Ve
                 }
             }
         }
-    });
-    y
+    }
+}
+
+wide_fn! {
+    /// One plane of the 3×3 conv: each output row takes its (up to) three input rows in one pass
+    /// per row, three taps at a time, so the output is read and written 3 times instead of 9.
+    fn depthwise3_plane(w: usize, taps: &[f32], xs: &[f32], y: &mut [f32]) {
+        let h = y.len() / w;
+        for (r, out) in y.chunks_exact_mut(w).enumerate() {
+            for a in 0..3 {
+                let Some(u) = (r + a).checked_sub(1).filter(|&u| u < h) else { continue };
+                let row = &xs[u * w..(u + 1) * w];
+                let [t0, t1, t2] = [taps[3 * a], taps[3 * a + 1], taps[3 * a + 2]];
+                if w == 1 {
+                    out[0] += t1 * row[0];
+                    continue;
+                }
+                let last = w - 1;
+                out[0] += t1 * row[0] + t2 * row[1];
+                let interior = out[1..last].iter_mut().zip(row[..last - 1].iter().zip(&row[1..last]).zip(&row[2..]));
+                interior.for_each(|(o, ((l, m), r))| *o += t0 * l + t1 * m + t2 * r);
+                out[last] += t0 * row[last - 1] + t1 * row[last];
+            }
+        }
+    }
 }
 
 /// Input gradient of `y = W·x` per pixel: `gx[n, i, p] = Σ_o w[o, i] · gy[n, o, p]`.
@@ -167,7 +221,7 @@ fn tap_range(d: usize, pad: usize, len: usize) -> (usize, usize) {
 /// rotated by 180° (tap `(a, b)` ↔ `(k−1−a, k−1−b)`, since `pad = (k−1)/2`).
 pub fn depthwise_input_grad(x: Nchw, k: usize, weight: &[f32], gy: &[f32]) -> Vec<f32> {
     let rotated: Vec<f32> = weight.chunks(k * k).flat_map(|taps| taps.iter().rev().copied()).collect();
-    depthwise_forward(x, k, &rotated, gy)
+    depthwise_forward(x, k, &rotated, gy, Epilogue::LINEAR)
 }
 
 /// Weight gradient of the depthwise conv: `gw[c, a, b] = Σ_n Σ_(r, s) gy[n, c, r, s] ·
@@ -196,19 +250,6 @@ pub fn depthwise_weight_grad(x: Nchw, k: usize, input: &[f32], gy: &[f32]) -> Ve
         }
     });
     gw
-}
-
-/// Dot product in eight independent lanes (vectorizes; the lane order is fixed).
-fn dot(a: &[f32], b: &[f32]) -> f32 {
-    let mut lanes = [0.0f32; 8];
-    let (ca, cb) = (a.chunks_exact(8), b.chunks_exact(8));
-    let tail: f32 = ca.remainder().iter().zip(cb.remainder()).map(|(x, y)| x * y).sum();
-    for (x, y) in ca.zip(cb) {
-        for l in 0..8 {
-            lanes[l] += x[l] * y[l];
-        }
-    }
-    lanes.iter().sum::<f32>() + tail
 }
 
 #[cfg(test)]
@@ -301,12 +342,40 @@ mod tests {
     /// The sweeps against the definitions, on small integers (exact in f32).
     #[test]
     fn forwards_equal_the_definitions() {
-        for (shape, k) in [(Nchw { n: 2, c: 3, h: 5, w: 7 }, 3), (Nchw { n: 3, c: 2, h: 4, w: 3 }, 5), (Nchw { n: 1, c: 1, h: 1, w: 9 }, 1)] {
+        let shapes = [
+            (Nchw { n: 2, c: 3, h: 5, w: 7 }, 3),
+            (Nchw { n: 3, c: 2, h: 4, w: 3 }, 5),
+            (Nchw { n: 1, c: 1, h: 1, w: 9 }, 1),
+            // The 3×3 rows at their edges: one column, two columns, one row.
+            (Nchw { n: 1, c: 2, h: 3, w: 1 }, 3),
+            (Nchw { n: 2, c: 1, h: 3, w: 2 }, 3),
+            (Nchw { n: 1, c: 2, h: 1, w: 4 }, 3),
+        ];
+        for (shape, k) in shapes {
             let (input, weight) = (ints(shape.len(), 7), ints(shape.c * k * k, 8));
-            assert_eq!(depthwise_forward(shape, k, &weight, &input), depthwise_direct(shape, k, &weight, &input), "{shape:?} k{k}");
+            assert_eq!(depthwise_forward(shape, k, &weight, &input, Epilogue::LINEAR), depthwise_direct(shape, k, &weight, &input), "{shape:?} k{k}");
             let out = k + 1;
             let weight = ints(out * shape.c, 9);
-            assert_eq!(pointwise_forward(shape, out, &weight, &input), pointwise_direct(shape, out, &weight, &input), "{shape:?} out {out}");
+            assert_eq!(pointwise_forward(shape, out, &weight, &input, Epilogue::LINEAR), pointwise_direct(shape, out, &weight, &input), "{shape:?} out {out}");
+        }
+    }
+
+    /// The epilogue is the definition's `relu(conv + bias)`, channel by channel.
+    #[test]
+    fn epilogue_adds_the_bias_then_clamps() {
+        let shape = Nchw { n: 2, c: 3, h: 4, w: 5 };
+        let (input, weight, bias) = (ints(shape.len(), 10), ints(shape.c * 9, 11), ints(shape.c, 12));
+        let epilogue = |relu| Epilogue { bias: Some(&bias), relu };
+        let with_bias = |y: Vec<f32>, channels: usize, relu: bool| -> Vec<f32> {
+            let per = shape.plane();
+            y.iter().enumerate().map(|(i, v)| v + bias[(i / per) % channels]).map(|v| if relu { v.max(0.0) } else { v }).collect()
+        };
+        for relu in [false, true] {
+            let dw = depthwise_direct(shape, 3, &weight, &input);
+            assert_eq!(depthwise_forward(shape, 3, &weight, &input, epilogue(relu)), with_bias(dw, shape.c, relu), "depthwise relu {relu}");
+            let pw_weight = ints(3 * shape.c, 13);
+            let pw = pointwise_direct(shape, 3, &pw_weight, &input);
+            assert_eq!(pointwise_forward(shape, 3, &pw_weight, &input, epilogue(relu)), with_bias(pw, 3, relu), "pointwise relu {relu}");
         }
     }
 

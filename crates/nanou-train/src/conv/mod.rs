@@ -1,10 +1,10 @@
 //! The convolutions of both networks: stride 1, SAME padding, either pointwise (1×1, one
 //! group) or depthwise (one filter per channel).
 //!
-//! [`conv2d`] is burn's `conv2d` with a faster backward on the CPU: training on the `flex`
-//! backend routes through a backend extension whose forward is flex's own convolution (same
-//! values) and whose gradients come from [`kernels`]. Other backends (CUDA), other conv shapes and
-//! inference use burn's operation unchanged.
+//! [`conv2d`] is burn's `conv2d`, faster on the CPU: on the `flex` backend it routes through a
+//! backend extension whose forward and gradients come from [`kernels`] (in inference with the
+//! bias and a following ReLU fused into the sweep, [`conv2d_relu`]). Other backends (CUDA) and
+//! other conv shapes use burn's operation unchanged.
 
 pub mod kernels;
 
@@ -12,15 +12,15 @@ use burn::backend::autodiff::checkpoint::base::Checkpointer;
 use burn::backend::autodiff::checkpoint::strategy::CheckpointStrategy;
 use burn::backend::autodiff::grads::Gradients;
 use burn::backend::autodiff::ops::{Backward, Ops, OpsKind};
-use burn::backend::ops::ModuleOps;
+use burn::backend::ops::{ActivationOps, ModuleOps};
 use burn::backend::tensor::FloatTensor;
-use burn::backend::{Autodiff, Backend, DispatchDevice, Flex, TensorMetadata, backend_extension};
+use burn::backend::{Autodiff, Backend, Flex, TensorMetadata, backend_extension};
 use burn::prelude::*;
-use burn::tensor::TensorData;
 use burn::tensor::module;
 use burn::tensor::ops::ConvOptions;
 
-use kernels::Nchw;
+use crate::nchw::{Nchw, flex_tensor, on_cpu, values};
+use kernels::Epilogue;
 
 /// SAME, stride-1 options for a weight `[out, in/groups, k, k]` applied to `channels` inputs.
 fn options(channels: usize, weight: [usize; 4]) -> ConvOptions<2> {
@@ -44,31 +44,46 @@ fn kind(channels: usize, weight: [usize; 4]) -> Option<Kind> {
     }
 }
 
-/// Whether `device` is the CPU (flex) backend, with or without autodiff.
-pub(crate) fn on_cpu(device: &Device) -> bool {
-    matches!(device.as_dispatch().clone().inner(), DispatchDevice::Flex(_))
-}
-
 /// `conv2d(x, weight, bias)` with stride 1 and SAME padding (`weight` square and odd), as
 /// `burn::tensor::module::conv2d` (equal up to float summation order), with the CPU kernels.
 pub fn conv2d(x: Tensor<4>, weight: Tensor<4>, bias: Option<Tensor<1>>) -> Tensor<4> {
+    conv2d_then(x, weight, bias, false)
+}
+
+/// `relu(conv2d(x, weight, bias))`; in inference on the CPU the bias and the ReLU run inside
+/// the conv's sweep.
+pub fn conv2d_relu(x: Tensor<4>, weight: Tensor<4>, bias: Option<Tensor<1>>) -> Tensor<4> {
+    conv2d_then(x, weight, bias, true)
+}
+
+fn conv2d_then(x: Tensor<4>, weight: Tensor<4>, bias: Option<Tensor<1>>, relu: bool) -> Tensor<4> {
     let [_, channels, _, _] = x.dims();
     let dims = weight.dims();
-    let options = options(channels, dims);
-    if !on_cpu(&x.device()) || kind(channels, dims).is_none() {
-        return module::conv2d(x, weight, bias, options);
+    let fast = on_cpu(&x.device()) && kind(channels, dims).is_some();
+    if let (true, false, Some(bias)) = (fast, x.device().is_autodiff(), &bias) {
+        return Tensor::from_dispatch(<burn::backend::Dispatch as SameConv>::same_conv_inference(
+            x.into_dispatch(),
+            weight.into_dispatch(),
+            bias.clone().into_dispatch(),
+            relu,
+        ));
     }
-    let y = Tensor::<4>::from_dispatch(<burn::backend::Dispatch as SameConv>::same_conv(
-        x.into_dispatch(),
-        weight.into_dispatch(),
-    ));
-    match bias {
-        Some(b) => {
-            let [c] = b.dims();
-            y + b.reshape([1, c, 1, 1])
+    let y = if fast {
+        let y = Tensor::<4>::from_dispatch(<burn::backend::Dispatch as SameConv>::same_conv(
+            x.into_dispatch(),
+            weight.into_dispatch(),
+        ));
+        match bias {
+            Some(b) => {
+                let [c] = b.dims();
+                y + b.reshape([1, c, 1, 1])
+            }
+            None => y,
         }
-        None => y,
-    }
+    } else {
+        module::conv2d(x, weight, bias, options(channels, dims))
+    };
+    if relu { burn::tensor::activation::relu(y) } else { y }
 }
 
 /// Backend extension: the stride-1 SAME convolution and its two gradients. The defaults are
@@ -79,6 +94,13 @@ pub trait SameConv: Backend {
     fn same_conv(x: FloatTensor<Self>, weight: FloatTensor<Self>) -> FloatTensor<Self> {
         let options = options(x.shape().dims::<4>()[1], weight.shape().dims());
         Self::conv2d(x, weight, None, options)
+    }
+
+    /// Inference: `same_conv(x, weight) + bias`, then ReLU when `relu`, without a graph.
+    fn same_conv_inference(x: FloatTensor<Self>, weight: FloatTensor<Self>, bias: FloatTensor<Self>, relu: bool) -> FloatTensor<Self> {
+        let options = options(x.shape().dims::<4>()[1], weight.shape().dims());
+        let y = Self::conv2d(x, weight, Some(bias), options);
+        if relu { Self::relu(y) } else { y }
     }
 
     /// Gradient with respect to `x` of `⟨gy, same_conv(x, weight)⟩`.
@@ -94,37 +116,34 @@ pub trait SameConv: Backend {
     }
 }
 
-/// Contiguous `f32` contents of a flex tensor.
-fn values(t: &FloatTensor<Flex>) -> std::borrow::Cow<'_, [f32]> {
-    match t.as_slice::<f32>() {
-        Some(s) => s.into(),
-        None => t.to_contiguous().as_slice::<f32>().expect("contiguous f32").to_vec().into(),
-    }
-}
-
-fn flex_tensor(values: Vec<f32>, shape: Vec<usize>) -> FloatTensor<Flex> {
-    FloatTensor::<Flex>::from_data(TensorData::new(values, shape))
-}
-
-fn nchw(t: &FloatTensor<Flex>) -> Nchw {
-    let [n, c, h, w] = t.shape().dims();
-    Nchw { n, c, h, w }
+/// The flex forward of both ops: the kernels with the bias and ReLU fused into the sweep.
+fn forward(x: FloatTensor<Flex>, weight: FloatTensor<Flex>, bias: Option<FloatTensor<Flex>>, relu: bool) -> FloatTensor<Flex> {
+    let (shape, dims) = (Nchw::of(&x), weight.shape().dims::<4>());
+    let (xs, w) = (values(&x), values(&weight));
+    let bias_values = bias.as_ref().map(values);
+    let epilogue = Epilogue { bias: bias_values.as_deref(), relu };
+    let y = match kind(shape.c, dims) {
+        Some(Kind::Pointwise) => kernels::pointwise_forward(shape, dims[0], &w, &xs, epilogue),
+        Some(Kind::Depthwise { k }) => kernels::depthwise_forward(shape, k, &w, &xs, epilogue),
+        None => {
+            let y = Flex::conv2d(x, weight, bias, options(shape.c, dims));
+            return if relu { Flex::relu(y) } else { y };
+        }
+    };
+    flex_tensor(y, vec![shape.n, dims[0], shape.h, shape.w])
 }
 
 impl SameConv for Flex {
     fn same_conv(x: FloatTensor<Self>, weight: FloatTensor<Self>) -> FloatTensor<Self> {
-        let (shape, dims) = (nchw(&x), weight.shape().dims::<4>());
-        let (xs, w) = (values(&x), values(&weight));
-        let y = match kind(shape.c, dims) {
-            Some(Kind::Pointwise) => kernels::pointwise_forward(shape, dims[0], &w, &xs),
-            Some(Kind::Depthwise { k }) => kernels::depthwise_forward(shape, k, &w, &xs),
-            None => return Self::conv2d(x, weight, None, options(shape.c, dims)),
-        };
-        flex_tensor(y, vec![shape.n, dims[0], shape.h, shape.w])
+        forward(x, weight, None, false)
+    }
+
+    fn same_conv_inference(x: FloatTensor<Self>, weight: FloatTensor<Self>, bias: FloatTensor<Self>, relu: bool) -> FloatTensor<Self> {
+        forward(x, weight, Some(bias), relu)
     }
 
     fn same_conv_input_grad(x: FloatTensor<Self>, weight: FloatTensor<Self>, gy: FloatTensor<Self>) -> FloatTensor<Self> {
-        let (shape, dims) = (nchw(&x), weight.shape().dims::<4>());
+        let (shape, dims) = (Nchw::of(&x), weight.shape().dims::<4>());
         let (w, g) = (values(&weight), values(&gy));
         let gx = match kind(shape.c, dims) {
             Some(Kind::Pointwise) => kernels::pointwise_input_grad(shape, dims[0], &w, &g),
@@ -135,7 +154,7 @@ impl SameConv for Flex {
     }
 
     fn same_conv_weight_grad(x: FloatTensor<Self>, weight: FloatTensor<Self>, gy: FloatTensor<Self>) -> FloatTensor<Self> {
-        let (shape, dims) = (nchw(&x), weight.shape().dims::<4>());
+        let (shape, dims) = (Nchw::of(&x), weight.shape().dims::<4>());
         let (xs, g) = (values(&x), values(&gy));
         let gw = match kind(shape.c, dims) {
             Some(Kind::Pointwise) => kernels::pointwise_weight_grad(shape, dims[0], &xs, &g),
@@ -216,6 +235,26 @@ mod tests {
             close(&fast.1, &reference.1, "grad x");
             close(&fast.2, &reference.2, "grad weight");
             close(&fast.3, &reference.3, "grad bias");
+        }
+    }
+
+    /// Inference with the fused bias and ReLU against burn's conv2d followed by relu.
+    #[test]
+    fn fused_inference_matches_burns_conv_then_relu() {
+        let device = Device::flex();
+        for (c, out, k, depthwise) in [(4, 6, 1, false), (5, 5, 3, true), (3, 3, 5, true)] {
+            let x = Tensor::<4>::random([2, c, 6, 7], Distribution::Normal(0.0, 1.0), &device);
+            let per_group = if depthwise { 1 } else { c };
+            let weight = Tensor::<4>::random([out, per_group, k, k], Distribution::Normal(0.0, 1.0), &device);
+            let bias = Tensor::<1>::random([out], Distribution::Normal(0.0, 1.0), &device);
+            let reference = module::conv2d(x.clone(), weight.clone(), Some(bias.clone()), options(c, [out, per_group, k, k]));
+            for (relu, expected) in [(false, reference.clone()), (true, burn::tensor::activation::relu(reference))] {
+                let fused = if relu { conv2d_relu(x.clone(), weight.clone(), Some(bias.clone())) } else { conv2d(x.clone(), weight.clone(), Some(bias.clone())) };
+                let (a, b) = (fused.into_data().try_to_vec::<f32>().unwrap(), expected.into_data().try_to_vec::<f32>().unwrap());
+                for (i, (p, q)) in a.iter().zip(&b).enumerate() {
+                    assert!((p - q).abs() <= 1e-4 * (1.0 + q.abs()), "k{k} relu {relu} [{i}]: {p} vs {q}");
+                }
+            }
         }
     }
 
