@@ -7,6 +7,8 @@
 use burn::prelude::*;
 use burn::tensor::TensorData;
 use nanou_kernels::quant::QuantParams;
+
+use crate::simd::wide_fn;
 use rayon::prelude::*;
 
 /// Lowest int8 value used by activations.
@@ -103,7 +105,7 @@ pub fn requant_factors(input_scale: f32, weight_scales: &[f32], output_scale: f3
 /// one per channel; `x / s_out` stands for `acc · M` (equal up to f32 rounding).
 pub fn fake_requant_value(x: Tensor<4>, q: QuantParams, factors: &[f32]) -> Tensor<4> {
     let (lo, hi) = code_range(q);
-    map_channels_on_cpu(&x, |c, v| requant_one(v, q.scale, (lo, hi), factors[c]))
+    map_channels_on_cpu(&x, #[inline(always)] |c, v| requant_one(v, q.scale, (lo, hi), factors[c]))
         .unwrap_or_else(|| tensor_requant(x, q, factors))
 }
 
@@ -120,7 +122,9 @@ fn tensor_requant(x: Tensor<4>, q: QuantParams, factors: &[f32]) -> Tensor<4> {
 }
 
 /// [`fake_requant_value`] of one element of a channel with factor `f`: the same f32 operations
-/// in the same order as the tensor version (`f32::round` rounds half away).
+/// in the same order as the tensor version (`f32::round` rounds half away). Always inlined, so
+/// that the AVX build of [`map_plane`] gets it.
+#[inline(always)]
 fn requant_one(x: f32, scale: f32, (lo, hi): (f32, f32), f: f32) -> f32 {
     let v = (x / scale).clamp(lo - 1.0, hi + 1.0) * f;
     ((v + 0.5).floor() / f).round().clamp(lo, hi) * scale
@@ -140,10 +144,21 @@ fn map_channels_on_cpu(x: &Tensor<4>, f: impl Fn(usize, f32) -> f32 + Sync) -> O
     let mut values = plain.into_data().try_into_vec::<f32>().ok()?;
     // `par_chunks_mut(0)` panics; an empty tensor has nothing to map.
     values.par_chunks_mut((h * w).max(1)).enumerate().for_each(|(plane, vs)| {
-        vs.iter_mut().for_each(|v| *v = f(plane % c, *v));
+        let channel = plane % c;
+        map_plane(vs, #[inline(always)] |v| f(channel, v));
     });
     let y = Tensor::<4>::from_data(TensorData::new(values, [n, c, h, w]), &device);
     Some(if autodiff { Tensor::from_inner(y) } else { y })
+}
+
+wide_fn! {
+    /// `v ← f(v)` over one plane (with AVX, `floor` and `round` are single instructions rather
+    /// than libm calls; both are exact, so the bits are the same).
+    fn map_plane(values: &mut [f32], f: impl Fn(f32) -> f32) {
+        for v in values {
+            *v = f(*v);
+        }
+    }
 }
 
 /// Straight-through estimator: forward value `fq(x)`, gradient identity.

@@ -14,6 +14,7 @@ use rayon::prelude::*;
 
 use crate::lanes::lane_sum;
 use crate::nchw::Nchw;
+use crate::simd::wide_fn;
 
 /// Per-channel parameters of a normalization: `γ`, `β`, the batch statistics and `ε`.
 #[derive(Clone, Copy, Debug)]
@@ -50,6 +51,7 @@ impl Normalization<'_> {
 
     /// The output gradient that reaches the normalization: zero where the ReLU was off. The
     /// pre-activation is recomputed with the forward's exact operations, so the mask agrees.
+    #[inline(always)]
     fn through_relu(&self, a: Affine, x: f32, g: f32) -> f32 {
         if self.relu && !(x * a.scale + a.shift > 0.0) { 0.0 } else { g }
     }
@@ -83,14 +85,31 @@ pub fn normalize(x: Nchw, input: &[f32], norm: &Normalization) -> Vec<f32> {
     let affine: Vec<Affine> = (0..x.c).map(|c| norm.affine(c)).collect();
     let mut y = vec![0.0; x.len()];
     y.par_chunks_mut(x.plane()).zip(input.par_chunks(x.plane())).enumerate().for_each(|(i, (y, xs))| {
-        let a = affine[i % x.c];
-        y.iter_mut().zip(xs).for_each(|(y, &v)| {
-            let pre = v * a.scale + a.shift;
-            // `<=` keeps a NaN (burn's ReLU does too), so a diverged run still shows in the loss.
-            *y = if norm.relu && pre <= 0.0 { 0.0 } else { pre };
-        });
+        normalize_plane(y, xs, affine[i % x.c], norm.relu);
     });
     y
+}
+
+wide_fn! {
+    /// One plane of [`normalize`].
+    fn normalize_plane(y: &mut [f32], xs: &[f32], a: Affine, relu: bool) {
+        for (y, &v) in y.iter_mut().zip(xs) {
+            let pre = v * a.scale + a.shift;
+            // `<=` keeps a NaN (burn's ReLU does too), so a diverged run still shows in the loss.
+            *y = if relu && pre <= 0.0 { 0.0 } else { pre };
+        }
+    }
+}
+
+wide_fn! {
+    /// One plane of the input gradient: `γ/√(σ²+ε) · (g − mean(g) − x̂·mean(g·x̂))`.
+    fn input_grad_plane(gx: &mut [f32], xs: &[f32], gy: &[f32], norm: &Normalization, a: Affine, means: [f32; 2]) {
+        let [mean_g, mean_gx] = means;
+        for ((gx, &v), &g) in gx.iter_mut().zip(xs).zip(gy) {
+            let xhat = (v - a.mean) * a.inv_std;
+            *gx = a.scale * (norm.through_relu(a, v, g) - mean_g - xhat * mean_gx);
+        }
+    }
 }
 
 /// Gradients with respect to `x`, `γ` and `β` of `⟨gy, normalize(x)⟩`, with the statistics
@@ -110,13 +129,8 @@ pub fn normalize_backward(x: Nchw, input: &[f32], norm: &Normalization, gy: &[f3
     let mut gx = vec![0.0; x.len()];
     gx.par_chunks_mut(x.plane()).zip(input.par_chunks(x.plane()).zip(gy.par_chunks(x.plane()))).enumerate().for_each(
         |(i, (gx, (xs, gy)))| {
-            let (c, a) = (i % x.c, affine[i % x.c]);
-            let (mean_g, mean_gx) = (beta_grad[c] / count, gamma_grad[c] / count);
-            let scale = norm.gamma[c] * a.inv_std;
-            for ((gx, &v), &g) in gx.iter_mut().zip(xs).zip(gy) {
-                let xhat = (v - a.mean) * a.inv_std;
-                *gx = scale * (norm.through_relu(a, v, g) - mean_g - xhat * mean_gx);
-            }
+            let c = i % x.c;
+            input_grad_plane(gx, xs, gy, norm, affine[c], [beta_grad[c] / count, gamma_grad[c] / count]);
         },
     );
     (gx, gamma_grad, beta_grad)
