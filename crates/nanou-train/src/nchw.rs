@@ -66,3 +66,50 @@ pub(crate) fn flex_tensor(values: Vec<f32>, shape: Vec<usize>) -> FloatTensor<Fl
 pub(crate) fn on_cpu(device: &Device) -> bool {
     matches!(device.as_dispatch().clone().inner(), DispatchDevice::Flex(_))
 }
+
+/// `len` floats made in parallel tasks of `task` elements each (the last may be shorter): every
+/// plane of `plane` elements starts at `start(plane index)`, then `f(task index, elements)`
+/// updates the task's elements in place.
+///
+/// The same as filling a `vec![0.0; len]` and then the planes, without the allocator's separate
+/// zeroing pass over the whole buffer (5–9 % of a teacher forward): each plane is written right
+/// before `f` works on it, while it is in cache.
+pub(crate) fn par_planes(
+    len: usize,
+    (plane, task): (usize, usize),
+    start: impl Fn(usize) -> f32 + Sync,
+    f: impl Fn(usize, &mut [f32]) + Sync,
+) -> Vec<f32> {
+    use rayon::prelude::*;
+    use std::mem::MaybeUninit;
+
+    assert!(plane > 0 && task % plane == 0, "tasks of whole planes ({task} by {plane})");
+    let mut values: Vec<f32> = Vec::with_capacity(len);
+    values.spare_capacity_mut()[..len].par_chunks_mut(task).enumerate().for_each(|(t, chunk)| {
+        for (p, slots) in chunk.chunks_mut(plane).enumerate() {
+            let value = start(t * (task / plane) + p);
+            slots.iter_mut().for_each(|slot| {
+                slot.write(value);
+            });
+        }
+        // SAFETY: every element of `chunk` was written just above.
+        let chunk = unsafe { &mut *(chunk as *mut [MaybeUninit<f32>] as *mut [f32]) };
+        f(t, chunk);
+    });
+    // SAFETY: the chunks cover `0..len` and each was fully written.
+    unsafe { values.set_len(len) };
+    values
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_plane_starts_at_its_value_before_the_task_runs() {
+        // 3 tasks of 2 planes of 2 (the last task holds one short plane).
+        let v = par_planes(9, (2, 4), |p| p as f32 * 10.0, |t, xs| xs.iter_mut().for_each(|x| *x += t as f32));
+        assert_eq!(v, [0.0, 0.0, 10.0, 10.0, 21.0, 21.0, 31.0, 31.0, 42.0]);
+        assert!(par_planes(0, (3, 3), |_| 1.0, |_, _| unreachable!()).is_empty());
+    }
+}

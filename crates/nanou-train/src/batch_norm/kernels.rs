@@ -13,7 +13,7 @@
 use rayon::prelude::*;
 
 use crate::lanes::lane_sum;
-use crate::nchw::Nchw;
+use crate::nchw::{Nchw, par_planes};
 use crate::simd::wide_fn;
 
 /// Per-channel parameters of a normalization: `γ`, `β`, the batch statistics and `ε`.
@@ -83,11 +83,10 @@ pub fn moments(x: Nchw, input: &[f32]) -> (Vec<f32>, Vec<f32>) {
 /// `y = γ·x̂ + β`, then ReLU when fused.
 pub fn normalize(x: Nchw, input: &[f32], norm: &Normalization) -> Vec<f32> {
     let affine: Vec<Affine> = (0..x.c).map(|c| norm.affine(c)).collect();
-    let mut y = vec![0.0; x.len()];
-    y.par_chunks_mut(x.plane()).zip(input.par_chunks(x.plane())).enumerate().for_each(|(i, (y, xs))| {
-        normalize_plane(y, xs, affine[i % x.c], norm.relu);
-    });
-    y
+    let plane = x.plane().max(1);
+    par_planes(x.len(), (plane, plane), |_| 0.0, |i, y| {
+        normalize_plane(y, &input[i * plane..][..y.len()], affine[i % x.c], norm.relu);
+    })
 }
 
 wide_fn! {
@@ -126,13 +125,11 @@ pub fn normalize_backward(x: Nchw, input: &[f32], norm: &Normalization, gy: &[f3
         })
         .unzip();
     let count = (x.n * x.plane()) as f32;
-    let mut gx = vec![0.0; x.len()];
-    gx.par_chunks_mut(x.plane()).zip(input.par_chunks(x.plane()).zip(gy.par_chunks(x.plane()))).enumerate().for_each(
-        |(i, (gx, (xs, gy)))| {
-            let c = i % x.c;
-            input_grad_plane(gx, xs, gy, norm, affine[c], [beta_grad[c] / count, gamma_grad[c] / count]);
-        },
-    );
+    let plane = x.plane().max(1);
+    let gx = par_planes(x.len(), (plane, plane), |_| 0.0, |i, gx| {
+        let (c, at) = (i % x.c, i * plane..i * plane + gx.len());
+        input_grad_plane(gx, &input[at.clone()], &gy[at], norm, affine[c], [beta_grad[c] / count, gamma_grad[c] / count]);
+    });
     (gx, gamma_grad, beta_grad)
 }
 

@@ -13,6 +13,7 @@ use rayon::prelude::*;
 use crate::lanes::dot;
 use crate::simd::wide_fn;
 pub use crate::nchw::Nchw;
+use crate::nchw::par_planes;
 
 /// Batch items whose weight-gradient partials are summed together; fixed (not per thread) so
 /// the summation order does not depend on the machine.
@@ -113,33 +114,26 @@ wide_fn! {
 /// Pointwise conv `y[n, o, p] = Σ_i w[o, i] · x[n, i, p]` (+ epilogue); `weight` is `[out, in]`.
 pub fn pointwise_forward(x: Nchw, out: usize, weight: &[f32], input: &[f32], epilogue: Epilogue) -> Vec<f32> {
     let p = x.plane();
-    let mut y = vec![0.0; x.n * out * p];
-    y.par_chunks_mut(out * p).zip(input.par_chunks(x.c * p)).for_each(|(y, xn)| {
-        if epilogue.bias.is_some() {
-            y.chunks_mut(p).enumerate().for_each(|(o, plane)| plane.fill(epilogue.start(o)));
-        }
-        gemm((out, p, x.c), y, epilogue.bias.is_some(), weight, (x.c, 1), xn, (p, 1));
+    par_planes(x.n * out * p, (p.max(1), (out * p).max(1)), |plane| epilogue.start(plane % out), |n, y| {
+        gemm((out, p, x.c), y, true, weight, (x.c, 1), &input[n * x.c * p..][..x.c * p], (p, 1));
         epilogue.finish(y);
-    });
-    y
+    })
 }
 
 /// Depthwise conv `y[n, c, r, s] = Σ_(a, b) w[c, a, b] · x[n, c, r + a − pad, s + b − pad]`
 /// (zero outside, + epilogue), one plane per task.
 pub fn depthwise_forward(x: Nchw, k: usize, weight: &[f32], input: &[f32], epilogue: Epilogue) -> Vec<f32> {
-    let mut y = vec![0.0; x.len()];
-    y.par_chunks_mut(x.plane()).zip(input.par_chunks(x.plane())).enumerate().for_each(|(plane, (y, xs))| {
-        let c = plane % x.c;
-        let taps = &weight[c * k * k..][..k * k];
-        y.fill(epilogue.start(c));
+    let plane = x.plane().max(1);
+    par_planes(x.len(), (plane, plane), |i| epilogue.start(i % x.c), |i, y| {
+        let taps = &weight[(i % x.c) * k * k..][..k * k];
+        let xs = &input[i * plane..][..y.len()];
         if k == 3 {
             depthwise3_plane(x.w, taps, xs, y);
         } else {
             depthwise_plane(x.h, x.w, k, taps, xs, y);
         }
         epilogue.finish(y);
-    });
-    y
+    })
 }
 
 wide_fn! {
@@ -190,12 +184,10 @@ wide_fn! {
 /// `weight` is `[out, in]`, `gy` has `out` channels, the result has `x.c` channels.
 pub fn pointwise_input_grad(x: Nchw, out: usize, weight: &[f32], gy: &[f32]) -> Vec<f32> {
     let p = x.plane();
-    let mut gx = vec![0.0; x.len()];
-    gx.par_chunks_mut(x.c * p).zip(gy.par_chunks(out * p)).for_each(|(gx, gy)| {
+    par_planes(x.len(), (p.max(1), (x.c * p).max(1)), |_| 0.0, |n, gx| {
         // gx[i×p] = Wᵀ[i×o] · gy[o×p]
-        gemm((x.c, p, out), gx, false, weight, (1, x.c), gy, (p, 1));
-    });
-    gx
+        gemm((x.c, p, out), gx, false, weight, (1, x.c), &gy[n * out * p..][..out * p], (p, 1));
+    })
 }
 
 /// Weight gradient of the pointwise conv: `gw[o, i] = Σ_n Σ_p gy[n, o, p] · x[n, i, p]`.

@@ -2,26 +2,23 @@
 //! max-pool between encoder stages, and the decoder's nearest 2× upsample written straight into
 //! its concatenation with the skip (one pass, no intermediate tensor).
 
-use rayon::prelude::*;
-
-use crate::nchw::Nchw;
+use crate::nchw::{Nchw, par_planes};
 
 /// 2×2 max-pool with stride 2 (floor: a trailing odd row or column is dropped).
 pub fn max_pool2(x: Nchw, input: &[f32]) -> Vec<f32> {
     let (h, w) = (x.h / 2, x.w / 2);
-    let mut y = vec![0.0; x.n * x.c * h * w];
     if h * w == 0 {
-        return y;
+        return vec![0.0; x.n * x.c * h * w];
     }
-    y.par_chunks_mut(h * w).zip(input.par_chunks(x.plane())).for_each(|(y, xs)| {
+    par_planes(x.n * x.c * h * w, (h * w, h * w), |_| 0.0, |i, y| {
+        let xs = &input[i * x.plane()..][..x.plane()];
         for (r, out) in y.chunks_exact_mut(w).enumerate() {
             let (top, bottom) = (&xs[2 * r * x.w..][..2 * w], &xs[(2 * r + 1) * x.w..][..2 * w]);
             for (s, o) in out.iter_mut().enumerate() {
                 *o = top[2 * s].max(top[2 * s + 1]).max(bottom[2 * s].max(bottom[2 * s + 1]));
             }
         }
-    });
-    y
+    })
 }
 
 /// `cat([up(x), skip], channels)` with `up` the nearest 2× upsample: `x` is `[n, c, h, w]`,
@@ -29,11 +26,10 @@ pub fn max_pool2(x: Nchw, input: &[f32]) -> Vec<f32> {
 pub fn upsample2_cat(x: Nchw, input: &[f32], skip_channels: usize, skip: &[f32]) -> Vec<f32> {
     let (plane, w2) = (4 * x.plane(), 2 * x.w);
     let per_item = (x.c + skip_channels) * plane;
-    let mut y = vec![0.0; x.n * per_item];
     if per_item == 0 {
-        return y;
+        return Vec::new();
     }
-    y.par_chunks_mut(per_item).enumerate().for_each(|(n, item)| {
+    par_planes(x.n * per_item, (plane, per_item), |_| 0.0, |n, item| {
         let (up, rest) = item.split_at_mut(x.c * plane);
         for (c, out) in up.chunks_exact_mut(plane).enumerate() {
             let src = &input[(n * x.c + c) * x.plane()..][..x.plane()];
@@ -43,8 +39,7 @@ pub fn upsample2_cat(x: Nchw, input: &[f32], skip_channels: usize, skip: &[f32])
             }
         }
         rest.copy_from_slice(&skip[n * skip_channels * plane..][..skip_channels * plane]);
-    });
-    y
+    })
 }
 
 #[cfg(test)]
