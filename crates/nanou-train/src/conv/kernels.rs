@@ -19,20 +19,28 @@ use crate::nchw::par_planes;
 /// the summation order does not depend on the machine.
 const BATCH_CHUNK: usize = 4;
 
-/// `dst[m×n] (+)= lhs[m×k] · rhs[k×n]`, each operand given by (row stride, column stride).
+/// Output floats per GEMM block when a ReLU follows (256 KB): the ReLU then reads the block
+/// while it is still in L2, where a whole 1×1 output would not be.
+const RELU_BLOCK: usize = 1 << 16;
+
+/// `dst[m×n] (+)= lhs[m×k] · rhs[k×n]`; `dst` is given with its row stride, each operand by
+/// (row stride, column stride).
 #[allow(clippy::too_many_arguments)]
 fn gemm(
     (m, n, k): (usize, usize, usize),
-    dst: &mut [f32],
+    (dst, dst_rs): (&mut [f32], usize),
     accumulate: bool,
     lhs: &[f32],
     (lhs_rs, lhs_cs): (usize, usize),
     rhs: &[f32],
     (rhs_rs, rhs_cs): (usize, usize),
 ) {
-    debug_assert!(dst.len() >= m * n);
-    debug_assert!(m == 0 || k == 0 || lhs.len() > (m - 1) * lhs_rs + (k - 1) * lhs_cs);
-    debug_assert!(k == 0 || n == 0 || rhs.len() > (k - 1) * rhs_rs + (n - 1) * rhs_cs);
+    if m == 0 || n == 0 {
+        return;
+    }
+    assert!(dst.len() >= (m - 1) * dst_rs + n && dst_rs >= n);
+    assert!(k == 0 || lhs.len() > (m - 1) * lhs_rs + (k - 1) * lhs_cs);
+    assert!(k == 0 || rhs.len() > (k - 1) * rhs_rs + (n - 1) * rhs_cs);
     // SAFETY: the asserts above bound every index gemm reads or writes; `dst` is exclusively
     // borrowed and does not alias the shared inputs.
     unsafe {
@@ -42,7 +50,7 @@ fn gemm(
             k,
             dst.as_mut_ptr(),
             1,
-            n as isize,
+            dst_rs as isize,
             accumulate,
             lhs.as_ptr(),
             lhs_cs as isize,
@@ -114,9 +122,14 @@ wide_fn! {
 /// Pointwise conv `y[n, o, p] = Σ_i w[o, i] · x[n, i, p]` (+ epilogue); `weight` is `[out, in]`.
 pub fn pointwise_forward(x: Nchw, out: usize, weight: &[f32], input: &[f32], epilogue: Epilogue) -> Vec<f32> {
     let p = x.plane();
+    let cols = if epilogue.relu { (RELU_BLOCK / out.max(1)).clamp(64, p.max(64)) } else { p.max(1) };
     par_planes(x.n * out * p, (p.max(1), (out * p).max(1)), |plane| epilogue.start(plane % out), |n, y| {
-        gemm((out, p, x.c), y, true, weight, (x.c, 1), &input[n * x.c * p..][..x.c * p], (p, 1));
-        epilogue.finish(y);
+        let xn = &input[n * x.c * p..][..x.c * p];
+        for j0 in (0..p).step_by(cols) {
+            let j1 = (j0 + cols).min(p);
+            gemm((out, j1 - j0, x.c), (&mut y[j0..], p), true, weight, (x.c, 1), &xn[j0..], (p, 1));
+            y.chunks_mut(p).for_each(|row| epilogue.finish(&mut row[j0..j1]));
+        }
     })
 }
 
@@ -157,26 +170,65 @@ wide_fn! {
 }
 
 wide_fn! {
-    /// One plane of the 3×3 conv: each output row takes its (up to) three input rows in one pass
-    /// per row, three taps at a time, so the output is read and written 3 times instead of 9.
+    /// One plane of the 3×3 conv, a row at a time. A row with both neighbours takes its three
+    /// input rows in one pass (the output is read and written once instead of nine times); the
+    /// first and last rows take theirs one pass each. Both sum in the same order.
     fn depthwise3_plane(w: usize, taps: &[f32], xs: &[f32], y: &mut [f32]) {
         let h = y.len() / w;
+        let taps = |a: usize| [taps[3 * a], taps[3 * a + 1], taps[3 * a + 2]];
         for (r, out) in y.chunks_exact_mut(w).enumerate() {
-            for a in 0..3 {
-                let Some(u) = (r + a).checked_sub(1).filter(|&u| u < h) else { continue };
-                let row = &xs[u * w..(u + 1) * w];
-                let [t0, t1, t2] = [taps[3 * a], taps[3 * a + 1], taps[3 * a + 2]];
-                if w == 1 {
-                    out[0] += t1 * row[0];
-                    continue;
+            let rows = [0, 1, 2].map(|a| (r + a).checked_sub(1).filter(|&u| u < h).map(|u| &xs[u * w..(u + 1) * w]));
+            match rows {
+                [Some(above), Some(row), Some(below)] if w >= 2 => {
+                    three_rows(out, [above, row, below], [taps(0), taps(1), taps(2)]);
                 }
-                let last = w - 1;
-                out[0] += t1 * row[0] + t2 * row[1];
-                let interior = out[1..last].iter_mut().zip(row[..last - 1].iter().zip(&row[1..last]).zip(&row[2..]));
-                interior.for_each(|(o, ((l, m), r))| *o += t0 * l + t1 * m + t2 * r);
-                out[last] += t0 * row[last - 1] + t1 * row[last];
+                _ => {
+                    for (a, row) in rows.iter().enumerate() {
+                        if let Some(row) = row {
+                            one_row(out, row, taps(a));
+                        }
+                    }
+                }
             }
         }
+    }
+}
+
+/// The contribution of one tap `t0 t1 t2` to an output row: `out[s] += t0·x[s−1] + t1·x[s] +
+/// t2·x[s+1]` (zero outside the row).
+#[inline(always)]
+fn one_row(out: &mut [f32], row: &[f32], [t0, t1, t2]: [f32; 3]) {
+    let w = out.len();
+    if w == 1 {
+        out[0] += t1 * row[0];
+        return;
+    }
+    let last = w - 1;
+    out[0] += t1 * row[0] + t2 * row[1];
+    let interior = out[1..last].iter_mut().zip(row[..last - 1].iter().zip(&row[1..last]).zip(&row[2..]));
+    interior.for_each(|(o, ((l, m), r))| *o += t0 * l + t1 * m + t2 * r);
+    out[last] += t0 * row[last - 1] + t1 * row[last];
+}
+
+/// [`one_row`] for three rows at once (`w ≥ 2`), with the same sums in the same order.
+#[inline(always)]
+fn three_rows(out: &mut [f32], rows: [&[f32]; 3], taps: [[f32; 3]; 3]) {
+    let (w, last) = (out.len(), out.len() - 1);
+    let rows = rows.map(|row| &row[..w]);
+    for (row, [_, t1, t2]) in rows.iter().zip(taps) {
+        out[0] += t1 * row[0] + t2 * row[1];
+    }
+    let n = w - 2;
+    let [[a0, a1, a2], [b0, b1, b2], [c0, c1, c2]] = rows.map(|row| [&row[..n], &row[1..n + 1], &row[2..n + 2]]);
+    let [ta, tb, tc] = taps;
+    for (i, o) in out[1..last].iter_mut().enumerate() {
+        let a = ta[0] * a0[i] + ta[1] * a1[i] + ta[2] * a2[i];
+        let b = tb[0] * b0[i] + tb[1] * b1[i] + tb[2] * b2[i];
+        let c = tc[0] * c0[i] + tc[1] * c1[i] + tc[2] * c2[i];
+        *o = ((*o + a) + b) + c;
+    }
+    for (row, [t0, t1, _]) in rows.iter().zip(taps) {
+        out[last] += t0 * row[last - 1] + t1 * row[last];
     }
 }
 
@@ -186,7 +238,7 @@ pub fn pointwise_input_grad(x: Nchw, out: usize, weight: &[f32], gy: &[f32]) -> 
     let p = x.plane();
     par_planes(x.len(), (p.max(1), (x.c * p).max(1)), |_| 0.0, |n, gx| {
         // gx[i×p] = Wᵀ[i×o] · gy[o×p]
-        gemm((x.c, p, out), gx, false, weight, (1, x.c), &gy[n * out * p..][..out * p], (p, 1));
+        gemm((x.c, p, out), (gx, p), false, weight, (1, x.c), &gy[n * out * p..][..out * p], (p, 1));
     })
 }
 
@@ -197,7 +249,7 @@ pub fn pointwise_weight_grad(x: Nchw, out: usize, input: &[f32], gy: &[f32]) -> 
         let gy = &gy[n * out * p..(n + 1) * out * p];
         let xn = &input[n * x.c * p..(n + 1) * x.c * p];
         // acc[o×i] += gy[o×p] · xᵀ[p×i]
-        gemm((out, x.c, p), acc, true, gy, (p, 1), xn, (1, p));
+        gemm((out, x.c, p), (acc, x.c), true, gy, (p, 1), xn, (1, p));
     })
 }
 
@@ -369,6 +421,20 @@ mod tests {
             let pw = pointwise_direct(shape, 3, &pw_weight, &input);
             assert_eq!(pointwise_forward(shape, 3, &pw_weight, &input, epilogue(relu)), with_bias(pw, 3, relu), "pointwise relu {relu}");
         }
+    }
+
+    /// A 1×1 output larger than one ReLU block is computed block by block, seams included.
+    #[test]
+    fn pointwise_relu_blocks_cover_the_whole_plane() {
+        let (shape, out) = (Nchw { n: 2, c: 2, h: 150, w: 160 }, 3);
+        assert!(shape.plane() > RELU_BLOCK / out, "more than one block");
+        let (input, weight, bias) = (ints(shape.len(), 14), ints(out * shape.c, 15), ints(out, 16));
+        let expected: Vec<f32> = pointwise_direct(shape, out, &weight, &input)
+            .iter()
+            .enumerate()
+            .map(|(i, v)| (v + bias[(i / shape.plane()) % out]).max(0.0))
+            .collect();
+        assert_eq!(pointwise_forward(shape, out, &weight, &input, Epilogue { bias: Some(&bias), relu: true }), expected);
     }
 
     #[test]
