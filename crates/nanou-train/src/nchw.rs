@@ -2,6 +2,7 @@
 //! and the contiguous `f32` slices they take.
 
 use std::borrow::Cow;
+use std::mem::MaybeUninit;
 
 use burn::backend::tensor::FloatTensor;
 use burn::backend::{DispatchDevice, Flex, TensorMetadata};
@@ -80,12 +81,8 @@ pub(crate) fn par_planes(
     start: impl Fn(usize) -> f32 + Sync,
     f: impl Fn(usize, &mut [f32]) + Sync,
 ) -> Vec<f32> {
-    use rayon::prelude::*;
-    use std::mem::MaybeUninit;
-
     assert!(plane > 0 && task % plane == 0, "tasks of whole planes ({task} by {plane})");
-    let mut values: Vec<f32> = Vec::with_capacity(len);
-    values.spare_capacity_mut()[..len].par_chunks_mut(task).enumerate().for_each(|(t, chunk)| {
+    let write = |t: usize, chunk: &mut [MaybeUninit<f32>]| {
         for (p, slots) in chunk.chunks_mut(plane).enumerate() {
             let value = start(t * (task / plane) + p);
             slots.iter_mut().for_each(|slot| {
@@ -93,12 +90,35 @@ pub(crate) fn par_planes(
             });
         }
         // SAFETY: every element of `chunk` was written just above.
-        let chunk = unsafe { &mut *(chunk as *mut [MaybeUninit<f32>] as *mut [f32]) };
-        f(t, chunk);
-    });
-    // SAFETY: the chunks cover `0..len` and each was fully written.
+        f(t, unsafe { assume_written(chunk) });
+    };
+    // SAFETY: `write` initializes every element of its chunk.
+    unsafe { par_tasks_written(len, task, write) }
+}
+
+/// `len` floats made in parallel tasks of `task` elements each (the last may be shorter) by
+/// `f(task index, memory)`, with no zeroing at all: for outputs that a kernel overwrites.
+///
+/// # Safety
+/// `f` must initialize every element of the memory it is given.
+pub(crate) unsafe fn par_tasks_written(len: usize, task: usize, f: impl Fn(usize, &mut [MaybeUninit<f32>]) + Sync) -> Vec<f32> {
+    use rayon::prelude::*;
+
+    let mut values: Vec<f32> = Vec::with_capacity(len);
+    values.spare_capacity_mut()[..len].par_chunks_mut(task.max(1)).enumerate().for_each(|(t, chunk)| f(t, chunk));
+    // SAFETY: the chunks cover `0..len` and the caller's `f` initialized each of them.
     unsafe { values.set_len(len) };
     values
+}
+
+/// The floats of memory that has been written.
+///
+/// # Safety
+/// Every element of `memory` must be initialized.
+pub(crate) unsafe fn assume_written(memory: &mut [MaybeUninit<f32>]) -> &mut [f32] {
+    // SAFETY: `MaybeUninit<f32>` has the layout of `f32`, and the caller guarantees each element
+    // is initialized.
+    unsafe { &mut *(memory as *mut [MaybeUninit<f32>] as *mut [f32]) }
 }
 
 #[cfg(test)]

@@ -8,12 +8,14 @@
 //! depthwise, parallel over independent outputs. Every output element is summed in a fixed
 //! order whatever the thread count, so training stays bit-for-bit reproducible.
 
+use std::mem::MaybeUninit;
+
 use rayon::prelude::*;
 
 use crate::lanes::dot;
 use crate::simd::wide_fn;
 pub use crate::nchw::Nchw;
-use crate::nchw::par_planes;
+use crate::nchw::{assume_written, par_planes, par_tasks_written};
 
 /// Batch items whose weight-gradient partials are summed together; fixed (not per thread) so
 /// the summation order does not depend on the machine.
@@ -27,13 +29,35 @@ const RELU_BLOCK: usize = 1 << 16;
 /// (row stride, column stride).
 #[allow(clippy::too_many_arguments)]
 fn gemm(
-    (m, n, k): (usize, usize, usize),
+    dims: (usize, usize, usize),
     (dst, dst_rs): (&mut [f32], usize),
     accumulate: bool,
-    lhs: &[f32],
-    (lhs_rs, lhs_cs): (usize, usize),
-    rhs: &[f32],
-    (rhs_rs, rhs_cs): (usize, usize),
+    lhs: (&[f32], (usize, usize)),
+    rhs: (&[f32], (usize, usize)),
+) {
+    // SAFETY: `f32` and `MaybeUninit<f32>` share a layout; `gemm_write` only writes through it
+    // (and reads it, to accumulate, only where the slice is initialized, as here).
+    let dst = unsafe { &mut *(dst as *mut [f32] as *mut [MaybeUninit<f32>]) };
+    gemm_raw(dims, (dst, dst_rs), accumulate, lhs, rhs);
+}
+
+/// `dst[m×n] = lhs[m×k] · rhs[k×n]` into memory not yet written: GEMM never reads `dst` when it
+/// does not accumulate, and writes every element of the `m×n` block.
+fn gemm_write(
+    dims: (usize, usize, usize),
+    dst: (&mut [MaybeUninit<f32>], usize),
+    lhs: (&[f32], (usize, usize)),
+    rhs: (&[f32], (usize, usize)),
+) {
+    gemm_raw(dims, dst, false, lhs, rhs);
+}
+
+fn gemm_raw(
+    (m, n, k): (usize, usize, usize),
+    (dst, dst_rs): (&mut [MaybeUninit<f32>], usize),
+    accumulate: bool,
+    (lhs, (lhs_rs, lhs_cs)): (&[f32], (usize, usize)),
+    (rhs, (rhs_rs, rhs_cs)): (&[f32], (usize, usize)),
 ) {
     if m == 0 || n == 0 {
         return;
@@ -42,13 +66,14 @@ fn gemm(
     assert!(k == 0 || lhs.len() > (m - 1) * lhs_rs + (k - 1) * lhs_cs);
     assert!(k == 0 || rhs.len() > (k - 1) * rhs_rs + (n - 1) * rhs_cs);
     // SAFETY: the asserts above bound every index gemm reads or writes; `dst` is exclusively
-    // borrowed and does not alias the shared inputs.
+    // borrowed and does not alias the shared inputs; with `accumulate` false gemm does not read
+    // it (its `read_dst`).
     unsafe {
         gemm::gemm(
             m,
             n,
             k,
-            dst.as_mut_ptr(),
+            dst.as_mut_ptr().cast::<f32>(),
             1,
             dst_rs as isize,
             accumulate,
@@ -101,21 +126,23 @@ impl Epilogue<'_> {
     /// No bias, no activation: the plain linear map (what the gradients are adjoints of).
     pub const LINEAR: Epilogue<'static> = Epilogue { bias: None, relu: false };
 
-    fn start(&self, channel: usize) -> f32 {
-        self.bias.map_or(0.0, |b| b[channel])
-    }
-
-    fn finish(&self, plane: &mut [f32]) {
-        if self.relu {
-            relu_in_place(plane);
+    /// Applies the epilogue to values of output channel `channel`.
+    fn apply(&self, channel: usize, values: &mut [f32]) {
+        let bias = self.bias.map_or(0.0, |b| b[channel]);
+        if self.bias.is_some() || self.relu {
+            bias_relu_in_place(values, bias, self.relu);
         }
     }
 }
 
 wide_fn! {
-    /// `max(v, 0)`; `<=` keeps a NaN, so a diverged run still shows in the loss.
-    fn relu_in_place(values: &mut [f32]) {
-        values.iter_mut().for_each(|v| *v = if *v <= 0.0 { 0.0 } else { *v });
+    /// `v + bias`, then `max(·, 0)` when `relu`; `<=` keeps a NaN, so a diverged run still shows
+    /// in the loss.
+    fn bias_relu_in_place(values: &mut [f32], bias: f32, relu: bool) {
+        for v in values {
+            let b = *v + bias;
+            *v = if relu && b <= 0.0 { 0.0 } else { b };
+        }
     }
 }
 
@@ -123,29 +150,34 @@ wide_fn! {
 pub fn pointwise_forward(x: Nchw, out: usize, weight: &[f32], input: &[f32], epilogue: Epilogue) -> Vec<f32> {
     let p = x.plane();
     let cols = if epilogue.relu { (RELU_BLOCK / out.max(1)).clamp(64, p.max(64)) } else { p.max(1) };
-    par_planes(x.n * out * p, (p.max(1), (out * p).max(1)), |plane| epilogue.start(plane % out), |n, y| {
+    let item = |n: usize, y: &mut [MaybeUninit<f32>]| {
         let xn = &input[n * x.c * p..][..x.c * p];
         for j0 in (0..p).step_by(cols) {
             let j1 = (j0 + cols).min(p);
-            gemm((out, j1 - j0, x.c), (&mut y[j0..], p), true, weight, (x.c, 1), &xn[j0..], (p, 1));
-            y.chunks_mut(p).for_each(|row| epilogue.finish(&mut row[j0..j1]));
+            gemm_write((out, j1 - j0, x.c), (&mut y[j0..], p), (weight, (x.c, 1)), (&xn[j0..], (p, 1)));
+            for (o, row) in y.chunks_mut(p).enumerate() {
+                // SAFETY: the GEMM just above wrote columns `j0..j1` of every row.
+                epilogue.apply(o, unsafe { assume_written(&mut row[j0..j1]) });
+            }
         }
-    })
+    };
+    // SAFETY: the blocks' GEMMs write every column of every row of an item.
+    unsafe { par_tasks_written(x.n * out * p, out * p, item) }
 }
 
 /// Depthwise conv `y[n, c, r, s] = Σ_(a, b) w[c, a, b] · x[n, c, r + a − pad, s + b − pad]`
 /// (zero outside, + epilogue), one plane per task.
 pub fn depthwise_forward(x: Nchw, k: usize, weight: &[f32], input: &[f32], epilogue: Epilogue) -> Vec<f32> {
     let plane = x.plane().max(1);
-    par_planes(x.len(), (plane, plane), |i| epilogue.start(i % x.c), |i, y| {
-        let taps = &weight[(i % x.c) * k * k..][..k * k];
-        let xs = &input[i * plane..][..y.len()];
+    par_planes(x.len(), (plane, plane), |_| 0.0, |i, y| {
+        let c = i % x.c;
+        let (taps, xs) = (&weight[c * k * k..][..k * k], &input[i * plane..][..y.len()]);
         if k == 3 {
             depthwise3_plane(x.w, taps, xs, y);
         } else {
             depthwise_plane(x.h, x.w, k, taps, xs, y);
         }
-        epilogue.finish(y);
+        epilogue.apply(c, y);
     })
 }
 
@@ -236,10 +268,12 @@ fn three_rows(out: &mut [f32], rows: [&[f32]; 3], taps: [[f32; 3]; 3]) {
 /// `weight` is `[out, in]`, `gy` has `out` channels, the result has `x.c` channels.
 pub fn pointwise_input_grad(x: Nchw, out: usize, weight: &[f32], gy: &[f32]) -> Vec<f32> {
     let p = x.plane();
-    par_planes(x.len(), (p.max(1), (x.c * p).max(1)), |_| 0.0, |n, gx| {
+    let item = |n: usize, gx: &mut [MaybeUninit<f32>]| {
         // gx[i×p] = Wᵀ[i×o] · gy[o×p]
-        gemm((x.c, p, out), (gx, p), false, weight, (1, x.c), &gy[n * out * p..][..out * p], (p, 1));
-    })
+        gemm_write((x.c, p, out), (gx, p), (weight, (1, x.c)), (&gy[n * out * p..][..out * p], (p, 1)));
+    };
+    // SAFETY: each item's GEMM writes all of its `x.c × p` elements.
+    unsafe { par_tasks_written(x.len(), x.c * p, item) }
 }
 
 /// Weight gradient of the pointwise conv: `gw[o, i] = Σ_n Σ_p gy[n, o, p] · x[n, i, p]`.
@@ -249,7 +283,7 @@ pub fn pointwise_weight_grad(x: Nchw, out: usize, input: &[f32], gy: &[f32]) -> 
         let gy = &gy[n * out * p..(n + 1) * out * p];
         let xn = &input[n * x.c * p..(n + 1) * x.c * p];
         // acc[o×i] += gy[o×p] · xᵀ[p×i]
-        gemm((out, x.c, p), (acc, x.c), true, gy, (p, 1), xn, (1, p));
+        gemm((out, x.c, p), (acc, x.c), true, (gy, (p, 1)), (xn, (1, p)));
     })
 }
 
