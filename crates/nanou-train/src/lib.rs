@@ -12,6 +12,10 @@
 //! * Best of several student starts: [`restarts`] (`[restarts]` in a preset).
 //! * Transfer: [`train_student_from`] with a [`StudentInit`] (init checkpoint + [`Freeze`]).
 //! * Cross-validation: [`cv`] (grid points, job list, persisted fold results, ranking).
+//! * CPU speed (the `flex` backend; other backends keep burn's ops): [`conv`] (depthwise and
+//!   pointwise convolutions, forward and gradients), [`batch_norm`] (training batch norm + ReLU,
+//!   fused), [`resample`] (max-pool, upsample + concat), on [`nchw`] slices, with [`simd`]
+//!   (AVX2 builds picked at run time) and [`allocator`].
 
 pub mod allocator;
 pub mod atomic_write;
