@@ -49,11 +49,12 @@ impl Normalization<'_> {
         Affine { scale, shift: self.beta[c] - self.mean[c] * scale, inv_std, mean: self.mean[c] }
     }
 
-    /// The output gradient that reaches the normalization: zero where the ReLU was off. The
-    /// pre-activation is recomputed with the forward's exact operations, so the mask agrees.
+    /// The output gradient that reaches the normalization: zero where the ReLU clamped (as
+    /// burn's `relu_backward`, which masks where the output is ≤ 0). The pre-activation is
+    /// recomputed with the forward's exact operations, so the mask agrees with it.
     #[inline(always)]
     fn through_relu(&self, a: Affine, x: f32, g: f32) -> f32 {
-        if self.relu && !(x * a.scale + a.shift > 0.0) { 0.0 } else { g }
+        if self.relu && x * a.scale + a.shift <= 0.0 { 0.0 } else { g }
     }
 }
 

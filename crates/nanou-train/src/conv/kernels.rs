@@ -27,7 +27,6 @@ const RELU_BLOCK: usize = 1 << 16;
 
 /// `dst[m×n] (+)= lhs[m×k] · rhs[k×n]`; `dst` is given with its row stride, each operand by
 /// (row stride, column stride).
-#[allow(clippy::too_many_arguments)]
 fn gemm(
     dims: (usize, usize, usize),
     (dst, dst_rs): (&mut [f32], usize),
@@ -35,8 +34,8 @@ fn gemm(
     lhs: (&[f32], (usize, usize)),
     rhs: (&[f32], (usize, usize)),
 ) {
-    // SAFETY: `f32` and `MaybeUninit<f32>` share a layout; `gemm_write` only writes through it
-    // (and reads it, to accumulate, only where the slice is initialized, as here).
+    // SAFETY: `MaybeUninit<f32>` has the layout of `f32`, and the view only goes to gemm, which
+    // writes floats through it (reading initialized floats when it accumulates).
     let dst = unsafe { &mut *(dst as *mut [f32] as *mut [MaybeUninit<f32>]) };
     gemm_raw(dims, (dst, dst_rs), accumulate, lhs, rhs);
 }
