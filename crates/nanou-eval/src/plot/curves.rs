@@ -107,28 +107,61 @@ impl TrainingCurves {
     }
 }
 
-/// Whether a series belongs in the loss panel (the metric panel holds scores in [0, 1]).
-fn is_loss(name: &str) -> bool {
-    name.to_ascii_lowercase().contains("loss")
+/// The panel a series is drawn in: each has its own y axis, so that epoch seconds (tens) do
+/// not squash a metric in [0, 1] into the bottom of a shared one.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Panel {
+    Loss,
+    Metric,
+    Time,
 }
 
-/// Whether a series is a learning rate, left out: its scale would flatten the other lines.
-fn is_learning_rate(name: &str) -> bool {
-    let n = name.to_ascii_lowercase();
-    n == "lr" || n.contains("learning_rate")
+impl Panel {
+    /// The panel of a column, `None` for the learning rate (left out: on any shared scale it
+    /// would flatten the other lines, and the report states the schedule).
+    fn of(name: &str) -> Option<Self> {
+        let n = name.to_ascii_lowercase();
+        if n == "lr" || n.contains("learning_rate") {
+            None
+        } else if n.contains("loss") {
+            Some(Panel::Loss)
+        } else if n.contains("second") || n.contains("time") {
+            Some(Panel::Time)
+        } else {
+            Some(Panel::Metric)
+        }
+    }
+
+    fn y_label(self) -> &'static str {
+        match self {
+            Panel::Loss => "loss",
+            Panel::Metric => "metric",
+            Panel::Time => "seconds",
+        }
+    }
+
+    /// Losses fall and metrics rise: each legend goes where its lines are not.
+    fn legend_corner(self) -> SeriesLabelPosition {
+        match self {
+            Panel::Metric => SeriesLabelPosition::LowerRight,
+            Panel::Loss | Panel::Time => SeriesLabelPosition::UpperRight,
+        }
+    }
 }
 
-/// Draws losses (left) and metrics (right) against the x column.
+/// Draws losses, metrics and epoch times side by side against the x column.
 pub fn training_curves_png(curves: &TrainingCurves) -> Result<PlotImage> {
     draw_curves(curves, plot_text_available())
 }
 
 pub(crate) fn draw_curves(curves: &TrainingCurves, text: bool) -> Result<PlotImage> {
-    let drawn: Vec<(usize, &Series)> = curves
+    let drawn: Vec<(usize, &Series, Panel)> = curves
         .series
         .iter()
-        .filter(|s| !is_learning_rate(&s.name) && !s.points.is_empty())
+        .filter(|s| !s.points.is_empty())
+        .filter_map(|s| Panel::of(&s.name).map(|p| (s, p)))
         .enumerate()
+        .map(|(i, (s, p))| (i, s, p))
         .collect();
     if drawn.is_empty() {
         return Err(EvalError::Report(format!(
@@ -136,39 +169,25 @@ pub(crate) fn draw_curves(curves: &TrainingCurves, text: bool) -> Result<PlotIma
             curves.title
         )));
     }
-    let panels: Vec<Vec<(usize, &Series)>> = [true, false]
-        .iter()
-        .map(|&loss| {
-            drawn
-                .iter()
-                .copied()
-                .filter(|(_, s)| is_loss(&s.name) == loss)
-                .collect::<Vec<_>>()
+    let panels: Vec<(Panel, Vec<(usize, &Series)>)> = [Panel::Loss, Panel::Metric, Panel::Time]
+        .into_iter()
+        .map(|panel| {
+            let lines = drawn.iter().filter(|d| d.2 == panel).map(|&(i, s, _)| (i, s)).collect::<Vec<_>>();
+            (panel, lines)
         })
-        .filter(|p| !p.is_empty())
+        .filter(|(_, lines)| !lines.is_empty())
         .collect();
     let (width, height) = (520 * panels.len() as u32, 360);
     let png = render("training curves", width, height, |root| {
         let areas = root.split_evenly((1, panels.len()));
-        for (area, panel) in areas.iter().zip(&panels) {
-            let name = if is_loss(&panel[0].1.name) {
-                "loss"
-            } else {
-                "metric"
-            };
-            // Losses fall and metrics rise: put each legend where its lines are not.
-            let corner = if name == "loss" {
-                SeriesLabelPosition::UpperRight
-            } else {
-                SeriesLabelPosition::LowerRight
-            };
-            draw_panel(area, panel, &curves.x_label, name, corner, text)?;
+        for (area, (panel, lines)) in areas.iter().zip(&panels) {
+            draw_panel(area, lines, &curves.x_label, panel.y_label(), panel.legend_corner(), text)?;
         }
         Ok(())
     })?;
     let legend = drawn
         .iter()
-        .map(|(i, s)| {
+        .map(|(i, s, _)| {
             let c = series_colour(*i);
             LegendEntry {
                 label: s.name.clone(),
@@ -279,6 +298,19 @@ mod tests {
         assert!(TrainingCurves::parse_csv("", "r").is_err());
         let e = TrainingCurves::from_csv(Path::new("/nonexistent/curves.csv"), "r").unwrap_err();
         assert!(e.to_string().contains("/nonexistent/curves.csv"));
+    }
+
+    #[test]
+    fn epoch_seconds_get_their_own_panel() {
+        assert_eq!(Panel::of("val_miou"), Some(Panel::Metric));
+        assert_eq!(Panel::of("val_loss"), Some(Panel::Loss));
+        assert_eq!(Panel::of("seconds"), Some(Panel::Time));
+        assert_eq!(Panel::of("lr"), None);
+        // The trainer's own columns: loss, metric and time panels, three plots wide.
+        let trainer = "epoch,train_loss,val_loss,val_miou,lr,seconds\n0,0.5,0.6,0.4,1e-3,31.5\n1,0.4,0.5,0.6,1e-3,30.9\n";
+        let c = TrainingCurves::parse_csv(trainer, "run").unwrap();
+        let img = draw_curves(&c, false).unwrap();
+        assert_eq!((img.width, img.legend.len()), (3 * 520, 4));
     }
 
     #[test]
