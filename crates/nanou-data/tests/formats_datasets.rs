@@ -528,3 +528,35 @@ fn folder_of_binary_masks_with_subfolder_sequences() {
         ["jog", "run", "walk"].into_iter().collect()
     );
 }
+
+/// The most common layout users have, `{train,val,test}/{img,mask}`, keeps the split it came
+/// with instead of being re-split by sequence (the ratios would put these 3 sequences 2/1/0).
+#[test]
+fn folder_already_split_keeps_its_split() {
+    let t = tempfile::tempdir().unwrap();
+    let src = t.path().join("mine");
+    let given = [("train", "walk"), ("val", "run"), ("test", "jog")];
+    for (split, seq) in given {
+        for f in 0..2u32 {
+            let name = format!("{seq}_{f}");
+            let (img, mask) = (src.join(split).join("img"), src.join(split).join("mask"));
+            mkdir(&img);
+            mkdir(&mask);
+            photo(3, 2, f as u8).save(img.join(format!("{name}.png"))).unwrap();
+            GrayImage::from_fn(3, 2, |x, _| Luma([if x == 0 { 255 } else { 0 }]))
+                .save(mask.join(format!("{name}.png")))
+                .unwrap();
+        }
+    }
+    let out = t.path().join("out");
+    prepare(&src, &out, &PrepareOptions::new(Format::Folder), &|| {}).unwrap();
+    let m = check_split_integrity(&out);
+    assert_eq!(m.files.len(), 6);
+    for (split, seq) in given {
+        for e in m.files.iter().filter(|e| e.sequence == seq) {
+            assert_eq!(e.split.dir_name(), split, "{}", e.image);
+            assert!(e.image.starts_with(&format!("{split}/img/")), "{}", e.image);
+        }
+    }
+    assert_eq!(mask_of(&out, "jog_1"), expect(3, 2, |x, _| if x == 0 { 255 } else { 0 }));
+}

@@ -47,6 +47,7 @@ pub fn discover_labelme(src: &Path) -> Result<Discovery, FormatError> {
             stem: stem.to_string(),
             image,
             annotation: Annotation::LabelMe(json),
+            split: None,
         }
     }))
 }

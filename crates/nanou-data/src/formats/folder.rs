@@ -1,6 +1,7 @@
 //! Two parallel trees, `SRC/img/**` and `SRC/mask/**` (`images/`, `masks/` also accepted),
 //! paired by relative path without extension: the generic `folder` format and BotanicGarden's
-//! colour-mask mode.
+//! colour-mask mode. A source already split as `SRC/{train,val,test}/{img,mask}` (the layout
+//! `--data` reads) is read split by split, and every pair keeps its given split.
 //!
 //! Sequence: a file in a subfolder belongs to that subfolder's path (`a/b/x.png` → `a/b`);
 //! a top-level file's sequence comes from its name ([`crate::naming::sequence_from_name`]).
@@ -12,6 +13,7 @@ use super::source::{
     Annotation, Discovery, Item, index_by, is_image, name_of, rel_key, stem_of, walk,
 };
 use crate::naming::{frame_number, sequence_from_name};
+use crate::split::Split;
 
 fn pick_dir(src: &Path, names: [&str; 2], format: &'static str) -> Result<PathBuf, FormatError> {
     names
@@ -33,9 +35,31 @@ fn sequence_of(key: &str, name: &str) -> String {
     }
 }
 
-/// Scans `src` as two parallel trees; every mask becomes `kind(mask)`.
+/// Scans `src` as two parallel trees, or as one pair of trees per split folder when `src`
+/// has `train/`, `val/` or `test/` and no top-level image tree; every mask becomes `kind(mask)`.
 /// `by_name` forces sequences from file names even in subfolders (BotanicGarden's `seq_` token).
 pub fn discover(
+    src: &Path,
+    format: &'static str,
+    kind: fn(PathBuf) -> Annotation,
+    by_name: bool,
+) -> Result<Discovery, FormatError> {
+    let given: Vec<Split> = Split::ALL.into_iter().filter(|s| src.join(s.dir_name()).is_dir()).collect();
+    if given.is_empty() || pick_dir(src, ["img", "images"], format).is_ok() {
+        return discover_trees(src, format, kind, by_name);
+    }
+    let mut all = Discovery::default();
+    for split in given {
+        let d = discover_trees(&src.join(split.dir_name()), format, kind, by_name)?;
+        all.items.extend(d.items.into_iter().map(|item| Item { split: Some(split), ..item }));
+        all.images_without_annotation.extend(d.images_without_annotation);
+        all.annotations_without_image.extend(d.annotations_without_image);
+    }
+    Ok(all)
+}
+
+/// [`discover`] of one `img/` + `mask/` pair of trees.
+fn discover_trees(
     src: &Path,
     format: &'static str,
     kind: fn(PathBuf) -> Annotation,
@@ -68,6 +92,7 @@ pub fn discover(
                 stem: stem_of(&image),
                 image,
                 annotation: kind(mask),
+                split: None,
             }
         },
     ))

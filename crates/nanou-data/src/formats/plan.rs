@@ -236,7 +236,11 @@ impl Plan {
             }
         }
         let seqs: Vec<&str> = self.items.iter().map(|i| i.sequence.as_str()).collect();
-        let splits = assign_files(&seqs, self.opts.ratios);
+        // A source that comes split keeps its split; otherwise whole sequences are assigned.
+        let splits = match self.items.iter().map(|i| i.split).collect::<Option<Vec<_>>>() {
+            Some(given) => given,
+            None => assign_files(&seqs, self.opts.ratios),
+        };
         let names = output_stems(&self.items)?;
         let results: Vec<Written> = (0..self.items.len())
             .into_par_iter()

@@ -76,6 +76,7 @@ pub fn discover(src: &Path) -> Result<Discovery, FormatError> {
             stem: stem.to_string(),
             image,
             annotation: Annotation::RellisId(mask),
+            split: None,
         });
         all.items.extend(d.items);
         all.images_without_annotation

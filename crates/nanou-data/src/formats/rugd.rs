@@ -38,6 +38,7 @@ pub fn discover(src: &Path) -> Result<Discovery, FormatError> {
             stem: stem_of(&image),
             image,
             annotation: Annotation::RugdColour(mask),
+            split: None,
         }
     }))
 }

@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 
 use super::error::FormatError;
 use crate::naming::stem;
+use crate::split::Split;
 
 /// How one image is annotated.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -48,6 +49,8 @@ pub struct Item {
     pub frame: Option<u64>,
     /// The image's file stem (the output name unless two sequences share it).
     pub stem: String,
+    /// The split the source's own layout puts it in (`None`: assigned by sequence).
+    pub split: Option<Split>,
 }
 
 /// The result of scanning a source folder.

@@ -115,6 +115,7 @@ pub fn discover(src: &Path) -> Result<Discovery, FormatError> {
             sequence,
             frame: Some(n),
             stem: stem_of(img),
+            split: None,
         });
     }
     d.annotations_without_image = masks
