@@ -13,7 +13,7 @@
 #    field set (another seed, the 140 frames of its train split), and training wall times.
 #
 # Env: NANOU (a built `nanou`; default: cargo build --release -p nanou-cli), PRESET (a preset
-#      TOML, default presets/cpu-quick.toml), SEQUENCES / FRAMES (synthetic set size, default
+#      TOML, default presets/default.toml), SEQUENCES / FRAMES (synthetic set size, default
 #      12 × 20), TRANSFER_EPOCHS (default 10), TRANSFER_LR (default 1e-3), FREEZE (default
 #      encoder), RAYON_NUM_THREADS.
 # The issue's target: transfer within 2 mIoU points of from-scratch, with ≤ 1/3 of its time.
@@ -21,7 +21,7 @@ set -euo pipefail
 
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 root="$(cd "$here/.." && pwd)"
-preset="${PRESET:-$root/presets/cpu-quick.toml}"
+preset="${PRESET:-$root/presets/default.toml}"
 sequences="${SEQUENCES:-12}"
 frames="${FRAMES:-20}"
 transfer_epochs="${TRANSFER_EPOCHS:-10}"

@@ -46,7 +46,7 @@ fn tiny_pipeline_exports_evaluates_predicts_and_resumes() {
     let out = std::env::temp_dir().join(format!("nanou-e2e-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&out);
     let o = out.to_str().unwrap();
-    let mut args = vec!["pipeline", "--preset", "quick", "--out", o, "--epochs", "1", "--sequences", "7", "--frames", "8"];
+    let mut args = vec!["pipeline", "--preset", "smoke", "--out", o];
     if !oracle {
         args.push("--no-oracle");
     }

@@ -7,6 +7,7 @@ use serde::{Deserialize, Serialize};
 use crate::early_stop::Goal;
 use crate::error::{Result, TrainError};
 use crate::loss::DistillLoss;
+use crate::schedule::{ScheduleConfig, ScheduleKind};
 
 /// Hyper-parameters of one phase (teacher or student).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -25,14 +26,16 @@ pub struct PhaseConfig {
 }
 
 impl PhaseConfig {
-    /// SPEC §4 teacher: batch 32, wd 1e-3, patience 15.
+    /// The default recipe's teacher: 20 epochs of batch 16 at lr 4e-3 (a 1/8-width BU-Net, a few
+    /// minutes on 2 cores for 2,000 frames).
     pub fn teacher() -> Self {
-        Self { epochs: 200, batch_size: 32, lr: 1e-3, weight_decay: 1e-3, early_stop_patience: 15 }
+        Self { epochs: 20, batch_size: 16, lr: 4e-3, weight_decay: 1e-3, early_stop_patience: 8 }
     }
 
-    /// SPEC §4 student: batch 16, wd 1e-4, patience 20.
+    /// The default recipe's student: 40 epochs of batch 8 (twice the updates of batch 16 at the
+    /// same cost per epoch) at lr 3e-3.
     pub fn student() -> Self {
-        Self { epochs: 200, batch_size: 16, lr: 1e-3, weight_decay: 1e-4, early_stop_patience: 20 }
+        Self { epochs: 40, batch_size: 8, lr: 3e-3, weight_decay: 1e-4, early_stop_patience: 15 }
     }
 }
 
@@ -81,9 +84,10 @@ pub struct AugmentConfig {
 }
 
 impl Default for AugmentConfig {
+    /// The default recipe: the reference's flip and colour jitter without its ±20° rotation
+    /// (which did no better in short probes and costs a resampling per image).
     fn default() -> Self {
-        let a = nanou_data::Augment::default();
-        Self { hflip: a.hflip, rotate_deg: a.rotate_deg, brightness: a.brightness, contrast: a.contrast, saturation: a.saturation, hue: a.hue }
+        Self { hflip: 0.5, rotate_deg: 0.0, brightness: 0.2, contrast: 0.2, saturation: 0.2, hue: 0.05 }
     }
 }
 
@@ -171,7 +175,9 @@ pub struct TrainConfig {
     pub restarts: RestartConfig,
     /// Distillation temperature and weight.
     pub distill: DistillLoss,
-    /// LR schedule.
+    /// Which LR schedule (plateau or warm-up + cosine).
+    pub schedule: ScheduleConfig,
+    /// ReduceLROnPlateau settings (`schedule.kind = "plateau"`).
     pub plateau: PlateauConfig,
     /// Augmentation.
     pub augment: AugmentConfig,
@@ -185,24 +191,33 @@ pub struct TrainConfig {
     pub bn_momentum: f64,
     /// Use only the first N training samples (quick runs); 0 = all.
     pub max_train_samples: usize,
+    /// Initial BN shift β of the student's blocks. Keras starts at 0, which zeroes half of every
+    /// ReLU layer at the start; with 4 channels whole pixels go dark (every channel zero), and
+    /// which ones decides the run (bench/README.md). At 1, about 84 % of the units start on.
+    pub student_beta_init: f64,
 }
 
 impl Default for TrainConfig {
+    /// The default recipe (`presets/default.toml` spells it out; bench/README.md has the runs
+    /// behind each choice): a 1/8-width teacher, then a student whose BN shifts start at 1 so
+    /// that its narrow ReLU layers start mostly alive, trained on a warm-up + cosine schedule.
     fn default() -> Self {
         Self {
             name: "default".into(),
             seed: 42,
-            teacher_width: 1.0,
+            teacher_width: 0.125,
             teacher: PhaseConfig::teacher(),
             student: PhaseConfig::student(),
             restarts: RestartConfig::default(),
             distill: DistillLoss { temperature: 4.0, alpha: 0.5 },
+            schedule: ScheduleConfig { kind: ScheduleKind::Cosine, warmup_epochs: 1, ..ScheduleConfig::default() },
             plateau: PlateauConfig::default(),
             augment: AugmentConfig::default(),
             select_by: SelectBy::ValMiou,
-            observer_momentum: 0.01,
-            bn_momentum: 0.01,
+            observer_momentum: 0.05,
+            bn_momentum: 0.1,
             max_train_samples: 0,
+            student_beta_init: 1.0,
         }
     }
 }
@@ -253,6 +268,12 @@ impl TrainConfig {
         if !(self.plateau.factor > 0.0 && self.plateau.factor < 1.0) {
             return bad("plateau.factor", format!("{} is outside (0, 1)", self.plateau.factor));
         }
+        if !(0.0..=1.0).contains(&self.schedule.final_lr_fraction) {
+            return bad("schedule.final_lr_fraction", format!("{} is outside [0, 1]", self.schedule.final_lr_fraction));
+        }
+        if !self.student_beta_init.is_finite() {
+            return bad("student_beta_init", format!("{} must be finite", self.student_beta_init));
+        }
         if self.restarts.count == 0 {
             return bad("restarts.count", "must be ≥ 1 (1 = no restarts)".into());
         }
@@ -270,9 +291,30 @@ mod tests {
     #[test]
     fn presets_parse_and_validate() {
         let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../presets");
-        for (file, t, a) in [("botanic-garden.toml", 8.0, 0.3), ("tinyagri.toml", 4.0, 0.5), ("cpu-quick.toml", 4.0, 0.5), ("cpu-bench.toml", 4.0, 0.5)] {
+        for (file, t, a) in [("botanic-garden.toml", 8.0, 0.3), ("tinyagri.toml", 4.0, 0.5), ("default.toml", 4.0, 0.5)] {
             let c = TrainConfig::from_toml_file(&dir.join(file)).unwrap_or_else(|e| panic!("{file}: {e}"));
             assert_eq!((c.distill.temperature, c.distill.alpha), (t, a), "{file}");
+        }
+    }
+
+    /// `presets/default.toml` is the documentation of the default recipe: it must say exactly
+    /// what `nanou train` does without --config.
+    #[test]
+    fn default_preset_file_is_the_default_config() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../presets/default.toml");
+        assert_eq!(TrainConfig::from_toml_file(&path).unwrap(), TrainConfig::default());
+    }
+
+    /// The paper presets keep the paper's schedule and augmentation; only the student's BN
+    /// shift comes from the default recipe.
+    #[test]
+    fn paper_presets_keep_the_spec_schedule() {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../presets");
+        for file in ["botanic-garden.toml", "tinyagri.toml"] {
+            let c = TrainConfig::from_toml_file(&dir.join(file)).unwrap();
+            assert_eq!(c.schedule.kind, crate::schedule::ScheduleKind::Plateau, "{file}");
+            assert_eq!((c.plateau.factor, c.plateau.patience, c.teacher_width, c.bn_momentum), (0.2, 10, 1.0, 0.01), "{file}");
+            assert_eq!((c.augment.rotate_deg, c.student.epochs, c.student_beta_init), (20.0, 200, 1.0), "{file}");
         }
     }
 

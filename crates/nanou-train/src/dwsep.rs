@@ -20,6 +20,9 @@ pub struct DwSepConfig {
     /// Batch-norm momentum.
     #[config(default = 0.01)]
     pub momentum: f64,
+    /// Initial BN shift β of both stages.
+    #[config(default = 0.0)]
+    pub beta_init: f64,
 }
 
 /// `DWSep(c)`: depthwise 3×3 (SAME, no bias) → BN → ReLU → pointwise 1×1 (no bias) → BN → ReLU,
@@ -42,10 +45,12 @@ impl DwSepConfig {
                 .with_depthwise(true)
                 .with_epsilon(self.epsilon)
                 .with_momentum(self.momentum)
+                .with_beta_init(self.beta_init)
                 .init(device),
             pointwise: QConvBnConfig::new(c, self.channels_out)
                 .with_epsilon(self.epsilon)
                 .with_momentum(self.momentum)
+                .with_beta_init(self.beta_init)
                 .init(device),
         }
     }

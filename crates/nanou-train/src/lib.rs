@@ -46,6 +46,7 @@ pub mod qconv_head;
 pub mod quant_point;
 pub mod resample;
 pub mod restarts;
+pub mod schedule;
 pub mod simd;
 pub mod teacher_dwsep;
 pub mod trainer;

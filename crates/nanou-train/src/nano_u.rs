@@ -30,6 +30,9 @@ pub struct NanoUConfig {
     /// Batch-norm momentum.
     #[config(default = 0.01)]
     pub momentum: f64,
+    /// Initial BN shift β of every block.
+    #[config(default = 0.0)]
+    pub beta_init: f64,
 }
 
 /// One stage: optional nearest upsample, two [`DwSep`] blocks, optional max-pool.
@@ -75,6 +78,7 @@ impl NanoUConfig {
                     DwSepConfig::new(if i == 0 { c } else { width }, width)
                         .with_epsilon(self.epsilon)
                         .with_momentum(self.momentum)
+                        .with_beta_init(self.beta_init)
                         .init(device)
                 })
                 .collect();

@@ -29,6 +29,9 @@ pub struct QConvBnConfig {
     /// Batch-norm running-statistics momentum (Keras momentum 0.99).
     #[config(default = 0.01)]
     pub momentum: f64,
+    /// Initial BN shift β (Keras: 0).
+    #[config(default = 0.0)]
+    pub beta_init: f64,
 }
 
 /// `ReLU(BN(conv(x)))` trained as the exporter will run it: the BN is folded into the conv
@@ -89,7 +92,7 @@ impl QConvBnConfig {
         QConvBn {
             weight,
             gamma: Initializer::Ones.init([c], device),
-            beta: Initializer::Zeros.init([c], device),
+            beta: Initializer::Constant { value: self.beta_init }.init([c], device),
             running_mean: RunningState::new(Tensor::zeros([c], device)),
             running_var: RunningState::new(Tensor::ones([c], device)),
             groups,

@@ -18,6 +18,7 @@ use serde::Serialize;
 use crate::atomic_write::write_atomic;
 use crate::config::{SelectBy, TrainConfig};
 use crate::error::{Result, TrainError};
+use crate::schedule::ScheduleConfig;
 use crate::trainer::{train_one_student, Event, RunSpec, TrainSummary};
 
 /// One candidate's outcome, as `OUT/restarts.json` records it.
@@ -54,6 +55,7 @@ pub fn train_best_of(spec: &RunSpec<'_>, teacher_ckpt: &Path, events: &mut dyn F
         let probe = TrainConfig {
             seed,
             student: crate::config::PhaseConfig { epochs: config.restarts.epochs, ..config.student.clone() },
+            schedule: ScheduleConfig { horizon_epochs: config.schedule.horizon(config.student.epochs), ..config.schedule.clone() },
             ..config.clone()
         };
         let summary = train_one_student(&sub_spec(spec, &probe, &dir, spec.resume && dir.join("last.ckpt").is_file()), teacher_ckpt, None, events)?;

@@ -241,7 +241,7 @@ pub fn teacher_config(config: &TrainConfig) -> BuNetConfig {
 
 /// The student architecture of a configuration (only BN momentum is configurable).
 pub fn student_config(config: &TrainConfig) -> NanoUConfig {
-    NanoUConfig::new().with_momentum(config.bn_momentum)
+    NanoUConfig::new().with_momentum(config.bn_momentum).with_beta_init(config.student_beta_init)
 }
 
 /// Loads a trained teacher checkpoint in inference mode on `device`.
@@ -307,6 +307,8 @@ fn fresh_state(spec: &RunSpec<'_>, kind: ModelKind, phase: &PhaseConfig, observe
 
 /// A resumed run that ended at its epoch limit goes on when resumed with a larger one; an
 /// early-stopped run stays stopped (its patience ran out, a larger limit does not change that).
+/// Under the cosine schedule the longer limit also stretches the decay, unless
+/// `[schedule] horizon_epochs` pinned it: only then is the result the longer run's.
 fn extended(mut state: CheckpointState, phase: &PhaseConfig) -> CheckpointState {
     if state.finished && !state.early_stopping.exhausted() && state.position.epoch < phase.epochs {
         state.finished = false;
@@ -361,13 +363,16 @@ fn run<T: Task>(
     while !state.finished && state.position.epoch < phase.epochs {
         let epoch = state.position.epoch;
         let started = Instant::now();
-        let lr = state.scheduler.lr;
+        let plateau_lr = state.scheduler.lr;
+        let mut lr = plateau_lr;
         let order = epoch_order(state.seed, epoch, train.len());
         for b in state.position.batch..batches {
             let picked: Vec<&Sample> = order[b * phase.batch_size..((b + 1) * phase.batch_size).min(train.len())]
                 .iter()
                 .map(|&i| train[i])
                 .collect();
+            let step = crate::schedule::Step { epoch, batch: b, batches, epochs: spec.config.schedule.horizon(phase.epochs) };
+            lr = spec.config.schedule.cosine_lr(phase.lr, step).unwrap_or(plateau_lr);
             let mut rng = batch_rng(state.seed, epoch, b);
             let batch = make_batch(&picked, Some((&augment, &mut rng)), &device)?;
             let loss = task.train_loss(&model, &batch)?;

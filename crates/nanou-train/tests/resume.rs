@@ -10,6 +10,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use burn::prelude::*;
 use nanou_train::config::{AugmentConfig, PhaseConfig, RestartConfig};
+use nanou_train::schedule::{ScheduleConfig, ScheduleKind};
 use nanou_train::{Checkpoint, Event, RunSpec, TrainConfig, train_student, train_teacher};
 
 fn config(student_epochs: usize) -> TrainConfig {
@@ -74,12 +75,18 @@ fn resume_mid_epoch_equals_the_uninterrupted_run() {
 fn resuming_a_finished_run_with_more_epochs_equals_the_longer_run() {
     let dir = tempfile::tempdir().unwrap();
     let teacher = teacher_run(dir.path());
-    let full = dir.path().join("full");
-    student_run(&full, &teacher, 3, None, false);
-    let out = dir.path().join("extended");
-    assert_eq!(student_run(&out, &teacher, 2, None, false).epochs_done, 2);
-    assert_eq!(student_run(&out, &teacher, 3, None, true).epochs_done, 3);
-    assert_same_run(&full, &out, "extended");
+    // The plateau schedule depends only on the epochs run so far; the cosine one on its horizon,
+    // which a run meant to be extended pins (restart candidates do the same).
+    let plateau = |epochs| TrainConfig { schedule: ScheduleConfig { kind: ScheduleKind::Plateau, ..Default::default() }, ..config(epochs) };
+    let pinned = |epochs| TrainConfig { schedule: ScheduleConfig { horizon_epochs: 3, ..config(epochs).schedule }, ..config(epochs) };
+    for (name, schedule) in [("plateau", &plateau as &dyn Fn(usize) -> TrainConfig), ("cosine", &pinned)] {
+        let full = dir.path().join(format!("full-{name}"));
+        student_run_with(&full, &teacher, &schedule(3), false, |_| false);
+        let out = dir.path().join(format!("extended-{name}"));
+        assert_eq!(student_run_with(&out, &teacher, &schedule(2), false, |_| false).epochs_done, 2);
+        assert_eq!(student_run_with(&out, &teacher, &schedule(3), true, |_| false).epochs_done, 3);
+        assert_same_run(&full, &out, name);
+    }
 }
 
 /// Best of two one-epoch starts, continued to three epochs: the result is the plain run of the

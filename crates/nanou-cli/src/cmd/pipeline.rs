@@ -1,4 +1,4 @@
-//! `nanou pipeline [--preset quick|paper] [--data DIR] [--out DIR]`: synth (if no data) →
+//! `nanou pipeline [--preset default|smoke|paper] [--data DIR] [--out DIR] [--seed N]`: synth (if no data) →
 //! teacher → student QAD → INT8 export → evaluation (teacher FP32, student QAT-float, student
 //! INT8 host engine vs LiteRT) → report → a ready-to-flash model copy.
 //!
@@ -24,20 +24,33 @@ use nanou_train::{Checkpoint, Event, RunSpec, TrainConfig, train_student, train_
 
 use crate::cmd::eval::{EngineRun, Outcome, evaluate, evaluate_host_engine, load_split, score_int8};
 
-/// Training schedule.
+/// What the pipeline runs.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum Preset {
-    /// `presets/cpu-quick.toml` on a small synthetic set: minutes on 2 cores.
-    Quick,
+    /// The default recipe (`presets/default.toml`) on 2,000 built-in synthetic frames: a model
+    /// worth deploying, in about a quarter of an hour on 2 cores.
+    Default,
+    /// The default recipe for one epoch per phase on 56 frames: seconds, to check a set-up.
+    Smoke,
     /// `presets/tinyagri.toml`: the SPEC §4 schedule (hours to days on a CPU).
     Paper,
+}
+
+impl Preset {
+    /// Built-in synthetic set size (sequences, frames per sequence) when no --data is given.
+    fn synthetic_size(self) -> (usize, usize) {
+        match self {
+            Preset::Smoke => (7, 8),
+            Preset::Default | Preset::Paper => (20, 100),
+        }
+    }
 }
 
 /// Arguments of `nanou pipeline`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// Schedule preset.
-    #[arg(long, value_enum, default_value = "quick")]
+    /// What to run.
+    #[arg(long, value_enum, default_value = "default")]
     pub preset: Preset,
     /// Dataset root; without it a synthetic set is generated into OUT/data.
     #[arg(long)]
@@ -45,32 +58,42 @@ pub struct Args {
     /// Output folder (resumable: rerun with the same folder to continue).
     #[arg(long, default_value = "runs/pipeline")]
     pub out: PathBuf,
-    /// Override both training phases' epoch counts (smoke runs).
+    /// Seed of both trainings (initialisation, data order, augmentation); the built-in data
+    /// stays the same, so runs with different seeds show the spread on the same frames.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Override both training phases' epoch counts.
     #[arg(long)]
     pub epochs: Option<usize>,
-    /// Synthetic set size when no --data: sequences × frames.
-    #[arg(long, default_value_t = 20)]
-    pub sequences: usize,
-    /// Frames per synthetic sequence.
-    #[arg(long, default_value_t = 20)]
-    pub frames: usize,
+    /// Synthetic set size when no --data: sequences (default: 20; smoke: 7).
+    #[arg(long)]
+    pub sequences: Option<usize>,
+    /// Frames per synthetic sequence (default: 100; smoke: 8).
+    #[arg(long)]
+    pub frames: Option<usize>,
     /// Skip the LiteRT comparison.
     #[arg(long)]
     pub no_oracle: bool,
 }
 
-const QUICK: &str = include_str!("../../../../presets/cpu-quick.toml");
+const DEFAULT: &str = include_str!("../../../../presets/default.toml");
 const PAPER: &str = include_str!("../../../../presets/tinyagri.toml");
 
-fn preset_config(p: Preset, epochs: Option<usize>) -> anyhow::Result<TrainConfig> {
-    let text = match p {
-        Preset::Quick => QUICK,
+fn preset_config(args: &Args) -> anyhow::Result<TrainConfig> {
+    let text = match args.preset {
+        Preset::Default | Preset::Smoke => DEFAULT,
         Preset::Paper => PAPER,
     };
     let mut c: TrainConfig = toml::from_str(text).context("parsing the built-in preset")?;
-    if let Some(e) = epochs {
+    if args.preset == Preset::Smoke {
+        (c.name, c.teacher.epochs, c.student.epochs) = ("smoke".into(), 1, 1);
+    }
+    if let Some(e) = args.epochs {
         c.teacher.epochs = e;
         c.student.epochs = e;
+    }
+    if let Some(seed) = args.seed {
+        c.seed = seed;
     }
     c.validate()?;
     Ok(c)
@@ -83,7 +106,7 @@ fn stage(i: usize, name: &str, what: &str) {
 /// Runs the verb.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let started = Instant::now();
-    let config = preset_config(args.preset, args.epochs)?;
+    let config = preset_config(&args)?;
     std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
     let data_root = prepare_data(&args)?;
     let train = load_split(&data_root, Split::Train)?;
@@ -184,7 +207,8 @@ fn prepare_data(args: &Args) -> anyhow::Result<PathBuf> {
         stage(1, "data", &format!("{} exists, skipped", root.display()));
         return Ok(root);
     }
-    let cfg = SynthConfig { sequences: args.sequences, frames: args.frames, ..SynthConfig::default() };
+    let (sequences, frames) = args.preset.synthetic_size();
+    let cfg = SynthConfig { sequences: args.sequences.unwrap_or(sequences), frames: args.frames.unwrap_or(frames), ..SynthConfig::default() };
     stage(1, "data", &format!("synthesising {} frames into {}", cfg.sequences * cfg.frames, root.display()));
     // Generate beside the target and rename, so a half-written set is never taken as done.
     let tmp = args.out.join("data.part");

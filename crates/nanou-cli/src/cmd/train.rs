@@ -48,7 +48,7 @@ pub struct Args {
     /// Output directory (checkpoints, metrics.csv, curves.png, manifest.json).
     #[arg(long)]
     pub out: PathBuf,
-    /// Preset TOML (see presets/); defaults to the SPEC §4 settings.
+    /// Preset TOML (see presets/); defaults to the default recipe, presets/default.toml.
     #[arg(long)]
     pub config: Option<PathBuf>,
     /// Teacher checkpoint (student only), e.g. runs/teacher/best.ckpt.
