@@ -9,14 +9,17 @@
 #   SYNTH="--preset field --sequences 20 --frames 60 --seed 2" bench/seeds.sh runs/seeds-field
 #   CONFIG=presets/x.toml                           a preset instead of the built-in default recipe
 #   DATA=DIR                                        an existing dataset instead of SYNTH
+#   NANOU=PATH                                      a built nanou (default: cargo build --release)
 set -euo pipefail
 
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 out="$(mkdir -p "${1:-$root/runs/seeds}" && cd "${1:-$root/runs/seeds}" && pwd)"
 seeds=(${SEEDS:-1001 1002 1003 1004 1005})
 cd "$root"
-cargo build --release --quiet -p nanou-cli
-nanou="${CARGO_TARGET_DIR:-$root/target}/release/nanou"
+if [[ -z "${NANOU:-}" ]]; then
+    cargo build --release --quiet -p nanou-cli
+fi
+nanou="${NANOU:-${CARGO_TARGET_DIR:-$root/target}/release/nanou}"
 config=(); [[ -n "${CONFIG:-}" ]] && config=(--config "$(realpath "$CONFIG")")
 data="${DATA:-$out/data}"
 echo "machine: $(nproc) CPUs ($(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | xargs)), $(date -u +%FT%TZ), commit $(git rev-parse --short HEAD)" | tee -a "$out/times.txt"

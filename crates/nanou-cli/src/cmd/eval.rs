@@ -253,10 +253,35 @@ fn evaluate_checkpoint(path: &Path, samples: &[Sample], threshold: f32) -> anyho
     Ok(Outcome { kind, images: samples.len(), summary: ev.summary(), litert: None, litert_note: None, first_preds })
 }
 
-/// The oracle interpreter: `NANOU_ORACLE_PYTHON`, else the workspace's `.venv`.
-pub fn oracle_python() -> Option<PathBuf> {
-    let py = std::env::var_os("NANOU_ORACLE_PYTHON").map(PathBuf::from).unwrap_or_else(|| workspace_root().join(".venv/bin/python"));
-    py.exists().then_some(py)
+/// The LiteRT oracle: an interpreter and the checkout's `tests/oracle/oracle.py`.
+pub struct Oracle {
+    /// Python with the pinned oracle packages.
+    pub python: PathBuf,
+    /// The oracle script.
+    pub script: PathBuf,
+}
+
+/// Finds the oracle, or says every place it looked: the interpreter is `NANOU_ORACLE_PYTHON` if
+/// set, else the `.venv` that `scripts/oracle-venv.sh` makes at the root of a checkout; the
+/// checkouts tried are the one this binary was built in, then the one above the binary's
+/// `target/` folder (a checkout moved or copied after its build).
+pub fn find_oracle() -> Result<Oracle, String> {
+    let mut roots = vec![workspace_root()];
+    // target/<profile>/nanou → the checkout holding target/.
+    if let Some(root) = std::env::current_exe().ok().and_then(|exe| exe.ancestors().nth(3).map(Path::to_path_buf)) {
+        roots.push(root);
+    }
+    let env = std::env::var_os("NANOU_ORACLE_PYTHON").map(PathBuf::from);
+    let mut looked = Vec::new();
+    for root in &roots {
+        let python = env.clone().unwrap_or_else(|| root.join(".venv/bin/python"));
+        let script = root.join("tests/oracle/oracle.py");
+        if python.exists() && script.is_file() {
+            return Ok(Oracle { python, script });
+        }
+        looked.push(format!("{} with {}", python.display(), script.display()));
+    }
+    Err(format!("oracle venv absent (looked for {}; run scripts/oracle-venv.sh or set NANOU_ORACLE_PYTHON)", looked.join(", then ")))
 }
 
 /// The source checkout this binary was built from (holds `tests/oracle/oracle.py`).
@@ -266,10 +291,10 @@ pub fn workspace_root() -> PathBuf {
 
 /// Runs LiteRT BUILTIN_REF on the same int8 inputs. `Ok(Err(note))` when the oracle is absent.
 pub fn litert_agreement(model: &Path, xs: &[i8], ys: &[i8], n: usize) -> anyhow::Result<Result<Agreement, String>> {
-    let Some(py) = oracle_python() else {
-        return Ok(Err("oracle venv absent (run scripts/oracle-venv.sh or set NANOU_ORACLE_PYTHON)".into()));
+    let Oracle { python: py, script } = match find_oracle() {
+        Ok(oracle) => oracle,
+        Err(note) => return Ok(Err(note)),
     };
-    let script = workspace_root().join("tests/oracle/oracle.py");
     let dir = std::env::temp_dir().join(format!("nanou-eval-oracle-{}", std::process::id()));
     std::fs::create_dir_all(&dir)?;
     let input = dir.join("x.npy");
