@@ -7,6 +7,8 @@
 
 use rand::Rng;
 
+use crate::error::DataError;
+
 /// Augmentation settings. Images are the normalized floats of [`crate::Sample::image`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Augment {
@@ -36,6 +38,26 @@ impl Augment {
     /// No augmentation at all.
     pub fn none() -> Self {
         Self { hflip: 0.0, rotate_deg: 0.0, brightness: 0.0, contrast: 0.0, saturation: 0.0, hue: 0.0 }
+    }
+
+    /// Checks every setting's range, naming the field: a probability in [0, 1], a rotation of
+    /// at most 180°, brightness, contrast and saturation jitter of at most 1 (a factor `1 ± x`
+    /// must stay ≥ 0; a shift of ±1 is full scale), hue jitter of at most half a turn.
+    pub fn validate(&self) -> Result<(), DataError> {
+        let ranges: [(&'static str, f32, f32); 6] = [
+            ("augment.hflip", self.hflip, 1.0),
+            ("augment.rotate_deg", self.rotate_deg, 180.0),
+            ("augment.brightness", self.brightness, 1.0),
+            ("augment.contrast", self.contrast, 1.0),
+            ("augment.saturation", self.saturation, 1.0),
+            ("augment.hue", self.hue, 0.5),
+        ];
+        for (field, value, max) in ranges {
+            if !(0.0..=max).contains(&value) {
+                return Err(DataError::InvalidParameter { field, reason: format!("{value} is outside [0, {max}]") });
+            }
+        }
+        Ok(())
     }
 
     /// Augments one `h`×`w` sample in place: `image` is HWC×3 normalized floats, `mask` H×W labels.
@@ -224,6 +246,26 @@ mod tests {
         photometric(&mut img, 0.0, 1.0, 0.0, 0.0);
         for px in img.chunks(3) {
             assert!((px[0] - px[1]).abs() < 1e-5 && (px[1] - px[2]).abs() < 1e-5, "{px:?}");
+        }
+    }
+
+    #[test]
+    fn out_of_range_settings_are_refused_by_name() {
+        assert!(Augment::default().validate().is_ok() && Augment::none().validate().is_ok());
+        let full = Augment { hflip: 1.0, rotate_deg: 180.0, brightness: 1.0, contrast: 1.0, saturation: 1.0, hue: 0.5 };
+        assert!(full.validate().is_ok());
+        let cases = [
+            (Augment { hflip: 2.0, ..Augment::default() }, "augment.hflip"),
+            (Augment { hflip: -0.1, ..Augment::default() }, "augment.hflip"),
+            (Augment { rotate_deg: f32::NAN, ..Augment::default() }, "augment.rotate_deg"),
+            (Augment { brightness: f32::INFINITY, ..Augment::default() }, "augment.brightness"),
+            (Augment { contrast: 1.5, ..Augment::default() }, "augment.contrast"),
+            (Augment { saturation: -1.0, ..Augment::default() }, "augment.saturation"),
+            (Augment { hue: 0.75, ..Augment::default() }, "augment.hue"),
+        ];
+        for (a, field) in cases {
+            let e = a.validate().unwrap_err().to_string();
+            assert!(e.contains(field), "{field}: {e}");
         }
     }
 }

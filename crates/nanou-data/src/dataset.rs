@@ -7,6 +7,7 @@ use rayon::prelude::*;
 
 use crate::error::DataError;
 use crate::ignore_value::effective_ignore_value;
+use crate::image_file::read_image;
 use crate::layout::{IMG_DIR, MANIFEST_FILE, MASK_DIR, Pair, pair_folders};
 use crate::manifest::{SplitManifest, sha256_file};
 use crate::mask::binarize;
@@ -56,22 +57,20 @@ pub struct Dataset {
     samples: Vec<Sample>,
     non_binary_pixels: u64,
     non_binary_masks: usize,
+    extension_mismatches: usize,
 }
 
 struct Loaded {
     sample: Sample,
     non_binary: u64,
-}
-
-fn decode(path: &Path) -> Result<image::DynamicImage, DataError> {
-    let reader = image::ImageReader::open(path).map_err(|e| DataError::io(path, e))?;
-    let reader = reader.with_guessed_format().map_err(|e| DataError::io(path, e))?;
-    reader.decode().map_err(|source| DataError::Decode { path: path.to_path_buf(), source })
+    /// Files whose extension names another format than their content ([`crate::image_file`]).
+    mismatches: Vec<String>,
 }
 
 fn load_pair(pair: &Pair, sequence: String, opts: &LoadOptions) -> Result<Loaded, DataError> {
-    let img = decode(&pair.image)?.to_rgb8();
-    let mask = decode(&pair.mask)?.to_luma8();
+    let (img, mask) = (read_image(&pair.image)?, read_image(&pair.mask)?);
+    let mismatches = [img.mismatch(&pair.image), mask.mismatch(&pair.mask)].into_iter().flatten().collect();
+    let (img, mask) = (img.image.to_rgb8(), mask.image.to_luma8());
     if img.dimensions() != mask.dimensions() {
         return Err(DataError::SizeMismatch {
             image: pair.image.clone(),
@@ -90,7 +89,7 @@ fn load_pair(pair: &Pair, sequence: String, opts: &LoadOptions) -> Result<Loaded
     let rgb = resize_rgb(img.as_raw(), w, h, INPUT_W, INPUT_H);
     let labels = resize_mask(&b.labels, w, h, INPUT_W, INPUT_H);
     let sample = Sample { image: normalize(&rgb), mask: labels, name: pair.name(), sequence };
-    Ok(Loaded { sample, non_binary: b.non_binary })
+    Ok(Loaded { sample, non_binary: b.non_binary, mismatches })
 }
 
 fn manifest_sequences(root: &Path, split: Split, pairs: &[Pair], opts: &LoadOptions) -> Result<Option<BTreeMap<String, String>>, DataError> {
@@ -152,6 +151,11 @@ impl Dataset {
             pairs.par_iter().map(|p| load_pair(p, sequence_of(p), opts)).collect::<Result<_, _>>()?;
         let non_binary_masks = loaded.iter().filter(|l| l.non_binary > 0).count();
         let non_binary_pixels = loaded.iter().map(|l| l.non_binary).sum();
+        let mismatches: Vec<&String> = loaded.iter().flat_map(|l| &l.mismatches).collect();
+        if opts.warn && !mismatches.is_empty() {
+            eprintln!("warning: {}: {} file(s) decoded by content, not by extension, e.g. {}", dir.display(), mismatches.len(), mismatches[0]);
+        }
+        let extension_mismatches = mismatches.len();
         let mut samples: Vec<Sample> = loaded.into_iter().map(|l| l.sample).collect();
         samples.sort_by(|a, b| frame_order(&a.sequence, &a.name, &b.sequence, &b.name));
         if opts.warn && non_binary_masks > 0 {
@@ -160,12 +164,12 @@ impl Dataset {
                 dir.display()
             );
         }
-        Ok(Self { split, samples, non_binary_pixels, non_binary_masks })
+        Ok(Self { split, samples, non_binary_pixels, non_binary_masks, extension_mismatches })
     }
 
     /// Builds a dataset from samples already in memory (e.g. generated on the fly).
     pub fn from_samples(split: Split, samples: Vec<Sample>) -> Self {
-        Self { split, samples, non_binary_pixels: 0, non_binary_masks: 0 }
+        Self { split, samples, non_binary_pixels: 0, non_binary_masks: 0, extension_mismatches: 0 }
     }
 
     /// Number of samples.
@@ -201,6 +205,12 @@ impl Dataset {
     /// Number of masks that had at least one non-binary pixel.
     pub fn non_binary_masks(&self) -> usize {
         self.non_binary_masks
+    }
+
+    /// Image and mask files whose extension names another format than their content (decoded
+    /// by content, see [`crate::image_file`]).
+    pub fn extension_mismatches(&self) -> usize {
+        self.extension_mismatches
     }
 
     /// Distinct sequence ids, sorted.

@@ -75,6 +75,12 @@ pub enum DataError {
         #[source]
         source: image::ImageError,
     },
+    /// A file's content matches no image format.
+    #[error("{path} is not an image: its content matches no known format (PNG, JPEG, TIFF)")]
+    NotAnImage {
+        /// The file.
+        path: PathBuf,
+    },
     /// An image file could not be encoded.
     #[error("cannot encode image {path}: {source}")]
     Encode {
@@ -99,6 +105,16 @@ pub enum DataError {
         path: PathBuf,
         /// What is wrong with it.
         reason: String,
+    },
+    /// A size or count exceeds its limit in [`crate::limits`].
+    #[error("{what}: {value} exceeds the limit of {limit}")]
+    Limit {
+        /// The flag, field or file.
+        what: String,
+        /// The offending value.
+        value: String,
+        /// The limit.
+        limit: String,
     },
     /// A parameter is out of its valid range.
     #[error("invalid {field}: {reason}")]

@@ -14,6 +14,8 @@
 //! * [`folds::grouped_k_fold`]: grouped K-fold over sequences with an early-stopping subset;
 //!   [`fold_layout::write_folds`] writes each fold as a dataset (train / val = early stop /
 //!   test = scored) of links to the source frames.
+//! * [`image_file::read_image`]: the one way any verb reads an image file (by content).
+//! * [`limits`]: bounds on sizes and counts, checked before allocating.
 //! * [`ignore_value`]: the ignore value `prepare.json` declares, which [`Dataset::open`] honours.
 //!
 //! # On-disk layout
@@ -31,7 +33,9 @@ pub mod folds;
 pub mod fold_layout;
 pub mod formats;
 pub mod ignore_value;
+pub mod image_file;
 pub mod layout;
+pub mod limits;
 pub mod manifest;
 pub mod mask;
 pub mod naming;

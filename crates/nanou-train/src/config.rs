@@ -221,28 +221,36 @@ impl TrainConfig {
         Ok(config)
     }
 
-    /// Range checks with the offending field named.
+    /// Range checks with the offending field named: every value of a preset, so that a typo
+    /// (`hflip = 2.0`, `epochs = 0`, `lr = inf`) is an error rather than a silent behaviour.
     pub fn validate(&self) -> Result<()> {
         let bad = |field: &'static str, reason: String| Err(TrainError::Config { field, reason });
         for (name, p) in [("teacher", &self.teacher), ("student", &self.student)] {
-            if p.batch_size == 0 {
-                return bad("batch_size", format!("{name}.batch_size must be ≥ 1"));
+            let field = |f: &str| format!("{name}.{f}");
+            if !(1..=MAX_EPOCHS).contains(&p.epochs) {
+                return bad("epochs", format!("{} = {} is outside 1..={MAX_EPOCHS}", field("epochs"), p.epochs));
+            }
+            if !(1..=MAX_BATCH_SIZE).contains(&p.batch_size) {
+                return bad("batch_size", format!("{} = {} is outside 1..={MAX_BATCH_SIZE}", field("batch_size"), p.batch_size));
             }
             if !(p.lr > 0.0 && p.lr.is_finite()) {
-                return bad("lr", format!("{name}.lr = {} must be positive", p.lr));
+                return bad("lr", format!("{} = {} must be a finite positive number", field("lr"), p.lr));
             }
-            if !(p.weight_decay >= 0.0) {
-                return bad("weight_decay", format!("{name}.weight_decay = {} must be ≥ 0", p.weight_decay));
+            if !(p.weight_decay >= 0.0 && p.weight_decay.is_finite()) {
+                return bad("weight_decay", format!("{} = {} must be finite and ≥ 0", field("weight_decay"), p.weight_decay));
+            }
+            if p.early_stop_patience > MAX_EPOCHS {
+                return bad("early_stop_patience", format!("{} = {} is above {MAX_EPOCHS}", field("early_stop_patience"), p.early_stop_patience));
             }
         }
-        if !(self.distill.temperature > 0.0) {
-            return bad("distill.temperature", format!("{} must be positive", self.distill.temperature));
+        if !(self.distill.temperature > 0.0 && self.distill.temperature.is_finite()) {
+            return bad("distill.temperature", format!("{} must be a finite positive number", self.distill.temperature));
         }
         if !(0.0..=1.0).contains(&self.distill.alpha) {
             return bad("distill.alpha", format!("{} is outside [0, 1]", self.distill.alpha));
         }
-        if !(self.teacher_width > 0.0 && self.teacher_width.is_finite()) {
-            return bad("teacher_width", format!("{} must be positive", self.teacher_width));
+        if !(self.teacher_width > 0.0 && self.teacher_width <= MAX_TEACHER_WIDTH) {
+            return bad("teacher_width", format!("{} is outside (0, {MAX_TEACHER_WIDTH}]", self.teacher_width));
         }
         if !(self.observer_momentum > 0.0 && self.observer_momentum <= 1.0) {
             return bad("observer_momentum", format!("{} is outside (0, 1]", self.observer_momentum));
@@ -253,15 +261,34 @@ impl TrainConfig {
         if !(self.plateau.factor > 0.0 && self.plateau.factor < 1.0) {
             return bad("plateau.factor", format!("{} is outside (0, 1)", self.plateau.factor));
         }
-        if self.restarts.count == 0 {
-            return bad("restarts.count", "must be ≥ 1 (1 = no restarts)".into());
+        if self.plateau.patience > MAX_EPOCHS {
+            return bad("plateau.patience", format!("{} is above {MAX_EPOCHS}", self.plateau.patience));
         }
-        if self.restarts.count > 1 && self.restarts.epochs == 0 {
-            return bad("restarts.epochs", "must be ≥ 1 when restarts.count > 1".into());
+        if !(self.plateau.min_lr >= 0.0 && self.plateau.min_lr.is_finite()) {
+            return bad("plateau.min_lr", format!("{} must be finite and ≥ 0", self.plateau.min_lr));
         }
-        Ok(())
+        if !(1..=MAX_RESTARTS).contains(&self.restarts.count) {
+            return bad("restarts.count", format!("{} is outside 1..={MAX_RESTARTS} (1 = no restarts)", self.restarts.count));
+        }
+        if self.restarts.count > 1 && !(1..=MAX_EPOCHS).contains(&self.restarts.epochs) {
+            return bad("restarts.epochs", format!("{} is outside 1..={MAX_EPOCHS} (with restarts.count > 1)", self.restarts.epochs));
+        }
+        self.augment.augment().validate().map_err(|e| match e {
+            nanou_data::DataError::InvalidParameter { field, reason } => TrainError::Config { field, reason },
+            other => TrainError::Config { field: "augment", reason: other.to_string() },
+        })
     }
 }
+
+/// Most epochs (and epochs of patience) a phase may ask for: far beyond any real run, low
+/// enough that a typo of a few extra digits is caught.
+pub const MAX_EPOCHS: usize = 100_000;
+/// Largest batch size (a batch is one tensor in memory).
+pub const MAX_BATCH_SIZE: usize = 4096;
+/// Largest BU-Net width multiplier: 4 ≈ 200 M parameters, the width scales every allocation.
+pub const MAX_TEACHER_WIDTH: f64 = 4.0;
+/// Most restart candidates.
+pub const MAX_RESTARTS: usize = 1000;
 
 #[cfg(test)]
 mod tests {
@@ -300,5 +327,38 @@ mod tests {
         assert!(err.to_string().contains("bogus"), "{err}");
         let c = TrainConfig { distill: DistillLoss { temperature: 4.0, alpha: 1.5 }, ..Default::default() };
         assert!(c.validate().unwrap_err().to_string().contains("distill.alpha"));
+    }
+
+    /// Each case is one TOML line a careless user might write; the error names its field.
+    #[test]
+    fn every_out_of_range_value_is_refused_by_name() {
+        let cases = [
+            ("[augment]\nhflip = 2.0", "augment.hflip"),
+            ("[augment]\nrotate_deg = nan", "augment.rotate_deg"),
+            ("[augment]\ncontrast = -0.5", "augment.contrast"),
+            ("[teacher]\nepochs = 0", "teacher.epochs"),
+            ("[student]\nepochs = 100000000", "student.epochs"),
+            ("[student]\nbatch_size = 0", "student.batch_size"),
+            ("[teacher]\nlr = inf", "teacher.lr"),
+            ("[teacher]\nlr = -1e-3", "teacher.lr"),
+            ("[student]\nweight_decay = inf", "student.weight_decay"),
+            ("[teacher]\nearly_stop_patience = 1000000", "teacher.early_stop_patience"),
+            ("[plateau]\nfactor = 1.0", "plateau.factor"),
+            ("[plateau]\npatience = 1000000", "plateau.patience"),
+            ("[plateau]\nmin_lr = nan", "plateau.min_lr"),
+            ("[restarts]\ncount = 0", "restarts.count"),
+            ("[restarts]\ncount = 2\nepochs = 0", "restarts.epochs"),
+            ("[distill]\ntemperature = inf\nalpha = 0.5", "distill.temperature"),
+            ("teacher_width = 1e9", "teacher_width"),
+            ("teacher_width = nan", "teacher_width"),
+            ("observer_momentum = 0.0", "observer_momentum"),
+            ("bn_momentum = 2.0", "bn_momentum"),
+        ];
+        for (toml_text, field) in cases {
+            let c: TrainConfig = toml::from_str(toml_text).unwrap_or_else(|e| panic!("{toml_text}: {e}"));
+            let e = c.validate().map(|_| ()).unwrap_err().to_string();
+            assert!(e.contains(field), "{toml_text:?} → {e}");
+        }
+        assert!(TrainConfig::default().validate().is_ok());
     }
 }

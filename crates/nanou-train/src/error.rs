@@ -21,15 +21,26 @@ pub enum TrainError {
         /// What is wrong with it.
         reason: String,
     },
-    /// The loss became NaN or infinite; the last good checkpoint is kept.
-    #[error("loss is {value} at epoch {epoch}, batch {batch}: training stopped, last good checkpoint kept")]
-    NonFiniteLoss {
+    /// A training loss, or an epoch's validation loss or metric, became NaN or infinite: the
+    /// run stopped without saving that epoch, so every checkpoint on disk holds finite values.
+    #[error("training diverged at epoch {epoch}: {what} is {value}; stopped without saving it (lower the learning rate); {}", last_good_text(.last_good))]
+    Diverged {
         /// Epoch (0-based) where it happened.
         epoch: usize,
-        /// Batch index inside the epoch.
-        batch: usize,
+        /// What became non-finite ("training loss of batch 3", "validation loss", ...).
+        what: String,
         /// The offending value.
-        value: f32,
+        value: f64,
+        /// The last checkpoint this run saved or resumed from, and its finished epochs.
+        last_good: Option<(PathBuf, usize)>,
+    },
+    /// `--resume` with data or settings other than the run's own.
+    #[error("cannot resume {path}: {reason}")]
+    ResumeMismatch {
+        /// The checkpoint.
+        path: PathBuf,
+        /// What differs.
+        reason: String,
     },
     /// Reading or writing a file failed.
     #[error("{op} `{path}`: {source}")]
@@ -57,6 +68,13 @@ pub enum TrainError {
         /// Index of the quantization point.
         index: usize,
     },
+}
+
+fn last_good_text(last_good: &Option<(PathBuf, usize)>) -> String {
+    match last_good {
+        Some((path, epochs)) => format!("last loadable checkpoint: {} ({epochs} finished epochs)", path.display()),
+        None => "no epoch finished with finite values, so this run wrote no checkpoint".into(),
+    }
 }
 
 /// Result alias of this crate.

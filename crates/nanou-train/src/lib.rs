@@ -35,6 +35,7 @@ pub mod init;
 pub mod lanes;
 pub mod freeze;
 pub mod loss;
+pub mod lossless_float;
 pub mod manifest;
 pub mod metrics_csv;
 pub mod nano_u;

@@ -5,6 +5,8 @@ use sha2::{Digest, Sha256};
 
 use nanou_data::Sample;
 
+use crate::config::TrainConfig;
+
 /// Provenance of a training run.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct RunManifest {
@@ -42,6 +44,63 @@ impl RunManifest {
                 .map(|d| d.as_secs())
                 .unwrap_or(0),
         }
+    }
+}
+
+/// Settings that `--resume` may change: a larger epoch limit extends a finished run, and a
+/// run's config also holds the other phase's limit (one config serves both phases).
+const RESUMABLE_CHANGES: [&str; 2] = ["teacher.epochs", "student.epochs"];
+
+impl RunManifest {
+    /// Why this run may not be resumed with `config` on data hashed `dataset_hash` (from
+    /// `data_root`), if it may not: other data, or other settings than the epoch limits.
+    pub fn check_resume(&self, config: &TrainConfig, dataset_hash: &str, data_root: &str) -> std::result::Result<(), String> {
+        if self.dataset_hash != dataset_hash {
+            return Err(format!(
+                "it was trained on other data (dataset sha256 {} from {}; --data {} has {}): resume with the same --data, or train into a new --out",
+                short(&self.dataset_hash),
+                self.data_root,
+                data_root,
+                short(dataset_hash)
+            ));
+        }
+        // The recorded config through today's type, so that fields added since take their defaults.
+        let before = serde_json::from_value::<TrainConfig>(self.config.clone())
+            .and_then(serde_json::to_value)
+            .map_err(|e| format!("its recorded config does not parse: {e}"))?;
+        let now = serde_json::to_value(config).map_err(|e| e.to_string())?;
+        let mut differences = Vec::new();
+        config_differences(&before, &now, "", &mut differences);
+        if !differences.is_empty() {
+            return Err(format!(
+                "the config differs from the run's: {} (only the epoch limits may change on --resume; train other settings into a new --out)",
+                differences.join("; ")
+            ));
+        }
+        Ok(())
+    }
+}
+
+fn short(hash: &str) -> &str {
+    hash.get(..12).unwrap_or(hash)
+}
+
+/// `path: before → now` for every leaf where `before` and `now` differ, except [`RESUMABLE_CHANGES`].
+fn config_differences(before: &serde_json::Value, now: &serde_json::Value, path: &str, out: &mut Vec<String>) {
+    use serde_json::Value;
+    if RESUMABLE_CHANGES.contains(&path) {
+        return;
+    }
+    match (before, now) {
+        (Value::Object(a), Value::Object(b)) => {
+            let keys: std::collections::BTreeSet<&String> = a.keys().chain(b.keys()).collect();
+            for k in keys {
+                let sub = if path.is_empty() { k.clone() } else { format!("{path}.{k}") };
+                config_differences(a.get(k).unwrap_or(&Value::Null), b.get(k).unwrap_or(&Value::Null), &sub, out);
+            }
+        }
+        _ if before != now => out.push(format!("{path} {before} → {now}")),
+        _ => {}
     }
 }
 
@@ -85,4 +144,47 @@ pub fn dataset_hash<'a>(splits: impl IntoIterator<Item = &'a [Sample]>) -> Strin
         }
     }
     h.finalize().iter().map(|b| format!("{b:02x}")).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn manifest(config: &TrainConfig) -> RunManifest {
+        RunManifest::new(serde_json::to_value(config).unwrap(), config.seed, "a".repeat(64), "data/a".into())
+    }
+
+    #[test]
+    fn resume_accepts_the_same_run_and_other_epoch_limits() {
+        let c = TrainConfig::default();
+        let m = manifest(&c);
+        assert_eq!(m.check_resume(&c, &"a".repeat(64), "elsewhere"), Ok(()));
+        let mut longer = c.clone();
+        (longer.teacher.epochs, longer.student.epochs) = (c.teacher.epochs + 5, 1);
+        assert_eq!(m.check_resume(&longer, &"a".repeat(64), "data/a"), Ok(()));
+    }
+
+    #[test]
+    fn resume_names_other_data_and_every_changed_setting() {
+        let c = TrainConfig::default();
+        let m = manifest(&c);
+        let e = m.check_resume(&c, &"b".repeat(64), "data/b").unwrap_err();
+        assert!(e.contains("other data") && e.contains("data/a") && e.contains("data/b") && e.contains("aaaaaaaaaaaa"), "{e}");
+        let mut other = c.clone();
+        other.teacher.lr = 0.5;
+        other.augment.hflip = 0.25;
+        other.seed = 9;
+        let e = m.check_resume(&other, &"a".repeat(64), "data/a").unwrap_err();
+        assert!(e.contains("teacher.lr 0.001 → 0.5") && e.contains("augment.hflip 0.5 → 0.25") && e.contains("seed 42 → 9"), "{e}");
+        assert!(!e.contains("epochs"), "{e}");
+    }
+
+    /// A manifest written before a config field existed compares as if it had the default.
+    #[test]
+    fn fields_added_since_the_run_take_their_defaults() {
+        let c = TrainConfig::default();
+        let mut m = manifest(&c);
+        m.config.as_object_mut().unwrap().remove("bn_momentum");
+        assert_eq!(m.check_resume(&c, &"a".repeat(64), "data/a"), Ok(()));
+    }
 }

@@ -10,8 +10,10 @@ use crate::fake_quant::activation_qparams;
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct MinMaxObserver {
     /// Smoothed minimum.
+    #[serde(with = "crate::lossless_float")]
     pub min: f32,
     /// Smoothed maximum.
+    #[serde(with = "crate::lossless_float")]
     pub max: f32,
     /// Number of batches observed.
     pub batches: u64,
@@ -55,6 +57,7 @@ pub struct QuantState {
     /// One observer per quantization point, in forward order.
     pub observers: Vec<MinMaxObserver>,
     /// EMA momentum of the observers.
+    #[serde(with = "crate::lossless_float")]
     pub momentum: f32,
     /// Behaviour of the next forward pass.
     pub mode: QuantMode,

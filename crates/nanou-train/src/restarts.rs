@@ -33,8 +33,9 @@ pub fn train_best_of(spec: &RunSpec<'_>, teacher_ckpt: &Path, events: &mut dyn F
     let config = spec.config;
     let record = spec.out_dir.join(RECORD);
     if spec.resume && record.is_file() {
-        // The winner was chosen and copied before the interruption; its seed is in the checkpoint.
-        return train_one_student(spec, teacher_ckpt, None, events);
+        // The winner was chosen and copied before the interruption: it goes on with its own seed.
+        let chosen = TrainConfig { seed: chosen_seed(&record)?, ..config.clone() };
+        return train_one_student(&sub_spec(spec, &chosen, spec.out_dir, true), teacher_ckpt, None, events);
     }
     if !spec.resume {
         // A fresh run in an old run's folder: its record must not pass for this run's choice.
@@ -74,6 +75,14 @@ pub fn train_best_of(spec: &RunSpec<'_>, teacher_ckpt: &Path, events: &mut dyn F
 
 /// `OUT/restarts.json`: the candidates and the choice, written once the winner is in `OUT`.
 const RECORD: &str = "restarts.json";
+
+/// The seed `OUT/restarts.json` records as chosen.
+fn chosen_seed(record: &Path) -> Result<u64> {
+    let corrupt = |reason: String| TrainError::Corrupt { what: "restart record", path: record.into(), reason };
+    let bytes = std::fs::read(record).map_err(|source| TrainError::Io { op: "read restart record", path: record.into(), source })?;
+    let v: serde_json::Value = serde_json::from_slice(&bytes).map_err(|e| corrupt(e.to_string()))?;
+    v["chosen_seed"].as_u64().ok_or_else(|| corrupt("no chosen_seed".into()))
+}
 
 fn candidate_dir(out: &Path, seed: u64) -> std::path::PathBuf {
     out.join("restarts").join(format!("seed-{seed}"))

@@ -246,19 +246,29 @@ pub fn student_config(config: &TrainConfig) -> NanoUConfig {
 
 /// Loads a trained teacher checkpoint in inference mode on `device`.
 pub fn load_teacher(path: &Path, device: &Device) -> Result<BuNet> {
-    let ckpt = Checkpoint::load(path)?;
+    teacher_from(Checkpoint::load(path)?, path, device)
+}
+
+/// The teacher of a decoded checkpoint (read from `path`, named in errors).
+pub fn teacher_from(ckpt: Checkpoint, path: &Path, device: &Device) -> Result<BuNet> {
     if ckpt.state.kind != ModelKind::Teacher {
         return Err(TrainError::Corrupt { what: "teacher checkpoint", path: path.into(), reason: "holds a student".into() });
     }
     let config: TrainConfig = serde_json::from_value(ckpt.state.manifest.config.clone())
         .map_err(|e| TrainError::Corrupt { what: "teacher checkpoint config", path: path.into(), reason: e.to_string() })?;
+    // The width sizes the network: an out-of-range value must not reach the allocator.
+    config.validate().map_err(|e| TrainError::Corrupt { what: "teacher checkpoint config", path: path.into(), reason: e.to_string() })?;
     let model = teacher_config(&config).init(device)?;
     Ok(load_model(model, ckpt.model, path)?.valid())
 }
 
 /// Loads a trained student checkpoint and its observers.
 pub fn load_student(path: &Path, device: &Device) -> Result<(NanoU, QuantState)> {
-    let ckpt = Checkpoint::load(path)?;
+    student_from(Checkpoint::load(path)?, path, device)
+}
+
+/// The student and observers of a decoded checkpoint (read from `path`, named in errors).
+pub fn student_from(ckpt: Checkpoint, path: &Path, device: &Device) -> Result<(NanoU, QuantState)> {
     let quant = match (ckpt.state.kind, ckpt.state.observers) {
         (ModelKind::Student, Some(q)) => q,
         _ => return Err(TrainError::Corrupt { what: "student checkpoint", path: path.into(), reason: "no student observers".into() }),
@@ -335,11 +345,19 @@ fn run<T: Task>(
         n => spec.train.iter().take(n).collect(),
     };
     let mut optim = optimizer_for(phase);
+    // The last checkpoint of this run on disk (saved or resumed from) and its finished epochs:
+    // what a diverging run names as the one to fall back to.
+    let mut last_good: Option<(PathBuf, usize)> = None;
     let mut state = if spec.resume {
         let ckpt = Checkpoint::load(&last_path)?;
         if ckpt.state.kind != kind {
             return Err(TrainError::Corrupt { what: "checkpoint", path: last_path, reason: format!("holds a {:?}, not a {kind:?}", ckpt.state.kind) });
         }
+        ckpt.state
+            .manifest
+            .check_resume(spec.config, &dataset_hash([spec.train, spec.val]), &spec.data_root)
+            .map_err(|reason| TrainError::ResumeMismatch { path: last_path.clone(), reason })?;
+        last_good = Some((last_path.clone(), ckpt.state.history.len()));
         model = load_model(model, ckpt.model, &last_path)?;
         optim = optim.from_bytes(Bytes::from_bytes_vec(ckpt.optimizer)).map_err(|e| TrainError::Corrupt {
             what: "optimizer record",
@@ -373,8 +391,8 @@ fn run<T: Task>(
             let loss = task.train_loss(&model, &batch)?;
             let value = loss.clone().into_scalar::<f32>();
             if !value.is_finite() {
-                // The last good checkpoint on disk stays as it is.
-                return Err(TrainError::NonFiniteLoss { epoch, batch: b, value });
+                // The checkpoints on disk stay as they are: all finite.
+                return Err(TrainError::Diverged { epoch, what: format!("the training loss of batch {b}"), value: value.into(), last_good });
             }
             let grads = GradientsParams::from_grads(loss.backward(), &model);
             model = optim.step(lr, model, grads);
@@ -393,9 +411,17 @@ fn run<T: Task>(
             break;
         }
         let (val_loss, val_miou) = validate(task, &model, spec.val)?;
+        let train_loss = state.sums.loss_sum / state.sums.samples.max(1) as f64;
+        // A non-finite epoch is never saved: neither as best.ckpt nor as last.ckpt, so that
+        // every checkpoint loads and `--resume` never continues from diverged weights.
+        for (what, value) in [("the mean training loss", train_loss), ("the validation loss", val_loss), ("the validation mIoU", val_miou)] {
+            if !value.is_finite() {
+                return Err(TrainError::Diverged { epoch, what: what.into(), value, last_good });
+            }
+        }
         let record = EpochRecord {
             epoch,
-            train_loss: state.sums.loss_sum / state.sums.samples.max(1) as f64,
+            train_loss,
             val_loss,
             val_miou,
             lr,
@@ -419,6 +445,7 @@ fn run<T: Task>(
             save(&best_path, &state, &model, None)?;
         }
         save(&last_path, &state, &model, Some(&optim))?;
+        last_good = Some((last_path.clone(), state.history.len()));
         write_metrics_csv(&spec.out_dir.join("metrics.csv"), &state.history)?;
         events(&Event::Epoch(record));
         if spec.stop.load(Ordering::SeqCst) && !state.finished {
@@ -486,4 +513,110 @@ fn validate<T: Task>(task: &mut T, model: &T::Model, val: &[Sample]) -> Result<(
         }
     }
     Ok((loss_sum / pixels.max(1.0), Metrics::from_confusion(&confusion).miou))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nanou_data::{INPUT_H, INPUT_W};
+
+    /// `n` samples whose lower half is traversable and greener.
+    fn samples(n: usize) -> Vec<Sample> {
+        (0..n)
+            .map(|i| {
+                let mut image = vec![0.0f32; INPUT_H * INPUT_W * 3];
+                let mask: Vec<u8> = (0..INPUT_H * INPUT_W).map(|p| u8::from(p / INPUT_W >= INPUT_H / 2)).collect();
+                for (p, &m) in mask.iter().enumerate() {
+                    image[p * 3 + 1] = if m == 1 { 0.5 } else { -0.5 } + 0.01 * i as f32;
+                }
+                Sample { image, mask, name: format!("s{i}.png"), sequence: format!("q{}", i % 2) }
+            })
+            .collect()
+    }
+
+    /// The teacher task with NaN from its `train_from`-th training batch (0-based) on, or from
+    /// its `val_from`-th validation pass on.
+    struct Poisoned {
+        train_from: usize,
+        val_from: usize,
+        trains: usize,
+        vals: usize,
+    }
+
+    impl Task for Poisoned {
+        type Model = BuNet;
+        fn train_loss(&mut self, model: &BuNet, batch: &Batch) -> Result<Tensor<1>> {
+            let loss = TeacherTask.train_loss(model, batch)?;
+            self.trains += 1;
+            Ok(if self.trains > self.train_from { loss.mul_scalar(f32::NAN) } else { loss })
+        }
+        fn val_logits(&mut self, model: &BuNet, images: Tensor<4>) -> Result<Tensor<4>> {
+            self.vals += 1;
+            let z = model.forward(images);
+            Ok(if self.vals > self.val_from { z.mul_scalar(f32::NAN) } else { z })
+        }
+        fn observers(&self) -> Option<QuantState> {
+            None
+        }
+    }
+
+    fn config() -> TrainConfig {
+        let phase = PhaseConfig { epochs: 3, batch_size: 2, lr: 5e-3, weight_decay: 1e-4, early_stop_patience: 10 };
+        TrainConfig { teacher_width: 1.0 / 32.0, teacher: phase.clone(), student: phase, ..Default::default() }
+    }
+
+    /// Runs 3 teacher epochs on 4 samples (2 batches an epoch) with `task`.
+    fn run_with(out: &Path, resume: bool, task: &mut impl Task<Model = BuNet>) -> Result<TrainSummary> {
+        let (train, val, config) = (samples(4), samples(2), config());
+        let spec = RunSpec {
+            config: &config,
+            train: &train,
+            val: &val,
+            out_dir: out,
+            device: Device::flex(),
+            resume,
+            stop: Arc::new(AtomicBool::new(false)),
+            data_root: "mem".into(),
+        };
+        let device = spec.device.clone().autodiff();
+        let model = seeded_init(&device, config.seed, || teacher_config(&config).init(&device))?;
+        run(&spec, ModelKind::Teacher, &config.teacher, model, task, &mut |_| {})
+    }
+
+    /// Epoch 1 diverges (in training, or in validation): the error names epoch 1 and last.ckpt
+    /// with 1 finished epoch; last.ckpt and best.ckpt hold epoch 0 only, load, and the run
+    /// resumes from last.ckpt to the end.
+    #[test]
+    fn a_diverging_epoch_is_never_saved_and_the_named_checkpoint_resumes() {
+        for (name, train_from, val_from, what) in [("train", 3, usize::MAX, "training loss of batch 1"), ("val", usize::MAX, 1, "validation loss")] {
+            let dir = tempfile::tempdir().unwrap();
+            let mut task = Poisoned { train_from, val_from, trains: 0, vals: 0 };
+            let err = run_with(dir.path(), false, &mut task).err().unwrap_or_else(|| panic!("{name}: no error"));
+            let last = dir.path().join("last.ckpt");
+            match &err {
+                TrainError::Diverged { epoch: 1, last_good: Some((p, 1)), .. } if p == &last => {}
+                other => panic!("{name}: {other}"),
+            }
+            let text = err.to_string();
+            assert!(text.contains("epoch 1") && text.contains(what) && text.contains(&last.display().to_string()), "{name}: {text}");
+            for file in ["last.ckpt", "best.ckpt"] {
+                let state = Checkpoint::load(&dir.path().join(file)).unwrap().state;
+                assert_eq!(state.history.len(), 1, "{name} {file}");
+                assert!(state.history.iter().all(|r| r.val_loss.is_finite() && r.train_loss.is_finite()), "{name} {file}");
+            }
+            load_teacher(&dir.path().join("best.ckpt"), &Device::flex()).unwrap();
+            let done = run_with(dir.path(), true, &mut TeacherTask).unwrap();
+            assert_eq!(done.epochs_done, 3, "{name}");
+        }
+    }
+
+    /// Divergence in the first epoch: no checkpoint exists, and the error says so.
+    #[test]
+    fn divergence_before_any_finished_epoch_writes_nothing() {
+        let dir = tempfile::tempdir().unwrap();
+        let err = run_with(dir.path(), false, &mut Poisoned { train_from: usize::MAX, val_from: 0, trains: 0, vals: 0 }).err().unwrap();
+        assert!(matches!(err, TrainError::Diverged { epoch: 0, last_good: None, .. }), "{err}");
+        assert!(err.to_string().contains("no checkpoint"), "{err}");
+        assert!(!dir.path().join("last.ckpt").exists() && !dir.path().join("best.ckpt").exists());
+    }
 }

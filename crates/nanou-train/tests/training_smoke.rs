@@ -85,7 +85,7 @@ fn non_finite_loss_stops_with_a_clear_error_and_writes_no_checkpoint() {
         data_root: "synthetic".into(),
     };
     let err = train_teacher(&spec, &mut |_| {}).unwrap_err();
-    assert!(matches!(err, nanou_train::TrainError::NonFiniteLoss { epoch: 0, batch: 0, .. }), "{err}");
-    assert!(err.to_string().contains("last good checkpoint kept"));
+    assert!(matches!(err, nanou_train::TrainError::Diverged { epoch: 0, last_good: None, .. }), "{err}");
+    assert!(err.to_string().contains("training loss of batch 0"), "{err}");
     assert!(!dir.path().join("last.ckpt").exists());
 }

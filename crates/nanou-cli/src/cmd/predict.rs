@@ -4,7 +4,8 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, bail};
-use nanou_data::preprocess::{quantize_input, resize_rgb};
+use nanou_data::image_file::read_rgb_resized;
+use nanou_data::preprocess::quantize_input;
 use nanou_data::{INPUT_H, INPUT_W};
 use nanou_engine::Model;
 use nanou_eval::overlay::{mask_png, overlay_png};
@@ -70,17 +71,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// Decodes an image and resizes it to 60×80 RGB8 with the training data's resize.
+/// Decodes an image by its content and resizes it to 60×80 RGB8 with the training data's resize.
 fn load_rgb(path: &Path) -> anyhow::Result<Vec<u8>> {
-    let img = image::ImageReader::open(path)
-        .with_context(|| format!("opening {}", path.display()))?
-        .with_guessed_format()
-        .with_context(|| format!("reading {}", path.display()))?
-        .decode()
-        .with_context(|| format!("decoding {}", path.display()))?
-        .to_rgb8();
-    let (w, h) = (img.width() as usize, img.height() as usize);
-    Ok(resize_rgb(img.as_raw(), w, h, INPUT_W, INPUT_H))
+    let (rgb, note) = read_rgb_resized(path, INPUT_W, INPUT_H)?;
+    if let Some(note) = note {
+        eprintln!("warning: {note}");
+    }
+    Ok(rgb)
 }
 
 fn write(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {

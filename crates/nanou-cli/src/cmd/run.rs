@@ -45,7 +45,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         (None, None) => unreachable!("clap requires --input or --image"),
     };
     let n = x.len() / info.byte_len();
-    let mut y = vec![0i8; n * model.output().byte_len()];
+    // The output can be larger than the input: size it checked, and fail rather than abort.
+    let out_len = n
+        .checked_mul(model.output().byte_len())
+        .with_context(|| format!("{n} samples × {} output bytes overflow", model.output().byte_len()))?;
+    let mut y = Vec::new();
+    y.try_reserve_exact(out_len)
+        .with_context(|| format!("cannot allocate {out_len} output bytes for {n} samples"))?;
+    y.resize(out_len, 0i8);
     let start = std::time::Instant::now();
     model.run_batch(&x, &mut y)?;
     let elapsed = start.elapsed();
@@ -124,11 +131,10 @@ fn input_from_image(
     if c != 3 {
         bail!("model input has {c} channels; --image needs an RGB model");
     }
-    let img = image::open(path)
-        .with_context(|| format!("{}: cannot decode image", path.display()))?
-        .to_rgb8();
-    let (iw, ih) = (img.width() as usize, img.height() as usize);
-    let rgb = nanou_data::preprocess::resize_rgb(img.as_raw(), iw, ih, w, h);
+    let (rgb, note) = nanou_data::image_file::read_rgb_resized(path, w, h)?;
+    if let Some(note) = note {
+        eprintln!("warning: {note}");
+    }
     let q = info.quant.with_context(|| "model input is not quantized")?;
     Ok(nanou_data::preprocess::quantize_input(&rgb, q))
 }

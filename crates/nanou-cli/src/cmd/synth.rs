@@ -65,6 +65,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         label_noise: args.label_noise,
         ..SynthConfig::default()
     };
+    // Counts are checked against their limits before anything is sized from them.
+    nanou_data::synth::validate(&cfg)?;
     let bar = progress((cfg.sequences * cfg.frames) as u64);
     let start = Instant::now();
     let s = generate(&args.out, &cfg, &|| bar.inc(1)).with_context(|| format!("synth into {}", args.out.display()))?;

@@ -59,21 +59,16 @@ pub struct Converted {
     pub non_binary: u64,
     /// LabelMe shapes skipped (no area or unsupported type).
     pub skipped_shapes: usize,
+    /// Annotation files decoded by content where their extension names another format.
+    pub notes: Vec<String>,
 }
 
-pub(crate) fn decode(path: &Path) -> Result<image::DynamicImage, DataError> {
-    let reader = image::ImageReader::open(path).map_err(|e| DataError::Io {
-        path: path.to_path_buf(),
-        source: e,
-    })?;
-    let reader = reader.with_guessed_format().map_err(|e| DataError::Io {
-        path: path.to_path_buf(),
-        source: e,
-    })?;
-    reader.decode().map_err(|source| DataError::Decode {
-        path: path.to_path_buf(),
-        source,
-    })
+/// The one image reader ([`crate::image_file`]); an extension that disagrees with the
+/// content is noted in `notes`.
+pub(crate) fn decode(path: &Path, notes: &mut Vec<String>) -> Result<image::DynamicImage, DataError> {
+    let file = crate::image_file::read_image(path)?;
+    notes.extend(file.mismatch(path));
+    Ok(file.image)
 }
 
 fn counted(unknown: &mut BTreeMap<String, u64>, key: &str) {
@@ -115,7 +110,7 @@ pub fn convert(
             (out.labels, out.unknown, out.skipped_shapes) = (r.labels, r.unknown, r.skipped_shapes);
         }
         Annotation::RoadColour(path) => {
-            let rgb = decode(path)?.to_rgb8();
+            let rgb = decode(path, &mut out.notes)?.to_rgb8();
             (out.w, out.h) = (rgb.width() as usize, rgb.height() as usize);
             out.labels = rgb
                 .pixels()
@@ -123,7 +118,7 @@ pub fn convert(
                 .collect();
         }
         Annotation::RugdColour(path) => {
-            let rgb = decode(path)?.to_rgb8();
+            let rgb = decode(path, &mut out.notes)?.to_rgb8();
             (out.w, out.h) = (rgb.width() as usize, rgb.height() as usize);
             let mut labels = Vec::with_capacity(out.w * out.h);
             for p in rgb.pixels() {
@@ -143,7 +138,7 @@ pub fn convert(
             out.labels = labels;
         }
         Annotation::RellisId(path) => {
-            let ids = decode(path)?;
+            let ids = decode(path, &mut out.notes)?;
             if ids.color().channel_count() != 1 {
                 return Err(FormatError::Layout {
                     path: path.clone(),
@@ -166,7 +161,7 @@ pub fn convert(
             out.labels = labels;
         }
         Annotation::Binary(path) => {
-            let grey = decode(path)?.to_luma8();
+            let grey = decode(path, &mut out.notes)?.to_luma8();
             (out.w, out.h) = (grey.width() as usize, grey.height() as usize);
             let b = binarize(grey.as_raw(), None);
             (out.labels, out.non_binary) = (b.labels, b.non_binary);

@@ -183,7 +183,10 @@ pub fn parse_size(s: &str) -> Result<(usize, usize), String> {
         .split_once(['x', 'X'])
         .ok_or_else(|| format!("size {s:?} is not HxW"))?;
     match (h.trim().parse::<usize>(), w.trim().parse::<usize>()) {
-        (Ok(h), Ok(w)) if h > 0 && w > 0 => Ok((h, w)),
+        (Ok(h), Ok(w)) if h > 0 && w > 0 => {
+            crate::limits::check_image_size("--size", w, h).map_err(|e| e.to_string())?;
+            Ok((h, w))
+        }
         _ => Err(format!("size {s:?} is not HxW with positive integers")),
     }
 }
@@ -210,6 +213,8 @@ mod tests {
         assert!(parse_rgb("248,249,256").is_err());
         assert_eq!(parse_size("60x80"), Ok((60, 80)));
         assert!(parse_size("0x80").is_err());
+        let e = parse_size("99999x99999").unwrap_err();
+        assert!(e.contains("--size") && e.contains("16384"), "{e}");
         assert_eq!("rugd".parse::<Format>(), Ok(Format::Rugd));
         assert!(
             "voc"

@@ -8,11 +8,13 @@ use rayon::prelude::*;
 use super::classmap::ClassMap;
 use super::convert::{Rules, convert, decode};
 use super::error::FormatError;
-use super::source::{Annotation, Discovery, Item, name_of};
+use super::source::{Annotation, Discovery, Item};
 use super::staging::Staging;
 use super::tables::{RELLIS_IDS, RUGD_COLOURS};
 use super::{Format, MapChoice, PrepareOptions, botanic, folder, rellis, rugd, tinyagri};
 use crate::error::DataError;
+use crate::image_file::read_image;
+use crate::limits::check_image_size;
 use crate::layout::{IMG_DIR, MANIFEST_FILE, MASK_DIR};
 use crate::manifest::{MANIFEST_VERSION, ManifestEntry, SplitManifest, assign_files, sha256_hex};
 use crate::mask::IGNORE;
@@ -128,6 +130,9 @@ fn validate(opts: &PrepareOptions) -> Result<(), FormatError> {
             field: "--ignore-value",
             reason: format!("{v} is a class value; use 1..=254"),
         });
+    }
+    if let Some((h, w)) = opts.size {
+        check_image_size("--size", w, h)?;
     }
     let r = opts.ratios;
     if r.iter().any(|x| !(0.0..=1.0).contains(x)) || r.iter().sum::<f64>() <= 0.0 {
@@ -260,12 +265,12 @@ impl Plan {
         out_stem: &str,
         split: Split,
     ) -> Result<Written, FormatError> {
-        let (iw, ih) =
-            image::image_dimensions(&item.image).map_err(|source| DataError::Decode {
-                path: item.image.clone(),
-                source,
-            })?;
+        // Every accepted file is decoded in full, also one that is copied unchanged: a
+        // truncated or mislabelled file never passes unnoticed.
+        let file = read_image(&item.image)?;
+        let (iw, ih) = (file.image.width(), file.image.height());
         let mut c = convert(&item.annotation, iw as usize, ih as usize, &self.rules)?;
+        c.notes.extend(file.mismatch(&item.image));
         if (c.w, c.h) != (iw as usize, ih as usize) {
             return Err(DataError::SizeMismatch {
                 image: item.image.clone(),
@@ -277,18 +282,14 @@ impl Plan {
             }
             .into());
         }
-        let ext = name_of(&item.image)
-            .rsplit_once('.')
-            .map(|(_, e)| e.to_ascii_lowercase())
-            .unwrap_or_default();
-        let copy_as_is = self.opts.size.is_none() && ["png", "jpg", "jpeg"].contains(&ext.as_str());
+        // PNG and JPEG content is copied byte for byte, named by its content's format.
+        let copy_as_is = self.opts.size.is_none()
+            && matches!(file.format, image::ImageFormat::Png | image::ImageFormat::Jpeg);
         let (image_bytes, image_ext) = if copy_as_is {
-            (
-                std::fs::read(&item.image).map_err(|e| FormatError::io(&item.image, e))?,
-                ext,
-            )
+            let ext = file.extension(&item.image);
+            (file.bytes, ext)
         } else {
-            let rgb = decode(&item.image)?.to_rgb8();
+            let rgb = file.image.to_rgb8();
             let (w, h) = self.opts.size.map_or((c.w, c.h), |(h, w)| (w, h));
             let data = resize_rgb(rgb.as_raw(), c.w, c.h, w, h);
             (
@@ -336,6 +337,7 @@ impl Plan {
             non_binary: c.non_binary,
             skipped_shapes: c.skipped_shapes,
             annotation: item.annotation.path().to_path_buf(),
+            notes: c.notes,
         })
     }
 
@@ -390,6 +392,14 @@ impl Plan {
                 examples(&files).join(", ")
             );
             strict_or_warn(msg, warnings)?;
+        }
+        let notes: Vec<&String> = results.iter().flat_map(|w| &w.notes).collect();
+        if !notes.is_empty() {
+            let shown: Vec<&str> = notes.iter().take(EXAMPLES).map(|n| n.as_str()).collect();
+            strict_or_warn(
+                format!("{} file(s) decoded by content, not by their extension: {}", notes.len(), shown.join("; ")),
+                warnings,
+            )?;
         }
         let shapes: usize = results.iter().map(|w| w.skipped_shapes).sum();
         if shapes > 0 {
@@ -525,6 +535,8 @@ struct Written {
     non_binary: u64,
     skipped_shapes: usize,
     annotation: PathBuf,
+    /// Files decoded by content where their extension names another format.
+    notes: Vec<String>,
 }
 
 fn png(
@@ -590,7 +602,7 @@ fn output_stems(items: &[Item]) -> Result<Vec<String>, FormatError> {
 fn road_never_seen(road: &[[u8; 3]], results: &[Written]) -> FormatError {
     let mut hist: BTreeMap<[u8; 3], u64> = BTreeMap::new();
     for w in results.iter().take(20) {
-        if let Ok(img) = decode(&w.annotation) {
+        if let Ok(img) = decode(&w.annotation, &mut Vec::new()) {
             for p in img.to_rgb8().pixels() {
                 *hist.entry(p.0).or_default() += 1;
             }

@@ -98,10 +98,16 @@ pub fn sequence_splits(cfg: &SynthConfig) -> Vec<Split> {
     (0..cfg.sequences).map(|i| by_name[&sequence_name(i)]).collect()
 }
 
-fn validate(cfg: &SynthConfig) -> Result<(), DataError> {
+/// Checks the counts against [`crate::limits`] (before anything is allocated) and the
+/// label-noise probability.
+pub fn validate(cfg: &SynthConfig) -> Result<(), DataError> {
+    use crate::limits::{MAX_SYNTH_FRAMES, MAX_SYNTH_SEQUENCES, MAX_SYNTH_TOTAL_FRAMES, check_count};
     if cfg.sequences == 0 || cfg.frames == 0 {
         return Err(DataError::InvalidParameter { field: "sequences/frames", reason: "must be at least 1".into() });
     }
+    check_count("--sequences", cfg.sequences, MAX_SYNTH_SEQUENCES)?;
+    check_count("--frames", cfg.frames, MAX_SYNTH_FRAMES)?;
+    check_count("--sequences × --frames", cfg.sequences.saturating_mul(cfg.frames), MAX_SYNTH_TOTAL_FRAMES)?;
     if !(0.0..=1.0).contains(&cfg.label_noise) {
         return Err(DataError::InvalidParameter { field: "label_noise", reason: format!("{} not in 0..=1", cfg.label_noise) });
     }

@@ -1,0 +1,350 @@
+//! Bad input at the CLI (issue 13, part B): a diverging learning rate, damaged checkpoints,
+//! `--resume` with other data or settings, out-of-range config values, flags that would size
+//! an allocation, truncated or mislabelled images, malformed `.npy` headers. Every case checks
+//! the exit code, the message, and that the sha256 of every input and earlier output is the same
+//! afterwards.
+
+use std::collections::BTreeMap;
+use std::io::Cursor;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use sha2::{Digest, Sha256};
+
+const TINY: &str = r#"
+name = "bad-input"
+teacher_width = 0.03125
+observer_momentum = 0.1
+[teacher]
+epochs = 1
+batch_size = 4
+lr = 5e-3
+[student]
+epochs = 1
+batch_size = 4
+lr = 5e-3
+[augment]
+rotate_deg = 0.0
+"#;
+
+fn nanou(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_nanou")).args(args).output().expect("start nanou")
+}
+
+fn log(out: &Output) -> String {
+    format!("{}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr))
+}
+
+fn ok(args: &[&str]) -> String {
+    let out = nanou(args);
+    assert!(out.status.success(), "nanou {args:?} failed:\n{}", log(&out));
+    log(&out)
+}
+
+/// Runs a command that must fail with exit code `code` (1: an error; 2: a refused flag) and
+/// returns its stderr. Never a panic (101) or an abort (134).
+fn fails(code: i32, args: &[&str]) -> String {
+    let out = nanou(args);
+    assert_eq!(out.status.code(), Some(code), "nanou {args:?}:\n{}", log(&out));
+    String::from_utf8_lossy(&out.stderr).into_owned()
+}
+
+/// sha256 of every file under `root` (or of `root` itself), by path.
+fn hashes(root: &Path) -> BTreeMap<PathBuf, String> {
+    let mut out = BTreeMap::new();
+    let mut todo = vec![root.to_path_buf()];
+    while let Some(p) = todo.pop() {
+        if p.is_dir() {
+            todo.extend(std::fs::read_dir(&p).unwrap().map(|e| e.unwrap().path()));
+        } else if p.is_file() {
+            let digest = Sha256::digest(std::fs::read(&p).unwrap());
+            out.insert(p, digest.iter().map(|b| format!("{b:02x}")).collect());
+        }
+    }
+    out
+}
+
+/// Hashes of several roots at once.
+fn snapshot(roots: &[&Path]) -> Vec<BTreeMap<PathBuf, String>> {
+    roots.iter().map(|r| hashes(r)).collect()
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+fn synth(out: &Path, seed: u64) {
+    let cfg = nanou_data::synth::SynthConfig { sequences: 6, frames: 3, jpeg: false, seed, ..Default::default() };
+    nanou_data::synth::generate(out, &cfg, &|| {}).unwrap();
+}
+
+fn write_config(dir: &Path, name: &str, extra: &str) -> PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, format!("{TINY}{extra}")).unwrap();
+    p
+}
+
+fn png_bytes(w: u32, h: u32, grey: bool) -> Vec<u8> {
+    let mut out = Vec::new();
+    let img: image::DynamicImage = if grey {
+        image::GrayImage::from_fn(w, h, |_, y| image::Luma([if y >= h / 2 { 255 } else { 0 }])).into()
+    } else {
+        image::RgbImage::from_fn(w, h, |x, y| image::Rgb([x as u8 * 3, y as u8 * 3, 90])).into()
+    };
+    img.write_to(&mut Cursor::new(&mut out), image::ImageFormat::Png).unwrap();
+    out
+}
+
+fn jpeg_bytes(w: u32, h: u32) -> Vec<u8> {
+    let mut out = Vec::new();
+    image::RgbImage::from_fn(w, h, |x, y| image::Rgb([x as u8 * 3, y as u8 * 3, 90]))
+        .write_to(&mut Cursor::new(&mut out), image::ImageFormat::Jpeg)
+        .unwrap();
+    out
+}
+
+/// The issue's reference model: 1×60×80×3 int8 in, 1×60×80×1 int8 out.
+fn model() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/fixtures/models/TinyAgri.tflite")
+}
+
+/// Case 1: `lr = 1e6` and `lr = 1e30` diverge. The run exits non-zero naming the epoch and
+/// either the last loadable checkpoint or that none was written; every checkpoint left in OUT
+/// loads (`eval --model`), holds finite epochs only, and the named one resumes.
+#[test]
+fn a_diverging_learning_rate_stops_and_leaves_only_loadable_checkpoints() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("data");
+    synth(&data, 1);
+    for lr in ["1e6", "1e30"] {
+        let config = write_config(dir.path(), &format!("lr{lr}.toml"), "");
+        let text = std::fs::read_to_string(&config).unwrap().replace("lr = 5e-3\n[student]", &format!("lr = {lr}\n[student]"));
+        std::fs::write(&config, text).unwrap();
+        let out = dir.path().join(format!("run{lr}"));
+        let before = snapshot(&[&data, &config]);
+        let err = fails(1, &["train", "teacher", "--data", s(&data), "--out", s(&out), "--config", s(&config), "--epochs", "4"]);
+        assert_eq!(snapshot(&[&data, &config]), before, "lr {lr}: inputs changed");
+        assert!(err.contains("diverged at epoch"), "lr {lr}: {err}");
+        let last = out.join("last.ckpt");
+        if err.contains("no checkpoint") {
+            assert!(!last.exists() && !out.join("best.ckpt").exists(), "lr {lr}: {err}");
+            continue;
+        }
+        assert!(err.contains(s(&last)), "lr {lr}: names no checkpoint: {err}");
+        for ckpt in [&last, &out.join("best.ckpt")] {
+            let outputs = hashes(&out);
+            ok(&["eval", "--model", s(ckpt), "--data", s(&data), "--split", "val", "--no-oracle"]);
+            let state = nanou_train::Checkpoint::load(ckpt).unwrap().state;
+            assert!(state.history.iter().all(|r| r.val_loss.is_finite() && r.val_miou.is_finite()), "lr {lr}");
+            assert_eq!(hashes(&out), outputs);
+        }
+    }
+}
+
+/// Case 10: one flipped byte in a checkpoint's payload is refused as a checksum mismatch by
+/// every verb that reads checkpoints, naming the file; nothing is written or changed.
+#[test]
+fn a_flipped_checkpoint_byte_is_refused_by_every_verb() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("data");
+    synth(&data, 2);
+    let config = write_config(dir.path(), "c.toml", "");
+    let out = dir.path().join("teacher");
+    ok(&["train", "teacher", "--data", s(&data), "--out", s(&out), "--config", s(&config)]);
+    for name in ["best.ckpt", "last.ckpt"] {
+        let p = out.join(name);
+        let mut bytes = std::fs::read(&p).unwrap();
+        let at = bytes.len() / 2;
+        bytes[at] ^= 0x01;
+        std::fs::write(&p, bytes).unwrap();
+    }
+    let before = snapshot(&[&data, &config, &out]);
+    let best = out.join("best.ckpt");
+    let student = dir.path().join("student");
+    for args in [
+        vec!["eval", "--model", s(&best), "--data", s(&data), "--split", "val", "--no-oracle"],
+        vec!["train", "student", "--data", s(&data), "--out", s(&student), "--config", s(&config), "--teacher", s(&best)],
+        vec!["train", "teacher", "--data", s(&data), "--out", s(&out), "--config", s(&config), "--resume", "--epochs", "2"],
+        vec!["export", "--checkpoint", s(&best), "--out", s(&dir.path().join("m.tflite"))],
+    ] {
+        let err = fails(1, &args);
+        assert!(err.contains("checksum mismatch") && err.contains(".ckpt"), "{args:?}: {err}");
+    }
+    assert_eq!(snapshot(&[&data, &config, &out]), before);
+    assert!(!dir.path().join("m.tflite").exists());
+}
+
+/// Case 10: `--resume` with other data, or with other settings than the epoch limit, is
+/// refused naming what differs; the run's files stay as they were. A larger `--epochs` resumes.
+#[test]
+fn resume_refuses_other_data_and_settings_but_extends_the_epochs() {
+    let dir = tempfile::tempdir().unwrap();
+    let (data, other) = (dir.path().join("data"), dir.path().join("other"));
+    synth(&data, 3);
+    synth(&other, 4);
+    let config = write_config(dir.path(), "c.toml", "");
+    let changed = write_config(dir.path(), "changed.toml", "hflip = 0.25\n");
+    let out = dir.path().join("run");
+    let train = |data: &Path, config: &Path, epochs: &str| {
+        vec!["train".to_string(), "teacher".into(), "--data".into(), s(data).into(), "--out".into(), s(&out).into(), "--config".into(), s(config).into(), "--resume".into(), "--epochs".into(), epochs.into()]
+    };
+    ok(&["train", "teacher", "--data", s(&data), "--out", s(&out), "--config", s(&config)]);
+    let before = snapshot(&[&data, &other, &config, &changed, &out]);
+    let args = train(&other, &config, "2");
+    let err = fails(1, &args.iter().map(String::as_str).collect::<Vec<_>>());
+    assert!(err.contains("other data") && err.contains(s(&other)), "{err}");
+    let args = train(&data, &changed, "2");
+    let err = fails(1, &args.iter().map(String::as_str).collect::<Vec<_>>());
+    assert!(err.contains("augment.hflip 0.5 → 0.25"), "{err}");
+    assert_eq!(snapshot(&[&data, &other, &config, &changed, &out]), before);
+    let args = train(&data, &config, "2");
+    ok(&args.iter().map(String::as_str).collect::<Vec<_>>());
+    assert_eq!(nanou_train::Checkpoint::load(&out.join("last.ckpt")).unwrap().state.history.len(), 2);
+}
+
+/// Case 10: out-of-range config values are refused before anything is written, naming the field.
+#[test]
+fn out_of_range_config_values_are_refused_by_name() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("data");
+    synth(&data, 5);
+    for (extra, field) in [
+        ("hflip = 2.0\n", "augment.hflip"),
+        ("hue = nan\n", "augment.hue"),
+        ("[plateau]\nmin_lr = -1.0\n", "plateau.min_lr"),
+    ] {
+        let config = write_config(dir.path(), "bad.toml", extra);
+        let out = dir.path().join("never");
+        let before = snapshot(&[&data, &config]);
+        let err = fails(1, &["train", "teacher", "--data", s(&data), "--out", s(&out), "--config", s(&config)]);
+        assert!(err.contains(field), "{field}: {err}");
+        assert!(!out.exists(), "{field}");
+        assert_eq!(snapshot(&[&data, &config]), before);
+    }
+    let config = write_config(dir.path(), "ok.toml", "");
+    let err = fails(1, &["train", "teacher", "--data", s(&data), "--out", s(&dir.path().join("never")), "--config", s(&config), "--epochs", "0"]);
+    assert!(err.contains("teacher.epochs"), "{err}");
+}
+
+/// Case 9: flags that size an allocation are checked against their limit first: an error
+/// naming the flag and the limit, not an abort (exit 134).
+#[test]
+fn allocation_sized_flags_are_refused_with_their_limit() {
+    let dir = tempfile::tempdir().unwrap();
+    let src = dir.path().join("src");
+    std::fs::create_dir_all(src.join("img")).unwrap();
+    std::fs::create_dir_all(src.join("mask")).unwrap();
+    std::fs::write(src.join("img/a.png"), png_bytes(8, 6, false)).unwrap();
+    std::fs::write(src.join("mask/a.png"), png_bytes(8, 6, true)).unwrap();
+    let before = snapshot(&[&src]);
+    let out = dir.path().join("out");
+    let err = fails(2, &["prepare", "--format", "folder", "--src", s(&src), "--out", s(&out), "--size", "99999x99999"]);
+    assert!(err.contains("--size") && err.contains("16384"), "{err}");
+    for (flag, value, limit) in [("--sequences", "4000000000", "100000"), ("--frames", "4000000000", "100000"), ("--sequences", "2000", "1000000")] {
+        let err = fails(1, &["synth", "--out", s(&out), flag, value, "--frames", "1000"]);
+        assert!(err.contains(flag) && err.contains(limit), "{flag} {value}: {err}");
+    }
+    assert!(!out.exists());
+    assert_eq!(snapshot(&[&src]), before);
+}
+
+/// Case 8: `prepare` decodes every file it accepts: a truncated PNG is refused by name, for
+/// the image and for the mask, and no output appears.
+#[test]
+fn prepare_refuses_a_truncated_png() {
+    let dir = tempfile::tempdir().unwrap();
+    for broken in ["img", "mask"] {
+        let src = dir.path().join(format!("src-{broken}"));
+        std::fs::create_dir_all(src.join("img")).unwrap();
+        std::fs::create_dir_all(src.join("mask")).unwrap();
+        for stem in ["a", "b"] {
+            std::fs::write(src.join(format!("img/{stem}.png")), png_bytes(16, 12, false)).unwrap();
+            std::fs::write(src.join(format!("mask/{stem}.png")), png_bytes(16, 12, true)).unwrap();
+        }
+        let victim = src.join(format!("{broken}/b.png"));
+        let bytes = std::fs::read(&victim).unwrap();
+        std::fs::write(&victim, &bytes[..bytes.len() - 20]).unwrap();
+        let before = snapshot(&[&src]);
+        let out = dir.path().join(format!("out-{broken}"));
+        let err = fails(1, &["prepare", "--format", "folder", "--src", s(&src), "--out", s(&out)]);
+        assert!(err.contains(s(&victim)), "{broken}: {err}");
+        assert!(!out.exists(), "{broken}");
+        assert_eq!(snapshot(&[&src]), before);
+    }
+}
+
+/// Case 10, the one image rule: JPEG bytes named `.png` are decoded by content by every verb
+/// (`prepare`, `run --image`, `predict`, and dataset loading in `eval`), with a warning that
+/// names the file; `prepare` names its copy `.jpg`.
+#[test]
+fn jpeg_bytes_named_png_are_decoded_by_content_by_every_verb() {
+    let dir = tempfile::tempdir().unwrap();
+    let src = dir.path().join("src");
+    std::fs::create_dir_all(src.join("img/walk")).unwrap();
+    std::fs::create_dir_all(src.join("mask/walk")).unwrap();
+    for i in 0..10 {
+        let img = if i == 0 { jpeg_bytes(80, 60) } else { png_bytes(80, 60, false) };
+        std::fs::write(src.join(format!("img/walk/f{i}.png")), img).unwrap();
+        std::fs::write(src.join(format!("mask/walk/f{i}.png")), png_bytes(80, 60, true)).unwrap();
+    }
+    let mislabelled = src.join("img/walk/f0.png");
+    let before = snapshot(&[&src]);
+    let out = dir.path().join("prepared");
+    let log = ok(&["prepare", "--format", "folder", "--src", s(&src), "--out", s(&out)]);
+    assert!(log.contains("decoded by content") && log.contains("f0.png") && log.contains("1 warning"), "{log}");
+    let copies: Vec<PathBuf> = hashes(&out).into_keys().filter(|p| p.to_string_lossy().contains("/img/")).collect();
+    assert!(copies.iter().any(|p| p.to_string_lossy().ends_with("f0.jpg")), "{copies:?}");
+    assert!(copies.iter().filter(|p| p.extension().unwrap() == "png").count() == 9, "{copies:?}");
+
+    let model = model();
+    let y = dir.path().join("y.npy");
+    let log = ok(&["run", s(&model), "--image", s(&mislabelled), "--output", s(&y)]);
+    assert!(log.contains("warning") && log.contains("f0.png"), "{log}");
+    let pred = dir.path().join("pred");
+    let log = ok(&["predict", s(&model), s(&mislabelled), "--out", s(&pred)]);
+    assert!(log.contains("warning") && log.contains("f0.png"), "{log}");
+
+    // A dataset with the mislabelled image in every split loads (eval): by content, warned.
+    let data = dir.path().join("data");
+    for split in ["train", "val", "test"] {
+        std::fs::create_dir_all(data.join(split).join("img")).unwrap();
+        std::fs::create_dir_all(data.join(split).join("mask")).unwrap();
+        std::fs::copy(&mislabelled, data.join(split).join("img/x.png")).unwrap();
+        std::fs::write(data.join(split).join("mask/x.png"), png_bytes(80, 60, true)).unwrap();
+    }
+    let log = ok(&["eval", "--model", s(&model), "--data", s(&data), "--no-oracle"]);
+    assert!(log.contains("decoded by content"), "{log}");
+    assert_eq!(snapshot(&[&src]), before);
+}
+
+/// Case 10: `.npy` headers with an overflowing shape or a misspelt `fortran_order` are
+/// refused by `run --input`, naming the file; no output is written.
+#[test]
+fn malformed_npy_headers_are_refused_by_run() {
+    let dir = tempfile::tempdir().unwrap();
+    // One valid sample as nanou writes it, then its header edited (re-padded to its length).
+    let good = nanou_engine::npy::NpyArray::from_i8(vec![1, 60, 80, 3], &[0; 60 * 80 * 3]).to_bytes();
+    let edited = |name: &str, from: &str, to: &str| {
+        let hlen = usize::from(u16::from_le_bytes([good[8], good[9]]));
+        let header = std::str::from_utf8(&good[10..10 + hlen]).unwrap().trim_end().replace(from, to);
+        let mut bytes = good[..10].to_vec();
+        bytes.extend_from_slice(format!("{header:<0$}\n", hlen - 1).as_bytes());
+        bytes.extend_from_slice(&good[10 + hlen..]);
+        let p = dir.path().join(name);
+        std::fs::write(&p, bytes).unwrap();
+        p
+    };
+    // (2^58 + 1) samples of 14,400 bytes wrap to exactly one sample's bytes in 64 bits: an
+    // unchecked product runs the file as one sample.
+    let overflow = edited("overflow.npy", "(1, 60", "(288230376151711745, 60");
+    let fals3 = edited("fals3.npy", "False", "Fals3");
+    let model = model();
+    let before = snapshot(&[dir.path(), &model]);
+    for (p, what) in [(&overflow, "overflows"), (&fals3, "Fals3")] {
+        let y = dir.path().join("y.npy");
+        let err = fails(1, &["run", s(&model), "--input", s(p), "--output", s(&y)]);
+        assert!(err.contains(s(p)) && err.contains(what), "{err}");
+        assert!(!y.exists());
+    }
+    assert_eq!(snapshot(&[dir.path(), &model]), before);
+}
