@@ -442,11 +442,11 @@ mod tests {
         assert!(e.to_string().contains("Fortran"), "{e}");
     }
 
-    /// A header too long for version 1.0's u16 length (20,000 dimensions) is written as 2.0
+    /// A header too long for version 1.0's u16 length (30,000 dimensions) is written as 2.0
     /// and reads back.
     #[test]
     fn long_headers_are_written_as_version_2() {
-        let a = NpyArray { dtype: NpyDType::UInt8, shape: vec![1; 20_000], data: vec![5] };
+        let a = NpyArray { dtype: NpyDType::UInt8, shape: vec![1; 30_000], data: vec![5] };
         let bytes = a.to_bytes();
         assert_eq!(bytes[6], 2);
         assert_eq!(NpyArray::from_bytes(&bytes, "long.npy").unwrap(), a);
