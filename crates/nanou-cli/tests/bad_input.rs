@@ -108,15 +108,18 @@ fn model() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/fixtures/models/TinyAgri.tflite")
 }
 
-/// Case 1: `lr = 1e6` and `lr = 1e30` diverge. The run exits non-zero naming the epoch and
+/// Case 1: `lr = 1e6` and `lr = 1e30` (the issue's) diverge in epoch 0 here, `lr = 0.5` in
+/// epoch 1 (measured on the flex backend, 2026-12). The run exits non-zero naming the epoch and
 /// either the last loadable checkpoint or that none was written; every checkpoint left in OUT
-/// loads (`eval --model`), holds finite epochs only, and the named one resumes.
+/// loads (`eval --model`), holds finite epochs only, and the named one resumes (and diverges
+/// again at the same epoch, leaving it as it was).
 #[test]
 fn a_diverging_learning_rate_stops_and_leaves_only_loadable_checkpoints() {
     let dir = tempfile::tempdir().unwrap();
     let data = dir.path().join("data");
     synth(&data, 1);
-    for lr in ["1e6", "1e30"] {
+    let mut named = 0;
+    for lr in ["1e6", "1e30", "0.5"] {
         let config = write_config(dir.path(), &format!("lr{lr}.toml"), "");
         let text = std::fs::read_to_string(&config).unwrap().replace("lr = 5e-3\n[student]", &format!("lr = {lr}\n[student]"));
         std::fs::write(&config, text).unwrap();
@@ -138,7 +141,15 @@ fn a_diverging_learning_rate_stops_and_leaves_only_loadable_checkpoints() {
             assert!(state.history.iter().all(|r| r.val_loss.is_finite() && r.val_miou.is_finite()), "lr {lr}");
             assert_eq!(hashes(&out), outputs);
         }
+        let outputs = hashes(&out);
+        let again = fails(1, &["train", "teacher", "--data", s(&data), "--out", s(&out), "--config", s(&config), "--epochs", "4", "--resume"]);
+        let epoch = |e: &str| e.split("diverged at epoch ").nth(1).and_then(|r| r.split(':').next()).map(str::to_string);
+        assert_eq!(epoch(&again), epoch(&err), "lr {lr}: {again}");
+        assert!(again.contains(s(&last)), "lr {lr}: {again}");
+        assert_eq!(hashes(&out), outputs, "lr {lr}: a diverging resume changed the run");
+        named += 1;
     }
+    assert!(named > 0, "no learning rate left a checkpoint before diverging: pick one that diverges after epoch 0");
 }
 
 /// Case 10: one flipped byte in a checkpoint's payload is refused as a checksum mismatch by
@@ -240,9 +251,13 @@ fn allocation_sized_flags_are_refused_with_their_limit() {
     let out = dir.path().join("out");
     let err = fails(2, &["prepare", "--format", "folder", "--src", s(&src), "--out", s(&out), "--size", "99999x99999"]);
     assert!(err.contains("--size") && err.contains("16384"), "{err}");
-    for (flag, value, limit) in [("--sequences", "4000000000", "100000"), ("--frames", "4000000000", "100000"), ("--sequences", "2000", "1000000")] {
-        let err = fails(1, &["synth", "--out", s(&out), flag, value, "--frames", "1000"]);
-        assert!(err.contains(flag) && err.contains(limit), "{flag} {value}: {err}");
+    for (sequences, frames, flag, limit) in [
+        ("4000000000", "10", "--sequences", "100000"),
+        ("10", "4000000000", "--frames", "100000"),
+        ("2000", "1000", "--sequences × --frames", "1000000"),
+    ] {
+        let err = fails(1, &["synth", "--out", s(&out), "--sequences", sequences, "--frames", frames]);
+        assert!(err.contains(flag) && err.contains(limit), "{sequences} × {frames}: {err}");
     }
     assert!(!out.exists());
     assert_eq!(snapshot(&[&src]), before);
