@@ -34,8 +34,9 @@ pub fn train_best_of(spec: &RunSpec<'_>, teacher_ckpt: &Path, events: &mut dyn F
     let config = spec.config;
     let record = spec.out_dir.join(RECORD);
     if spec.resume && record.is_file() {
-        // The winner was chosen and copied before the interruption; its seed is in the checkpoint.
-        return train_one_student(spec, teacher_ckpt, None, events);
+        // The winner was chosen and copied before the interruption: it goes on with its own seed.
+        let chosen = TrainConfig { seed: chosen_seed(&record)?, schedule: pinned_schedule(config), ..config.clone() };
+        return train_one_student(&sub_spec(spec, &chosen, spec.out_dir, true), teacher_ckpt, None, events);
     }
     if !spec.resume {
         // A fresh run in an old run's folder: its record must not pass for this run's choice.
@@ -55,7 +56,7 @@ pub fn train_best_of(spec: &RunSpec<'_>, teacher_ckpt: &Path, events: &mut dyn F
         let probe = TrainConfig {
             seed,
             student: crate::config::PhaseConfig { epochs: config.restarts.epochs, ..config.student.clone() },
-            schedule: ScheduleConfig { horizon_epochs: config.schedule.horizon(config.student.epochs), ..config.schedule.clone() },
+            schedule: pinned_schedule(config),
             ..config.clone()
         };
         let summary = train_one_student(&sub_spec(spec, &probe, &dir, spec.resume && dir.join("last.ckpt").is_file()), teacher_ckpt, None, events)?;
@@ -70,12 +71,26 @@ pub fn train_best_of(spec: &RunSpec<'_>, teacher_ckpt: &Path, events: &mut dyn F
     })?;
     events(&Event::Chosen { seed: winner.seed, metric: winner.best_metric.unwrap_or(f64::NAN), epochs: config.student.epochs });
     adopt(spec.out_dir, &candidate_dir(spec.out_dir, winner.seed), &candidates, winner.seed)?;
-    let chosen = TrainConfig { seed: winner.seed, ..config.clone() };
+    let chosen = TrainConfig { seed: winner.seed, schedule: pinned_schedule(config), ..config.clone() };
     train_one_student(&sub_spec(spec, &chosen, spec.out_dir, true), teacher_ckpt, None, events)
 }
 
 /// `OUT/restarts.json`: the candidates and the choice, written once the winner is in `OUT`.
 const RECORD: &str = "restarts.json";
+
+/// The schedule of candidates and continuation alike: its horizon is the full run's, so that a
+/// candidate's few epochs follow the very rates the continued run goes on from.
+fn pinned_schedule(config: &TrainConfig) -> ScheduleConfig {
+    ScheduleConfig { horizon_epochs: config.schedule.horizon(config.student.epochs), ..config.schedule.clone() }
+}
+
+/// The seed `OUT/restarts.json` records as chosen.
+fn chosen_seed(record: &Path) -> Result<u64> {
+    let corrupt = |reason: String| TrainError::Corrupt { what: "restart record", path: record.into(), reason };
+    let bytes = std::fs::read(record).map_err(|source| TrainError::Io { op: "read restart record", path: record.into(), source })?;
+    let v: serde_json::Value = serde_json::from_slice(&bytes).map_err(|e| corrupt(e.to_string()))?;
+    v["chosen_seed"].as_u64().ok_or_else(|| corrupt("no chosen_seed".into()))
+}
 
 fn candidate_dir(out: &Path, seed: u64) -> std::path::PathBuf {
     out.join("restarts").join(format!("seed-{seed}"))
