@@ -1,0 +1,114 @@
+//! Run folders are owned: `train`, `cv` and `pipeline` hold an exclusive lock on their `--out`
+//! for as long as they run, so a second process is refused instead of silently sharing (and
+//! then owning) every file. The kernel drops the lock when its holder dies, so a killed run
+//! never leaves a folder locked.
+
+use std::fs::{File, OpenOptions, TryLockError};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use crate::error::{Error, Result};
+use crate::set_aside::set_aside;
+use crate::temp_name::{is_temp_name, remove_stale};
+
+/// The lock file inside a run folder; it holds the pid of the process that owns the folder.
+/// It is never deleted: deleting a lock file lets two processes lock two different files.
+pub const LOCK_FILE: &str = ".nanou-lock";
+
+/// An exclusive lock on a run folder, released on drop.
+#[derive(Debug)]
+pub struct RunLock {
+    _file: File,
+    dir: PathBuf,
+}
+
+impl RunLock {
+    /// Creates `dir` if needed and locks it, or fails with [`Error::InUse`] naming the holder.
+    /// Temporaries left in `dir` by a killed writer are removed (nobody else writes there now).
+    pub fn acquire(dir: &Path) -> Result<Self> {
+        std::fs::create_dir_all(dir).map_err(Error::io("create", dir))?;
+        let path = dir.join(LOCK_FILE);
+        // A folder moved aside between open and lock leaves us holding its old lock file:
+        // retry on the file now at `path`.
+        for _ in 0..8 {
+            let file = OpenOptions::new().read(true).write(true).create(true).truncate(false).open(&path).map_err(Error::io("open", &path))?;
+            match file.try_lock() {
+                Ok(()) => {}
+                Err(TryLockError::WouldBlock) => return Err(Error::InUse { path: dir.to_path_buf(), holder: holder(&path) }),
+                Err(TryLockError::Error(e)) => return Err(Error::Io { op: "lock", path, source: e }),
+            }
+            if !still_at(&file, &path) {
+                continue;
+            }
+            file.set_len(0).map_err(Error::io("write", &path))?;
+            (&file).write_all(format!("{}\n", std::process::id()).as_bytes()).map_err(Error::io("write", &path))?;
+            remove_stale(dir, is_temp_name);
+            return Ok(Self { _file: file, dir: dir.to_path_buf() });
+        }
+        Err(Error::InUse { path: dir.to_path_buf(), holder: None })
+    }
+
+    /// The locked folder.
+    pub fn dir(&self) -> &Path {
+        &self.dir
+    }
+
+    /// Moves the locked folder to `NAME.old-<time>` (under the lock, so no process can be
+    /// writing into it meanwhile) and locks a fresh empty folder in its place. Returns the new
+    /// lock and where the old folder went.
+    pub fn set_aside(self) -> Result<(Self, PathBuf)> {
+        let old = set_aside(&self.dir)?;
+        let fresh = Self::acquire(&self.dir)?;
+        drop(self);
+        Ok((fresh, old))
+    }
+}
+
+/// The pid a lock file names, if it can be read yet.
+fn holder(path: &Path) -> Option<u32> {
+    std::fs::read_to_string(path).ok()?.trim().parse().ok()
+}
+
+#[cfg(unix)]
+fn still_at(file: &File, path: &Path) -> bool {
+    use std::os::unix::fs::MetadataExt;
+    match (file.metadata(), std::fs::metadata(path)) {
+        (Ok(a), Ok(b)) => a.dev() == b.dev() && a.ino() == b.ino(),
+        _ => false,
+    }
+}
+
+#[cfg(not(unix))]
+fn still_at(_: &File, _: &Path) -> bool {
+    true
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_second_holder_is_refused_with_the_first_ones_pid() {
+        let dir = tempfile::tempdir().unwrap();
+        let run = dir.path().join("run");
+        let lock = RunLock::acquire(&run).unwrap();
+        let err = RunLock::acquire(&run).unwrap_err();
+        assert_eq!(err.to_string(), format!("{} is in use by pid {}", run.display(), std::process::id()));
+        drop(lock);
+        RunLock::acquire(&run).unwrap();
+    }
+
+    #[test]
+    fn setting_aside_keeps_the_old_run_and_locks_an_empty_folder() {
+        let dir = tempfile::tempdir().unwrap();
+        let run = dir.path().join("run");
+        let lock = RunLock::acquire(&run).unwrap();
+        std::fs::write(run.join("best.ckpt"), b"old").unwrap();
+        let (lock, old) = lock.set_aside().unwrap();
+        assert_eq!(std::fs::read(old.join("best.ckpt")).unwrap(), b"old");
+        let names: Vec<_> = std::fs::read_dir(&run).unwrap().map(|e| e.unwrap().file_name()).collect();
+        assert_eq!(names, [LOCK_FILE]);
+        assert!(RunLock::acquire(&run).is_err(), "the fresh folder is locked");
+        drop(lock);
+    }
+}
