@@ -1,7 +1,10 @@
 //! `nanou`: terrain segmentation from training data to a $10 microcontroller.
 
+#[macro_use]
+mod console;
 mod cmd;
 mod compiled_engine;
+mod stop;
 
 use clap::{Parser, Subcommand};
 
@@ -55,8 +58,12 @@ fn main() -> std::process::ExitCode {
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(err) => {
-            eprintln!("error: {err:#}");
-            std::process::ExitCode::FAILURE
+            let status = stop::exit_status(&err);
+            if status != 141 {
+                // Best effort: stderr may be the pipe that closed.
+                let _ = errln!("error: {err:#}");
+            }
+            std::process::ExitCode::from(status)
         }
     }
 }

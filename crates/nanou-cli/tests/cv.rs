@@ -186,7 +186,10 @@ fn cv_resumes_after_a_kill_recomputes_only_missing_results_and_ranks_by_them() {
     assert_eq!(json(&transfer.join("transfer.json"))["freeze"], "encoder");
     let err = fails(&[&base[..], &["--resume"]].concat());
     assert!(err.contains("different transfer options"), "{err}");
-    let err = fails(&[&base[..], &["--init", t, "--freeze", "encoder"]].concat());
+    // A fresh --out: `transfer` holds a run, which a start without --resume is refused.
+    let fresh = tmp.path().join("transfer-2");
+    let fresh_base = [&base[..base.len() - 1], &[fresh.to_str().unwrap()]].concat();
+    let err = fails(&[&fresh_base[..], &["--init", t, "--freeze", "encoder"]].concat());
     assert!(err.contains("--init") && err.contains("teacher"), "{err}");
     let err = fails(&[&base[..], &["--init", i, "--freeze", "decoder"]].concat());
     assert!(err.contains("decoder") && err.contains("encoder-and-bottleneck"), "{err}");

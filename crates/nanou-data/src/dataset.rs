@@ -1,6 +1,7 @@
 //! Loading a split of the canonical layout into memory at the network's input size.
 
 use std::collections::BTreeMap;
+use std::io::Write;
 use std::path::Path;
 
 use rayon::prelude::*;
@@ -155,7 +156,9 @@ impl Dataset {
         let mut samples: Vec<Sample> = loaded.into_iter().map(|l| l.sample).collect();
         samples.sort_by(|a, b| frame_order(&a.sequence, &a.name, &b.sequence, &b.name));
         if opts.warn && non_binary_masks > 0 {
-            eprintln!(
+            // Not eprintln!: that panics on a closed stderr (`nanou train … 2>&1 | head`).
+            let _ = writeln!(
+                std::io::stderr(),
                 "warning: {}: {non_binary_masks} masks had {non_binary_pixels} non-binary pixels, thresholded at 128",
                 dir.display()
             );

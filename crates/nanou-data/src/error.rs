@@ -108,6 +108,9 @@ pub enum DataError {
         /// Why it is invalid.
         reason: String,
     },
+    /// An output could not be written safely (see nanou-io).
+    #[error(transparent)]
+    Output(#[from] nanou_io::Error),
 }
 
 impl DataError {

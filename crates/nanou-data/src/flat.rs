@@ -3,7 +3,7 @@
 use std::path::Path;
 
 use crate::error::DataError;
-use crate::layout::{IMG_DIR, MANIFEST_FILE, MASK_DIR, ensure_empty_or_absent, file_name, pair_folders};
+use crate::layout::{IMG_DIR, MANIFEST_FILE, MASK_DIR, file_name, pair_folders};
 use crate::manifest::{MANIFEST_VERSION, ManifestEntry, SplitManifest, assign_files, sha256_file};
 use crate::naming::{frame_order, sequence_from_name};
 use crate::split::Split;
@@ -15,12 +15,14 @@ fn copy(from: &Path, to: &Path) -> Result<(), DataError> {
 /// Splits the pairs of `src/img` + `src/mask` by whole sequences (from file names) into
 /// `dst/{train,val,test}/{img,mask}`, copying files, and writes `dst/split.json`.
 ///
-/// `dst` must be absent or empty. Deterministic: the same files give the same split.
-pub fn split_flat_folder(src: &Path, dst: &Path, ratios: [f64; 3]) -> Result<SplitManifest, DataError> {
+/// `dst` must be absent or empty; it appears whole or not at all. Deterministic: the same
+/// files give the same split.
+pub fn split_flat_folder(src: &Path, target: &Path, ratios: [f64; 3]) -> Result<SplitManifest, DataError> {
     if ratios.iter().any(|r| !(0.0..=1.0).contains(r)) || ratios.iter().sum::<f64>() <= 0.0 {
         return Err(DataError::InvalidParameter { field: "ratios", reason: format!("{ratios:?}") });
     }
-    ensure_empty_or_absent(dst)?;
+    let staged = nanou_io::StagedDir::new(target, nanou_io::IfOccupied::Refuse)?;
+    let dst = staged.path();
     let pairs = pair_folders(src, &src.join(IMG_DIR), &src.join(MASK_DIR))?;
     let seqs: Vec<String> = pairs.iter().map(|p| sequence_from_name(&p.name())).collect();
     let mut order: Vec<usize> = (0..pairs.len()).collect();
@@ -58,5 +60,6 @@ pub fn split_flat_folder(src: &Path, dst: &Path, ratios: [f64; 3]) -> Result<Spl
         files,
     };
     manifest.write(&dst.join(MANIFEST_FILE))?;
+    staged.publish()?;
     Ok(manifest)
 }

@@ -77,24 +77,20 @@ pub fn fold_dir(dst: &Path, index: usize) -> PathBuf {
     dst.join(format!("fold{index}"))
 }
 
-/// Writes every fold under `dst` (which must not exist): built in `dst.part`, then renamed,
-/// so a crash never leaves a half-written fold set behind. `source_root` is the dataset the
+/// Writes every fold under `dst` (which must be absent or empty): built beside it, then
+/// renamed (`nanou_io::StagedDir`), so a crash never leaves a half-written fold set behind. `source_root` is the dataset the
 /// frames came from (its `prepare.json`, if any, is copied so the ignore value carries over).
 pub fn write_folds(dst: &Path, source_root: &Path, folds: &[Fold], frames: &[SourceFrame], generator: &str) -> Result<(), DataError> {
-    if dst.exists() {
-        return Err(DataError::InvalidParameter { field: "destination", reason: format!("{} already exists", dst.display()) });
-    }
-    let part = dst.with_extension("part");
-    if part.exists() {
-        std::fs::remove_dir_all(&part).map_err(|e| DataError::io(&part, e))?;
-    }
+    let staged = nanou_io::StagedDir::new(dst, nanou_io::IfOccupied::Refuse)?;
+    let part = staged.path();
     // Checksums once per frame, shared by all folds.
     let sums: Vec<(String, String)> =
         frames.par_iter().map(|f| Ok((sha256_file(&f.image)?, sha256_file(&f.mask)?))).collect::<Result<_, DataError>>()?;
     for fold in folds {
-        write_fold(&fold_dir(&part, fold.index), source_root, fold, frames, &sums, &format!("{generator} (fold {})", fold.index))?;
+        write_fold(&fold_dir(part, fold.index), source_root, fold, frames, &sums, &format!("{generator} (fold {})", fold.index))?;
     }
-    std::fs::rename(&part, dst).map_err(|e| DataError::io(dst, e))
+    staged.publish()?;
+    Ok(())
 }
 
 fn write_fold(

@@ -88,16 +88,3 @@ pub fn pair_folders(context: &Path, img_dir: &Path, mask_dir: &Path) -> Result<V
         .collect())
 }
 
-/// Output folders must be absent or empty, so a run never mixes with stale files.
-pub(crate) fn ensure_empty_or_absent(dst: &Path) -> Result<(), DataError> {
-    if dst.exists() {
-        let mut it = std::fs::read_dir(dst).map_err(|e| DataError::io(dst, e))?;
-        if it.next().is_some() {
-            return Err(DataError::InvalidParameter {
-                field: "destination",
-                reason: format!("{} exists and is not empty", dst.display()),
-            });
-        }
-    }
-    Ok(())
-}

@@ -61,10 +61,11 @@ impl SplitManifest {
         Ok(m)
     }
 
-    /// Writes the manifest as pretty JSON.
+    /// Writes the manifest as pretty JSON (atomically: a dataset's `split.json` says it is
+    /// complete).
     pub fn write(&self, path: &Path) -> Result<(), DataError> {
         let text = serde_json::to_string_pretty(self).expect("manifest serializes");
-        std::fs::write(path, text + "\n").map_err(|e| DataError::io(path, e))
+        Ok(nanou_io::write_atomic(path, (text + "\n").as_bytes())?)
     }
 
     /// Sequence id of each image file name of `split` (file name → sequence).

@@ -91,6 +91,9 @@ pub enum EvalError {
     /// The report input is inconsistent.
     #[error("report input: {0}")]
     Report(String),
+    /// An output could not be written safely (see nanou-io).
+    #[error(transparent)]
+    Output(#[from] nanou_io::Error),
 }
 
 /// Result alias of this crate.

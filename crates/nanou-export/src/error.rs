@@ -89,6 +89,9 @@ pub enum ExportError {
         /// Underlying error.
         source: std::io::Error,
     },
+    /// The output could not be written safely (see nanou-io).
+    #[error(transparent)]
+    Output(#[from] nanou_io::Error),
 }
 
 /// Result alias of this crate.

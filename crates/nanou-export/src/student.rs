@@ -101,11 +101,11 @@ pub fn logit_params(student: &StudentExport) -> Result<nanou_kernels::quant::Qua
         .ok_or_else(|| ExportError::Topology { layer: "output".into(), reason: "the model has no conv layer".into() })
 }
 
-/// Writes `bytes` to `path` (creating its folder).
+/// Writes `bytes` to `path` (creating its folder), atomically: a full disk or a kill never
+/// leaves a truncated `.tflite` under its final name.
 pub fn write_model(path: &Path, bytes: &[u8]) -> Result<()> {
-    let io = |source| ExportError::Io { path: path.into(), source };
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).map_err(io)?;
+        std::fs::create_dir_all(dir).map_err(|source| ExportError::Io { path: path.into(), source })?;
     }
-    std::fs::write(path, bytes).map_err(io)
+    Ok(nanou_io::write_atomic(path, bytes)?)
 }

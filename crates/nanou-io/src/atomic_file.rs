@@ -11,7 +11,21 @@ use crate::temp_name::{hold, temp_sibling};
 /// Replaces `path` with `bytes` atomically: readers see the old file or the new one, never a
 /// torn write, also on a full disk or after a kill. On failure the previous file is untouched
 /// and the temporary removed (one left by a kill is unlocked, and cleaned up later).
+///
+/// A symlink is followed (its target is replaced, the link kept); a device or pipe
+/// (`/dev/null`, `/dev/stdout`) is written through, since renaming over it would replace it.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    let resolved;
+    let path = match std::fs::symlink_metadata(path) {
+        Ok(m) if m.file_type().is_symlink() => {
+            resolved = fs::canonicalize(path).map_err(Error::io("resolve", path))?;
+            resolved.as_path()
+        }
+        _ => path,
+    };
+    if fs::metadata(path).is_ok_and(|m| !m.is_file() && !m.is_dir()) {
+        return fs::OpenOptions::new().write(true).open(path).and_then(|mut f| f.write_all(bytes)).map_err(Error::io("write", path));
+    }
     let tmp = temp_sibling(path)?;
     let result = (|| {
         let mut f = File::create_new(&tmp).map_err(Error::io("create a temporary for", path))?;
@@ -41,6 +55,21 @@ mod tests {
         write_atomic(&p, b"two").unwrap();
         assert_eq!(fs::read(&p).unwrap(), b"two");
         assert_eq!(fs::read_dir(dir.path()).unwrap().count(), 1);
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn symlinks_keep_pointing_at_the_new_bytes_and_devices_are_written_through() {
+        let dir = tempfile::tempdir().unwrap();
+        let real = dir.path().join("real.bin");
+        fs::write(&real, b"old").unwrap();
+        let link = dir.path().join("link.bin");
+        std::os::unix::fs::symlink(&real, &link).unwrap();
+        write_atomic(&link, b"new").unwrap();
+        assert!(fs::symlink_metadata(&link).unwrap().file_type().is_symlink());
+        assert_eq!(fs::read(&real).unwrap(), b"new");
+        write_atomic(Path::new("/dev/null"), b"gone").unwrap();
+        assert!(!fs::metadata("/dev/null").unwrap().is_file(), "/dev/null is still a device");
     }
 
     #[test]

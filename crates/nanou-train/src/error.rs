@@ -51,6 +51,9 @@ pub enum TrainError {
         /// Decoder message.
         reason: String,
     },
+    /// An output could not be written safely (see nanou-io).
+    #[error(transparent)]
+    Output(#[from] nanou_io::Error),
     /// An observer was read before it saw any data.
     #[error("activation observer {index} has no range yet (model never ran in training mode)")]
     UncalibratedObserver {

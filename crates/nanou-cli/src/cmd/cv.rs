@@ -23,9 +23,11 @@ use nanou_data::fold_layout::{list_frames, sequence_sizes, write_folds};
 use nanou_data::folds::{DEFAULT_EARLY_STOP_FRACTION, Fold, grouped_k_fold};
 use nanou_data::Split;
 use nanou_train::cv::{CvLayout, FoldResult, GridPoint, Job, RankedPoint, plan_jobs, rank, ranking_table};
-use nanou_train::Checkpoint;
+use nanou_io::{Role, RunLock, refuse_overlap, write_atomic};
+use nanou_train::{Checkpoint, RunContents, run_contents};
 
 use crate::cmd::train::DeviceArg;
+use crate::stop;
 
 /// Arguments of `nanou cv`.
 #[derive(clap::Args, Debug)]
@@ -85,7 +87,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         bail!("--jobs must be ≥ 1");
     }
     let grid = GridPoint::grid(&args.temperatures, &args.alphas)?;
-    std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
+    let mut inputs = vec![Role::new("--data", &args.data)];
+    if let Some(c) = &args.config {
+        inputs.push(Role::new("--config", c));
+    }
+    refuse_overlap(Role::new("--out", &args.out), &inputs)?;
+    // Owned for the whole run; each job locks its own folder inside.
+    let _lock = RunLock::acquire(&args.out)?;
     let out = std::fs::canonicalize(&args.out).with_context(|| format!("resolving {}", args.out.display()))?;
     let layout = CvLayout::new(&out);
     let record = ensure_folds(&args, &layout)?;
@@ -97,17 +105,16 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             "jobs": jobs.iter().map(|j| j.to_json(program)).collect::<Vec<_>>(),
             "then": "rerun this `nanou cv` command without --plan: it finds the results and writes the ranking",
         });
-        println!("{}", serde_json::to_string_pretty(&json)?);
-        return Ok(());
+        return outln!("{}", serde_json::to_string_pretty(&json)?);
     }
     let started = Instant::now();
     run_jobs(&jobs, args.jobs)?;
     let ranked = rank_results(&layout, &grid, args.k)?;
     let json = serde_json::to_vec_pretty(&serde_json::json!({ "k": args.k, "metric": "mean F0.5 over folds, tie-break mean mIoU", "ranking": ranked }))?;
-    nanou_train::atomic_write::write_atomic(&layout.ranking(), &json)?;
-    print!("{}", ranking_table(&ranked));
+    write_atomic(&layout.ranking(), &json)?;
+    outln!("{}", ranking_table(&ranked).trim_end_matches('\n'))?;
     let best = &ranked[0];
-    println!(
+    outln!(
         "cv done in {:.0} s: best T={} α={} (mean F0.5 {:.4}, mean mIoU {:.4}) over {} folds → {}",
         started.elapsed().as_secs_f64(),
         best.temperature,
@@ -116,8 +123,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         best.mean_miou,
         args.k,
         layout.ranking().display()
-    );
-    Ok(())
+    )
 }
 
 /// Extra `nanou train` arguments shared by every job.
@@ -171,16 +177,16 @@ fn ensure_folds(args: &Args, layout: &CvLayout) -> anyhow::Result<RunRecord> {
         std::fs::remove_dir_all(layout.folds()).with_context(|| format!("removing {}", layout.folds().display()))?;
     }
     for f in &record.folds {
-        eprintln!(
+        errln!(
             "fold {}: scored {} | early stop {} | train {} sequences",
             f.index,
             f.scored.join(" "),
             f.early_stop.join(" "),
             f.train.len()
-        );
+        )?;
     }
     write_folds(&layout.folds(), &data, &record.folds, &frames, &format!("nanou cv --k {} from {}", args.k, data.display()))?;
-    nanou_train::atomic_write::write_atomic(&run_file, &serde_json::to_vec_pretty(&record)?)?;
+    write_atomic(&run_file, &serde_json::to_vec_pretty(&record)?)?;
     Ok(record)
 }
 
@@ -214,19 +220,29 @@ fn pending(jobs: &[Job]) -> anyhow::Result<Vec<&Job>> {
     Ok(teachers)
 }
 
-/// Copies a child's output to stderr, each line prefixed with the job id.
-fn relay(id: String, stream: impl std::io::Read + Send + 'static) -> std::thread::JoinHandle<()> {
+/// Copies a child's output to stderr, each line prefixed with the job id. If stderr closes,
+/// cv stops starting jobs and drops the child's pipe, so the child checkpoints and stops too.
+fn relay(id: String, stream: impl std::io::Read + Send + 'static, stop: Arc<AtomicBool>) -> std::thread::JoinHandle<()> {
     std::thread::spawn(move || {
         for line in BufReader::new(stream).lines().map_while(Result::ok) {
-            eprintln!("[{id}] {line}");
+            if errln!("[{id}] {line}").is_err() {
+                stop::output_closed(&stop);
+                return;
+            }
         }
     })
 }
 
-fn spawn(job: &Job) -> anyhow::Result<(Child, Vec<std::thread::JoinHandle<()>>)> {
+/// Whether a job's folder holds a run to continue (also one still choosing among restart
+/// candidates, before its own `last.ckpt` exists).
+fn resumable(job: &Job) -> anyhow::Result<bool> {
+    Ok(matches!(run_contents(&job.out_dir)?, RunContents::Run(_)))
+}
+
+fn spawn(job: &Job, stop: &Arc<AtomicBool>) -> anyhow::Result<(Child, Vec<std::thread::JoinHandle<()>>)> {
     let exe = std::env::current_exe().context("locating the nanou executable")?;
     let mut args = job.args.clone();
-    if job.out_dir.join("last.ckpt").is_file() {
+    if resumable(job)? {
         args.push("--resume".into());
     }
     let mut child = Command::new(exe)
@@ -238,10 +254,10 @@ fn spawn(job: &Job) -> anyhow::Result<(Child, Vec<std::thread::JoinHandle<()>>)>
         .with_context(|| format!("starting job {}", job.id))?;
     let mut relays = Vec::new();
     if let Some(o) = child.stdout.take() {
-        relays.push(relay(job.id.clone(), o));
+        relays.push(relay(job.id.clone(), o, stop.clone()));
     }
     if let Some(e) = child.stderr.take() {
-        relays.push(relay(job.id.clone(), e));
+        relays.push(relay(job.id.clone(), e, stop.clone()));
     }
     Ok((child, relays))
 }
@@ -258,12 +274,10 @@ fn run_jobs(jobs: &[Job], parallel: usize) -> anyhow::Result<()> {
     let todo = pending(jobs)?;
     let skipped = jobs.len() - todo.len();
     if skipped > 0 {
-        eprintln!("{skipped} of {} jobs already done, skipped", jobs.len());
+        errln!("{skipped} of {} jobs already done, skipped", jobs.len())?;
     }
-    let stop = Arc::new(AtomicBool::new(false));
-    let flag = stop.clone();
     // Children get the same Ctrl-C and checkpoint themselves; this process stops starting jobs.
-    let _ = ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst));
+    let stop = stop::flag()?;
     let ids: Vec<&str> = todo.iter().map(|j| j.id.as_str()).collect();
     let mut state: BTreeMap<&str, &str> = BTreeMap::new(); // id → "done" | "failed"
     let mut queue: Vec<&Job> = todo.clone();
@@ -277,16 +291,16 @@ fn run_jobs(jobs: &[Job], parallel: usize) -> anyhow::Result<()> {
             });
             let Some(pos) = ready else { break };
             let job = queue.remove(pos);
-            let resuming = job.out_dir.join("last.ckpt").is_file();
-            eprintln!("[start {}/{total}] {}{}", total - queue.len(), job.id, if resuming { " (resuming)" } else { "" });
-            let (child, relays) = spawn(job)?;
+            let resuming = resumable(job)?;
+            stop::progress(&stop, format_args!("[start {}/{total}] {}{}", total - queue.len(), job.id, if resuming { " (resuming)" } else { "" }));
+            let (child, relays) = spawn(job, &stop)?;
             running.push(Running { job, child, relays, started: Instant::now() });
         }
         // Jobs whose dependency failed can never start.
         queue.retain(|j| {
             let blocked = j.depends_on.iter().any(|d| state.get(d.as_str()) == Some(&"failed"));
             if blocked {
-                eprintln!("[skip] {}: a job it depends on failed", j.id);
+                stop::progress(&stop, format_args!("[skip] {}: a job it depends on failed", j.id));
                 failed.push(j.id.clone());
             }
             !blocked
@@ -309,10 +323,10 @@ fn run_jobs(jobs: &[Job], parallel: usize) -> anyhow::Result<()> {
                     }
                     let secs = r.started.elapsed().as_secs_f64();
                     if status.success() && is_done(r.job)? {
-                        eprintln!("[done] {} in {secs:.1} s", r.job.id);
+                        stop::progress(&stop, format_args!("[done] {} in {secs:.1} s", r.job.id));
                         state.insert(&r.job.id, "done");
                     } else {
-                        eprintln!("[failed] {} after {secs:.1} s ({status})", r.job.id);
+                        stop::progress(&stop, format_args!("[failed] {} after {secs:.1} s ({status})", r.job.id));
                         state.insert(&r.job.id, "failed");
                         failed.push(r.job.id.clone());
                     }
@@ -321,7 +335,7 @@ fn run_jobs(jobs: &[Job], parallel: usize) -> anyhow::Result<()> {
         }
     }
     if stop.load(Ordering::SeqCst) {
-        bail!("interrupted: rerun the same `nanou cv` command to resume");
+        return Err(stop::stopped("rerun the same `nanou cv` command to resume".into()));
     }
     if !failed.is_empty() {
         bail!("{} job(s) failed or were skipped: {}; fix the cause and rerun to resume", failed.len(), failed.join(", "));

@@ -67,11 +67,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let data = load_split(&args.data, split)?;
     let outcome = evaluate(&args.model, data.samples(), args.threshold, !args.no_oracle)?;
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&outcome)?);
+        outln!("{}", serde_json::to_string_pretty(&outcome)?)
     } else {
-        println!("{}", one_line(&args.split, &outcome));
+        outln!("{}", one_line(&args.split, &outcome))
     }
-    Ok(())
 }
 
 /// `train`/`val`/`test`.

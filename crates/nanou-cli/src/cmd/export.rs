@@ -5,6 +5,7 @@ use std::path::PathBuf;
 use anyhow::Context;
 use nanou_data::{Dataset, LoadOptions, Split};
 use nanou_export::{Calibration, ExportRequest, export_checkpoint, write_model};
+use nanou_io::{Role, refuse_overlap};
 
 /// Arguments of `nanou export`.
 #[derive(clap::Args, Debug)]
@@ -31,6 +32,11 @@ pub struct Args {
 
 /// Runs the verb.
 pub fn run(args: Args) -> anyhow::Result<()> {
+    let mut inputs = vec![Role::new("--checkpoint", &args.checkpoint)];
+    if let Some(d) = &args.data {
+        inputs.push(Role::new("--data", d));
+    }
+    refuse_overlap(Role::new("--out", &args.out), &inputs)?;
     let val = match &args.data {
         Some(root) => Some(
             Dataset::open(root, Split::Val, &LoadOptions::default())
@@ -53,20 +59,19 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         Calibration::ValSplit { images, .. } => format!("PTQ on {images} val images"),
     };
     if args.json {
-        println!(
+        outln!(
             "{}",
             serde_json::json!({
                 "model": args.out, "ops": exported.graph.operators.len(), "bytes": exported.bytes.len(),
                 "constant_bytes": constants, "calibration": calibration,
             })
-        );
+        )
     } else {
-        println!(
+        outln!(
             "exported {} ({} ops, {} bytes, {constants} B constants, ranges from {calibration})",
             args.out.display(),
             exported.graph.operators.len(),
             exported.bytes.len()
-        );
+        )
     }
-    Ok(())
 }

@@ -149,8 +149,8 @@ fn report(path: &std::path::Path, g: &Graph, program: &Program, arena: &ArenaPla
     })
 }
 
-fn print_text(r: &Value) {
-    println!("ops:");
+fn print_text(r: &Value) -> anyhow::Result<()> {
+    outln!("ops:")?;
     for op in r["ops"].as_array().unwrap() {
         let shapes = |k: &str| {
             op[k]
@@ -162,16 +162,16 @@ fn print_text(r: &Value) {
                 .collect::<Vec<_>>()
                 .join(" ")
         };
-        println!(
+        outln!(
             "  {:>3} {:<24} {} → {}  out {}",
             op["index"],
             op["op"].as_str().unwrap(),
             shapes("inputs"),
             shapes("outputs"),
             op["output_quant"]
-        );
+        )?;
     }
-    println!("tensors:");
+    outln!("tensors:")?;
     for t in r["tensors"].as_array().unwrap() {
         let place = if let Some(b) = t["const_bytes"].as_u64() {
             format!("const {b} B")
@@ -183,15 +183,16 @@ fn print_text(r: &Value) {
                 t["arena"]["offset"], t["arena"]["bytes"], t["arena"]["live"]
             )
         };
-        println!(
+        outln!(
             "  {:>3} {:<40} {:<18} {:<8} {:<32} {place}",
             t["index"],
             t["name"].as_str().unwrap(),
             t["shape"].to_string(),
             t["dtype"].as_str().unwrap(),
             t["quant_text"].as_str().unwrap_or("")
-        );
+        )?;
     }
+    Ok(())
 }
 
 /// Runs the verb.
@@ -209,11 +210,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         v["quant_text"] = json!(quant_text(t));
     }
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&r)?);
+        outln!("{}", serde_json::to_string_pretty(&r)?)?;
     } else {
-        print_text(&r);
-        print!("{sp}");
-        println!(
+        print_text(&r)?;
+        outln!("{}", sp.to_string().trim_end_matches('\n'))?;
+        outln!(
             "nanou inspect: {}: {} ops ({} steps), {} parameters, {} constant elements ({} B), \
              peak arena {} B compiled ({}), {} B whole-tensor",
             args.model.display(),
@@ -225,7 +226,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             compiled,
             if sp.pipeline.is_some() { "row pipeline" } else { "whole tensors" },
             r["peak_arena_bytes"]
-        );
+        )?;
     }
     if let Some(budget) = args.arena_budget
         && let Err(e) = sp.check_budget(budget)

@@ -3,15 +3,14 @@
 //! INT8 host engine vs LiteRT) → report → a ready-to-flash model copy.
 //!
 //! Resumable: a stage whose output exists and is complete is skipped (training checkpoints
-//! say `finished`; files are written under a temporary name, then renamed), and unfinished
-//! training resumes from `last.ckpt`.
+//! say `finished`; every file and the data folder are written beside their target and renamed
+//! into place, `nanou_io`), and unfinished training resumes from `last.ckpt`. OUT and the two
+//! training folders are locked while the pipeline runs.
 
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
-use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
-use anyhow::{Context, bail};
+use anyhow::Context;
 use burn::prelude::Device;
 use clap::ValueEnum;
 use nanou_data::synth::{SynthConfig, generate};
@@ -20,9 +19,12 @@ use nanou_eval::plot::{ModelSweep, QualitativeSample};
 use nanou_eval::report::{AgreementEntry, CurvesSource, ModelRow, row_labels};
 use nanou_eval::{Agreement, ReportInput, write_report};
 use nanou_export::{ExportRequest, export_checkpoint, write_model};
+use nanou_io::{Role, RunLock, refuse_overlap, write_atomic};
 use nanou_train::{Checkpoint, Event, RunSpec, TrainConfig, train_student, train_teacher};
 
 use crate::cmd::eval::{EngineRun, Outcome, evaluate, evaluate_host_engine, load_split, score_int8};
+use crate::cmd::train::unfinished;
+use crate::stop;
 
 /// Training schedule.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -76,15 +78,18 @@ fn preset_config(p: Preset, epochs: Option<usize>) -> anyhow::Result<TrainConfig
     Ok(c)
 }
 
-fn stage(i: usize, name: &str, what: &str) {
-    eprintln!("[{i}/6] {name}: {what}");
+fn stage(i: usize, name: &str, what: &str) -> anyhow::Result<()> {
+    errln!("[{i}/6] {name}: {what}")
 }
 
 /// Runs the verb.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let started = Instant::now();
     let config = preset_config(args.preset, args.epochs)?;
-    std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
+    if let Some(data) = &args.data {
+        refuse_overlap(Role::new("--out", &args.out), &[Role::new("--data", data)])?;
+    }
+    let _lock = RunLock::acquire(&args.out)?;
     let data_root = prepare_data(&args)?;
     let train = load_split(&data_root, Split::Train)?;
     let val = load_split(&data_root, Split::Val)?;
@@ -95,18 +100,16 @@ pub fn run(args: Args) -> anyhow::Result<()> {
 
     let model = args.out.join("model.tflite");
     if model.is_file() {
-        stage(4, "export", &format!("{} exists, skipped", model.display()));
+        stage(4, "export", &format!("{} exists, skipped", model.display()))?;
     } else {
-        stage(4, "export", "INT8 TFLite from the QAT observers");
+        stage(4, "export", "INT8 TFLite from the QAT observers")?;
         let root = data_root.display().to_string();
         let req = ExportRequest { checkpoint: &student, calibration: Some((val.samples(), &root)), recalibrate: false, sigmoid: false };
         let exported = export_checkpoint(&req)?;
-        let tmp = model.with_extension("tflite.part");
-        write_model(&tmp, &exported.bytes)?;
-        std::fs::rename(&tmp, &model)?;
+        write_model(&model, &exported.bytes)?;
     }
 
-    stage(5, "eval", &format!("{} test images: teacher FP32, student QAT-float, student INT8 host and compiled engines", test.len()));
+    stage(5, "eval", &format!("{} test images: teacher FP32, student QAT-float, student INT8 host and compiled engines", test.len()))?;
     let oracle = !args.no_oracle;
     let mut rows = vec![
         (row_labels::TEACHER_FP32, evaluate(&teacher, test.samples(), 0.5, false)?),
@@ -119,20 +122,20 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         rows.push((row_labels::STUDENT_INT8_COMPILED, outcome.clone()));
     }
     for (label, o) in &rows {
-        eprintln!("  {}", crate::cmd::eval::one_line("test", o).replacen(&o.kind, label, 1));
+        errln!("  {}", crate::cmd::eval::one_line("test", o).replacen(&o.kind, label, 1))?;
     }
     let eval_json = args.out.join("eval.json");
     let json: serde_json::Value = rows.iter().map(|(l, o)| (l.to_string(), serde_json::to_value(o).unwrap_or_default())).collect();
-    std::fs::write(&eval_json, serde_json::to_vec_pretty(&json)?)?;
+    write_atomic(&eval_json, &serde_json::to_vec_pretty(&json)?)?;
 
-    stage(6, "report", "report.md + report.html, deploy copy");
+    stage(6, "report", "report.md + report.html, deploy copy")?;
     let report_dir = args.out.join("report");
     let input = report_input(&args, &config, &data_root, &test, &rows, &compiled, &model)?;
     let files = write_report(&input, &report_dir)?;
     let deploy = args.out.join("deploy");
-    std::fs::create_dir_all(&deploy)?;
+    std::fs::create_dir_all(&deploy).with_context(|| format!("creating {}", deploy.display()))?;
     let flash = deploy.join("nano_u_int8.tflite");
-    std::fs::copy(&model, &flash)?;
+    write_atomic(&flash, &std::fs::read(&model).with_context(|| format!("reading {}", model.display()))?)?;
 
     let qat = rows[1].1.summary.metrics.miou;
     let int8 = &rows[2].1;
@@ -142,7 +145,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         Ok((_, a)) => format!("{} of {} bytes differ from the host engine", a.total - a.equal, a.total),
         Err(note) => format!("not run: {note}"),
     };
-    println!(
+    outln!(
         "pipeline done in {:.0} s: INT8 mIoU {:.4} vs QAT-float {:.4} ({gap:.2} points, {}), LiteRT: {}; compiled engine: {compiled_note}; \
          report {}; flash {} (firmware: scripts/mcu-measure.sh {} --target cortex-m)",
         started.elapsed().as_secs_f64(),
@@ -157,13 +160,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         files.html.display(),
         flash.display(),
         flash.display(),
-    );
-    Ok(())
+    )
 }
 
 /// The compiled-engine row and its agreement with the host engine, or why it did not run.
 fn compiled_row(model: &Path, test: &Dataset, host: &EngineRun) -> anyhow::Result<Result<(Outcome, Agreement), String>> {
-    eprintln!("  compiling {} into the compile-time engine (nanou-compiled, first build takes a minute)", model.display());
+    errln!("  compiling {} into the compile-time engine (nanou-compiled, first build takes a minute)", model.display())?;
     let ys = match crate::compiled_engine::run(model, &host.inputs, test.len())? {
         Ok(ys) => ys,
         Err(note) => return Ok(Err(note)),
@@ -176,24 +178,19 @@ fn compiled_row(model: &Path, test: &Dataset, host: &EngineRun) -> anyhow::Resul
 /// The dataset root: `--data`, or a synthetic set in OUT/data (generated once).
 fn prepare_data(args: &Args) -> anyhow::Result<PathBuf> {
     if let Some(d) = &args.data {
-        stage(1, "data", &format!("using {}", d.display()));
+        stage(1, "data", &format!("using {}", d.display()))?;
         return Ok(d.clone());
     }
     let root = args.out.join("data");
     if root.join("split.json").is_file() {
-        stage(1, "data", &format!("{} exists, skipped", root.display()));
+        stage(1, "data", &format!("{} exists, skipped", root.display()))?;
         return Ok(root);
     }
     let cfg = SynthConfig { sequences: args.sequences, frames: args.frames, ..SynthConfig::default() };
-    stage(1, "data", &format!("synthesising {} frames into {}", cfg.sequences * cfg.frames, root.display()));
-    // Generate beside the target and rename, so a half-written set is never taken as done.
-    let tmp = args.out.join("data.part");
-    if tmp.exists() {
-        std::fs::remove_dir_all(&tmp)?;
-    }
-    let s = generate(&tmp, &cfg, &|| {})?;
-    std::fs::rename(&tmp, &root)?;
-    eprintln!("  frames train/val/test = {:?}, path fraction {:.2}", s.frames, s.path_fraction);
+    stage(1, "data", &format!("synthesising {} frames into {}", cfg.sequences * cfg.frames, root.display()))?;
+    // `generate` builds the set beside `root` and renames it: a half-written set is never taken as done.
+    let s = generate(&root, &cfg, &|| {})?;
+    errln!("  frames train/val/test = {:?}, path fraction {:.2}", s.frames, s.path_fraction)?;
     Ok(root)
 }
 
@@ -209,14 +206,16 @@ fn train_phase(
     data_root: &Path,
     teacher: Option<&Path>,
 ) -> anyhow::Result<PathBuf> {
+    let _lock = RunLock::acquire(out)?;
     let (last, best) = (out.join("last.ckpt"), out.join("best.ckpt"));
     if last.is_file() && best.is_file() && Checkpoint::load(&last)?.state.finished {
-        stage(i, name, &format!("{} finished, skipped", last.display()));
+        stage(i, name, &format!("{} finished, skipped", last.display()))?;
         return Ok(best);
     }
     let resume = last.is_file();
     let phase = if teacher.is_some() { &config.student } else { &config.teacher };
-    stage(i, name, &format!("{}{} epochs", if resume { "resuming, " } else { "" }, phase.epochs));
+    stage(i, name, &format!("{}{} epochs", if resume { "resuming, " } else { "" }, phase.epochs))?;
+    let stop = stop::flag()?;
     let spec = RunSpec {
         config,
         train: train.samples(),
@@ -224,30 +223,35 @@ fn train_phase(
         out_dir: out,
         device: Device::flex(),
         resume,
-        stop: Arc::new(AtomicBool::new(false)),
+        stop: stop.clone(),
         data_root: data_root.display().to_string(),
     };
     let mut on_event = |e: &Event| match e {
-        Event::Epoch(r) => eprintln!(
-            "  {name} epoch {}: train loss {:.4}, val loss {:.4}, val mIoU {:.4} ({:.0} s)",
-            r.epoch + 1,
-            r.train_loss,
-            r.val_loss,
-            r.val_miou,
-            r.seconds
+        Event::Epoch(r) => stop::progress(
+            &stop,
+            format_args!(
+                "  {name} epoch {}: train loss {:.4}, val loss {:.4}, val mIoU {:.4} ({:.0} s)",
+                r.epoch + 1,
+                r.train_loss,
+                r.val_loss,
+                r.val_miou,
+                r.seconds
+            ),
         ),
         Event::Candidate { seed, index, count, epochs } => {
-            eprintln!("  {name} restart candidate {}/{count}: seed {seed}, {epochs} epochs", index + 1)
+            stop::progress(&stop, format_args!("  {name} restart candidate {}/{count}: seed {seed}, {epochs} epochs", index + 1))
         }
-        Event::Chosen { seed, metric, .. } => eprintln!("  {name}: chose seed {seed} (best validation metric {metric:.4})"),
+        Event::Chosen { seed, metric, .. } => {
+            stop::progress(&stop, format_args!("  {name}: chose seed {seed} (best validation metric {metric:.4})"))
+        }
         Event::Batch { .. } => {}
     };
     let summary = match teacher {
         None => train_teacher(&spec, &mut on_event)?,
         Some(t) => train_student(&spec, t, &mut on_event)?,
     };
-    if summary.interrupted {
-        bail!("{name} training was interrupted; rerun the pipeline to resume");
+    if let Some(err) = unfinished(&summary, "rerun the pipeline to resume") {
+        return Err(err.context(format!("{name} training")));
     }
     Ok(summary.best_checkpoint)
 }

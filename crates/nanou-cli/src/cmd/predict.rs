@@ -1,6 +1,7 @@
 //! `nanou predict MODEL.tflite IMAGE... --out DIR`: a mask PNG and an overlay PNG per image,
 //! through the one preprocessing path (`nanou_data::preprocess`) and the host INT8 engine.
 
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, bail};
@@ -10,6 +11,7 @@ use nanou_engine::Model;
 use nanou_eval::overlay::{mask_png, overlay_png};
 use nanou_eval::{Int8Threshold, OutputDomain};
 use nanou_export::{LOGISTIC_OUTPUT, read_manifest};
+use nanou_io::{Role, refuse_overlap, write_atomic};
 
 /// Arguments of `nanou predict`.
 #[derive(clap::Args, Debug)]
@@ -19,7 +21,8 @@ pub struct Args {
     /// Images (PNG/JPEG, any size: resized to 60×80 like the training data).
     #[arg(required = true)]
     pub images: Vec<PathBuf>,
-    /// Output folder: `<stem>.mask.png` and `<stem>.overlay.png` per image.
+    /// Output folder: `<stem>.mask.png` and `<stem>.overlay.png` per image (two images with
+    /// one stem are refused: the second would overwrite the first).
     #[arg(long)]
     pub out: PathBuf,
     /// Probability threshold.
@@ -32,6 +35,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if args.model.extension().is_none_or(|e| e != "tflite") {
         bail!("{}: predict runs INT8 .tflite models; export a checkpoint first with `nanou export`", args.model.display());
     }
+    let outputs = output_names(&args.out, &args.images)?;
+    refuse_overlaps(&args.model, &args.images, &outputs)?;
     let mut engine = Model::load(&args.model).with_context(|| format!("loading {}", args.model.display()))?;
     let (input, output) = (engine.input().clone(), engine.output().clone());
     if input.shape != [1, INPUT_H, INPUT_W, 3] || output.shape != [1, INPUT_H, INPUT_W, 1] {
@@ -48,25 +53,54 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let cut = Int8Threshold::new(args.threshold, out_q, domain)?;
     std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
     let mut positive = 0usize;
-    for path in &args.images {
+    for (path, (mask_path, overlay_path)) in args.images.iter().zip(&outputs) {
         let rgb = load_rgb(path)?;
         let x = quantize_input(&rgb, in_q);
         let mut y = vec![0i8; INPUT_H * INPUT_W];
         engine.run(&x, &mut y).with_context(|| format!("engine on {}", path.display()))?;
         let pred: Vec<bool> = y.iter().map(|&q| cut.is_positive(q)).collect();
         positive += pred.iter().filter(|&&p| p).count();
-        let stem = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "image".into());
         let (w, h) = (INPUT_W as u32, INPUT_H as u32);
-        write(&args.out.join(format!("{stem}.mask.png")), &mask_png(&pred, w, h)?)?;
-        write(&args.out.join(format!("{stem}.overlay.png")), &overlay_png(&rgb, &pred, None, w, h)?)?;
+        write_atomic(mask_path, &mask_png(&pred, w, h)?)?;
+        write_atomic(overlay_path, &overlay_png(&rgb, &pred, None, w, h)?)?;
     }
     let total = args.images.len() * INPUT_H * INPUT_W;
-    println!(
+    outln!(
         "predicted {} image(s) into {} ({:.1}% of pixels traversable)",
         args.images.len(),
         args.out.display(),
         100.0 * positive as f64 / total as f64
-    );
+    )
+}
+
+/// The mask and overlay path of every image, checked before any work: two images with one
+/// stem would write the same files, and no output may replace the model or an image.
+fn output_names(out: &Path, images: &[PathBuf]) -> anyhow::Result<Vec<(PathBuf, PathBuf)>> {
+    let mut seen: BTreeMap<String, &Path> = BTreeMap::new();
+    let mut names = Vec::with_capacity(images.len());
+    for image in images {
+        let stem = image.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "image".into());
+        if let Some(first) = seen.insert(stem.clone(), image) {
+            bail!(
+                "{} and {} have the same stem `{stem}`: both would be written to {}; predict them into separate --out folders",
+                first.display(),
+                image.display(),
+                out.join(format!("{stem}.mask.png")).display()
+            );
+        }
+        names.push((out.join(format!("{stem}.mask.png")), out.join(format!("{stem}.overlay.png"))));
+    }
+    Ok(names)
+}
+
+/// No output file may be the model or an image (`--out` may hold the images: other names).
+fn refuse_overlaps(model: &Path, images: &[PathBuf], outputs: &[(PathBuf, PathBuf)]) -> anyhow::Result<()> {
+    let mut inputs = vec![Role::new("MODEL", model)];
+    inputs.extend(images.iter().map(|p| Role::new("IMAGE", p)));
+    for (mask, overlay) in outputs {
+        refuse_overlap(Role::new("--out", mask), &inputs)?;
+        refuse_overlap(Role::new("--out", overlay), &inputs)?;
+    }
     Ok(())
 }
 
@@ -83,6 +117,3 @@ fn load_rgb(path: &Path) -> anyhow::Result<Vec<u8>> {
     Ok(resize_rgb(img.as_raw(), w, h, INPUT_W, INPUT_H))
 }
 
-fn write(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
-    std::fs::write(path, bytes).with_context(|| format!("writing {}", path.display()))
-}

@@ -9,6 +9,7 @@ use std::path::PathBuf;
 use anyhow::Context;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use nanou_data::formats::{Format, MapChoice, Plan, PrepareOptions, parse_rgb, parse_size};
+use nanou_io::{Role, refuse_overlap};
 
 /// Arguments of `nanou prepare`.
 #[derive(clap::Args, Debug)]
@@ -41,13 +42,18 @@ pub struct Args {
     /// Unknown classes → ignore and unpaired files → skipped, with counted warnings.
     #[arg(long)]
     pub lenient: bool,
-    /// Replace a non-empty --out.
+    /// Replace a non-empty --out; the old one moves to OUT.old-<time> (it is never deleted).
     #[arg(long)]
     pub force: bool,
 }
 
 /// Runs the verb.
 pub fn run(args: Args) -> anyhow::Result<()> {
+    let mut inputs = vec![Role::new("--src", &args.src)];
+    if let Some(MapChoice::File(map)) = &args.map {
+        inputs.push(Role::new("--map", map));
+    }
+    refuse_overlap(Role::new("--out", &args.out), &inputs)?;
     let opts = PrepareOptions {
         map: args.map,
         size: args.size,
@@ -66,10 +72,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     bar.finish_and_clear();
     let summary = summary.with_context(|| format!("writing {}", args.out.display()))?;
     for w in &summary.warnings {
-        eprintln!("warning: {w}");
+        errln!("warning: {w}")?;
     }
-    println!("{summary}");
-    Ok(())
+    outln!("{summary}")
 }
 
 fn progress_bar(n: usize) -> ProgressBar {

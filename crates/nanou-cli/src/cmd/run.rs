@@ -5,6 +5,7 @@ use std::path::PathBuf;
 use anyhow::{Context, bail};
 use nanou_engine::Model;
 use nanou_engine::npy::{NpyArray, NpyDType};
+use nanou_io::{Role, refuse_overlap};
 use nanou_tflite::DType;
 
 /// Arguments of `nanou run`.
@@ -29,6 +30,13 @@ pub struct Args {
 
 /// Runs the verb.
 pub fn run(args: Args) -> anyhow::Result<()> {
+    let mut inputs = vec![Role::new("MODEL", &args.model)];
+    for (flag, path) in [("--input", &args.input), ("--image", &args.image)] {
+        if let Some(p) = path {
+            inputs.push(Role::new(flag, p));
+        }
+    }
+    refuse_overlap(Role::new("--output", &args.output), &inputs)?;
     let mut model = Model::load(&args.model)?;
     let info = model.input().clone();
     if info.dtype != DType::Int8 || model.output().dtype != DType::Int8 {
@@ -51,7 +59,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let elapsed = start.elapsed();
     let mut shape = model.output().shape.clone();
     shape[0] *= n;
-    NpyArray::from_i8(shape.clone(), &y).write(&args.output)?;
+    // Atomically: a full disk or a kill never leaves a truncated .npy under its final name.
+    nanou_io::write_atomic(&args.output, &NpyArray::from_i8(shape.clone(), &y).to_bytes())?;
     let positive = y
         .iter()
         .filter(|&&v| dequantized_positive(v, model.output()))
@@ -62,17 +71,16 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             "model": args.model, "output": args.output, "samples": n, "output_shape": shape,
             "us_per_sample": us, "positive_fraction": positive as f64 / y.len() as f64,
         });
-        println!("{j}");
+        outln!("{j}")
     } else {
-        println!(
+        outln!(
             "nanou run: {n} sample(s) through {} → {} {:?}, {us:.0} µs/sample, {:.1}% of outputs > 0",
             args.model.display(),
             args.output.display(),
             shape,
             100.0 * positive as f64 / y.len().max(1) as f64
-        );
+        )
     }
-    Ok(())
 }
 
 /// Whether a quantized output is a positive real value (a logit > 0: traversable).

@@ -11,7 +11,8 @@ use nanou_data::synth::{Preset, SynthConfig, describe, generate};
 /// Arguments of `nanou synth`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// Output folder (must be absent or empty); receives {train,val,test}/{img,mask} and split.json.
+    /// Output folder (must be absent or empty); receives {train,val,test}/{img,mask} and split.json,
+    /// all at once when complete (built beside it, then renamed).
     #[arg(long)]
     pub out: PathBuf,
     /// Number of sequences ("videos"); whole sequences go to one split (70/20/10).
@@ -77,9 +78,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             "frames_train_val_test": s.frames, "sequences_train_val_test": s.sequences,
             "path_fraction": s.path_fraction, "empty_masks": s.empty_masks, "seconds": secs,
         });
-        println!("{v}");
+        outln!("{v}")
     } else {
-        println!(
+        outln!(
             "synth: {total} frames ({} preset; train/val/test {}/{}/{} frames, {}/{}/{} sequences) -> {} in {secs:.1} s ({:.0} frames/s); path {:.1} % of pixels, {} empty masks",
             cfg.preset.name(),
             s.frames[0],
@@ -92,7 +93,6 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             total as f64 / secs.max(1e-9),
             100.0 * s.path_fraction,
             s.empty_masks
-        );
+        )
     }
-    Ok(())
 }

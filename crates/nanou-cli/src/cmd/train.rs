@@ -1,14 +1,17 @@
 //! `nanou train teacher|student`: BU-Net on hard labels, Nano-U by quantization-aware
-//! distillation; checkpoints every epoch, `--resume`, Ctrl-C saves and exits.
+//! distillation; checkpoints every epoch, `--resume`, Ctrl-C saves and exits (130).
+//!
+//! `--out` is owned: locked for the whole run (a second process is told the pid that holds
+//! it), and a folder that already holds a run is refused unless `--resume` continues it or
+//! `--force` moves it to `OUT.old-<time>`.
 //!
 //! Decoder-only transfer: `nanou train student --init SRC/best.ckpt --freeze encoder --data NEW`
 //! starts from a trained student and keeps enc1..enc3 fixed (`nanou_train::freeze`). `--score-out FILE` scores the selected checkpoint on the data's
 //! `test` split afterwards and writes the scores atomically (what `nanou cv` jobs do).
 
 use std::io::IsTerminal;
-use std::path::PathBuf;
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::AtomicBool;
 
 use anyhow::{Context, bail};
 use burn::prelude::Device;
@@ -16,7 +19,10 @@ use clap::ValueEnum;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use nanou_data::{Dataset, LoadOptions, Split};
 use nanou_train::cv::FoldResult;
-use nanou_train::{Event, Freeze, RunSpec, StudentInit, TrainConfig, TrainSummary, train_student_from, train_teacher};
+use nanou_io::{Role, RunLock, refuse_overlap};
+use nanou_train::{Event, Freeze, RunContents, RunSpec, StudentInit, TrainConfig, TrainSummary, run_contents, train_student_from, train_teacher};
+
+use crate::stop;
 
 /// Which network to train.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -56,8 +62,12 @@ pub struct Args {
     pub teacher: Option<PathBuf>,
     /// Continue from OUT/last.ckpt (also a finished run, with a larger --epochs; an early-stopped
     /// run stays stopped).
-    #[arg(long)]
+    #[arg(long, conflicts_with = "force")]
     pub resume: bool,
+    /// Start afresh in an --out that holds a run: the old run moves to OUT.old-<time> (it is
+    /// never deleted).
+    #[arg(long)]
+    pub force: bool,
     /// Override the number of epochs.
     #[arg(long)]
     pub epochs: Option<usize>,
@@ -144,6 +154,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         bail!("--freeze needs --init CKPT (the student whose encoder is kept)");
     }
     let init = args.init.as_deref().map(|checkpoint| StudentInit { checkpoint, freeze: args.freeze.unwrap_or(Freeze::None) });
+    refuse_overlaps(&args)?;
+    let _lock = claim(&args.out, args.resume, args.force)?;
     check_transfer_record(&args.out, init.as_ref(), args.resume)?;
     let teacher_ckpt = match (args.phase, &args.teacher) {
         (Phase::Student, None) => bail!("`nanou train student` needs --teacher CKPT (e.g. OUT_TEACHER/best.ckpt)"),
@@ -155,17 +167,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let train = Dataset::open(&args.data, Split::Train, &opts).with_context(|| format!("loading {}", args.data.display()))?;
     let val = Dataset::open(&args.data, Split::Val, &opts).with_context(|| format!("loading {}", args.data.display()))?;
 
-    let stop = Arc::new(AtomicBool::new(false));
-    let flag = stop.clone();
-    ctrlc::set_handler(move || {
-        // A second Ctrl-C exits at once; the first lets the loop checkpoint at the next batch.
-        if flag.swap(true, Ordering::SeqCst) {
-            std::process::exit(130);
-        }
-        eprintln!("\ninterrupt: saving a checkpoint at the next batch boundary (Ctrl-C again to abort)");
-    })
-    .context("installing the Ctrl-C handler")?;
-
+    let stop = stop::flag()?;
     let spec = RunSpec {
         config: &config,
         train: train.samples(),
@@ -173,25 +175,85 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         out_dir: &args.out,
         device: device(args.device)?,
         resume: args.resume,
-        stop,
+        stop: stop.clone(),
         data_root: args.data.display().to_string(),
     };
     let bar = progress_bar(match args.phase {
         Phase::Teacher => config.teacher.epochs,
         Phase::Student => config.student.epochs,
     });
-    let mut on_event = |e: &Event| report(&bar, e);
+    let mut on_event = |e: &Event| report(&bar, &stop, e);
     let summary = match args.phase {
         Phase::Teacher => train_teacher(&spec, &mut on_event),
         Phase::Student => train_student_from(&spec, teacher_ckpt.as_deref().expect("checked above"), init.as_ref(), &mut on_event),
     }?;
     bar.finish_and_clear();
     write_curves(&args.out, args.phase)?;
-    print_summary(args.phase, &summary, args.json)?;
-    match (&args.score_out, summary.interrupted) {
-        (Some(path), false) => score(&args.data, &config, &summary, path),
-        _ => Ok(()),
+    if let Some(err) = unfinished(&summary, "resume with --resume") {
+        let _ = print_summary(args.phase, &summary, args.json);
+        return Err(err);
     }
+    print_summary(args.phase, &summary, args.json)?;
+    match &args.score_out {
+        Some(path) => score(&args.data, &config, &summary, path),
+        None => Ok(()),
+    }
+}
+
+/// Why a run that returned did not produce a model, if it did not: it was stopped (Ctrl-C or
+/// a closed output; its checkpoint is saved), or no epoch finished, so there is no
+/// `best.ckpt` to report as done.
+pub fn unfinished(summary: &TrainSummary, how_to_continue: &str) -> Option<anyhow::Error> {
+    if summary.interrupted {
+        return Some(stop::stopped(format!("checkpoint saved in {}; {how_to_continue}", summary.last_checkpoint.display())));
+    }
+    if !summary.best_checkpoint.is_file() {
+        return Some(anyhow::anyhow!(
+            "no epoch finished ({} done): nothing was written to {}",
+            summary.epochs_done,
+            summary.best_checkpoint.display()
+        ));
+    }
+    None
+}
+
+/// `--out` (and `--score-out`) must not be, contain or lie inside an input.
+fn refuse_overlaps(args: &Args) -> anyhow::Result<()> {
+    let mut inputs = vec![Role::new("--data", &args.data)];
+    for (flag, path) in [("--config", &args.config), ("--teacher", &args.teacher), ("--init", &args.init)] {
+        if let Some(p) = path {
+            inputs.push(Role::new(flag, p));
+        }
+    }
+    refuse_overlap(Role::new("--out", &args.out), &inputs)?;
+    if let Some(score) = &args.score_out {
+        refuse_overlap(Role::new("--score-out", score), &inputs)?;
+    }
+    Ok(())
+}
+
+/// Locks `out` for this run and checks what it holds: a fresh start needs a folder with no
+/// run in it (or `--force`, which moves that run aside), `--resume` one with a run.
+fn claim(out: &Path, resume: bool, force: bool) -> anyhow::Result<RunLock> {
+    let lock = RunLock::acquire(out)?;
+    let contents = run_contents(out)?;
+    if resume {
+        if contents == RunContents::Nothing {
+            bail!("--resume: {} holds no run to continue (start one without --resume)", out.display());
+        }
+        return Ok(lock);
+    }
+    let what = match contents {
+        RunContents::Nothing => return Ok(lock),
+        RunContents::Run(p) => format!("holds a training run ({}); pass --resume to continue it,", p.display()),
+        RunContents::Foreign(p) => format!("holds files that training does not write ({});", p.display()),
+    };
+    if !force {
+        bail!("{} {what} --force to move it to {}.old-<time> and start afresh, or choose another --out", out.display(), out.display());
+    }
+    let (lock, old) = lock.set_aside()?;
+    errln!("moved the previous contents of {} to {}", out.display(), old.display())?;
+    Ok(lock)
 }
 
 /// `OUT/transfer.json` records `--init`/`--freeze` of a transfer run, so that `--resume`
@@ -217,7 +279,7 @@ fn check_transfer_record(out: &std::path::Path, init: Option<&StudentInit<'_>>, 
     match now {
         Some(v) => {
             std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
-            nanou_train::atomic_write::write_atomic(&path, v.to_string().as_bytes())?;
+            nanou_io::write_atomic(&path, v.to_string().as_bytes())?;
         }
         None if path.is_file() => std::fs::remove_file(&path).with_context(|| format!("removing {}", path.display()))?,
         None => {}
@@ -246,8 +308,7 @@ fn score(data: &std::path::Path, config: &TrainConfig, summary: &TrainSummary, p
         checkpoint: summary.best_checkpoint.display().to_string(),
     };
     result.write(path)?;
-    println!("score on {}/test ({} images): F0.5 {:.4} mIoU {:.4} → {}", data.display(), o.images, m.f05, m.miou, path.display());
-    Ok(())
+    outln!("score on {}/test ({} images): F0.5 {:.4} mIoU {:.4} → {}", data.display(), o.images, m.f05, m.miou, path.display())
 }
 
 fn progress_bar(epochs: usize) -> ProgressBar {
@@ -263,13 +324,14 @@ fn progress_bar(epochs: usize) -> ProgressBar {
     bar
 }
 
-fn report(bar: &ProgressBar, e: &Event) {
+fn report(bar: &ProgressBar, stop: &AtomicBool, e: &Event) {
     match e {
         Event::Batch { batch, batches, loss, .. } => bar.set_message(format!("batch {}/{batches} loss {loss:.4}", batch + 1)),
         Event::Epoch(r) => {
             bar.set_position(r.epoch as u64 + 1);
             print_line(
                 bar,
+                stop,
                 format!(
                     "epoch {:>3}  train_loss {:.4}  val_loss {:.4}  val_mIoU {:.4}  lr {:.1e}  {:.1}s",
                     r.epoch, r.train_loss, r.val_loss, r.val_miou, r.lr, r.seconds
@@ -279,19 +341,20 @@ fn report(bar: &ProgressBar, e: &Event) {
         Event::Candidate { seed, index, count, epochs } => {
             bar.set_length(*epochs as u64);
             bar.set_position(0);
-            print_line(bar, format!("restart candidate {}/{count}: seed {seed}, {epochs} epochs", index + 1));
+            print_line(bar, stop, format!("restart candidate {}/{count}: seed {seed}, {epochs} epochs", index + 1));
         }
         Event::Chosen { seed, metric, epochs } => {
             bar.set_length(*epochs as u64);
-            print_line(bar, format!("chosen: seed {seed} (best validation metric {metric:.4}); continuing to {epochs} epochs"));
+            print_line(bar, stop, format!("chosen: seed {seed} (best validation metric {metric:.4}); continuing to {epochs} epochs"));
         }
     }
 }
 
-/// A hidden bar drops println: off a TTY (logs, `nanou cv` jobs) print plainly.
-fn print_line(bar: &ProgressBar, line: String) {
+/// A hidden bar drops println: off a TTY (logs, `nanou cv` jobs) print plainly; a closed
+/// stderr stops the run after its checkpoint.
+fn print_line(bar: &ProgressBar, stop: &AtomicBool, line: String) {
     if bar.is_hidden() {
-        eprintln!("{line}");
+        stop::progress(stop, format_args!("{line}"));
     } else {
         bar.println(line);
     }
@@ -308,8 +371,7 @@ fn write_curves(out: &std::path::Path, phase: Phase) -> anyhow::Result<()> {
     };
     let curves = nanou_eval::plot::TrainingCurves::from_csv(&csv, title)?;
     let image = nanou_eval::plot::training_curves_png(&curves)?;
-    let path = out.join("curves.png");
-    std::fs::write(&path, image.png).with_context(|| format!("writing {}", path.display()))
+    Ok(nanou_io::write_atomic(&out.join("curves.png"), &image.png)?)
 }
 
 fn print_summary(phase: Phase, s: &TrainSummary, json: bool) -> anyhow::Result<()> {
@@ -325,8 +387,7 @@ fn print_summary(phase: Phase, s: &TrainSummary, json: bool) -> anyhow::Result<(
             "last_checkpoint": s.last_checkpoint,
             "best_checkpoint": s.best_checkpoint,
         });
-        println!("{v}");
-        return Ok(());
+        return outln!("{v}");
     }
     let best = match (s.best_epoch, s.best_val_miou) {
         (Some(e), Some(m)) => format!("best epoch {e} val mIoU {m:.4}"),
@@ -339,11 +400,10 @@ fn print_summary(phase: Phase, s: &TrainSummary, json: bool) -> anyhow::Result<(
     } else {
         "done"
     };
-    println!(
+    outln!(
         "train {}: {end} after {} epochs, {best} → {}",
         format!("{phase:?}").to_lowercase(),
         s.epochs_done,
         s.best_checkpoint.display()
-    );
-    Ok(())
+    )
 }

@@ -88,7 +88,7 @@ pub enum FormatError {
         frequent: Vec<String>,
     },
     /// The output folder exists and is not empty (and `--force` was not given).
-    #[error("output {path} exists and is not empty; pass --force to replace it")]
+    #[error("output {path} exists and is not empty; pass --force to move it aside (to OUT.old-<time>) and write a new one")]
     OutputExists {
         /// The output folder.
         path: PathBuf,

@@ -33,7 +33,6 @@ pub mod raster;
 pub mod rellis;
 pub mod rugd;
 pub mod source;
-pub mod staging;
 pub mod tables;
 pub mod tinyagri;
 

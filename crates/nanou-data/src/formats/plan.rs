@@ -3,13 +3,13 @@
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
+use nanou_io::{IfOccupied, StagedDir};
 use rayon::prelude::*;
 
 use super::classmap::ClassMap;
 use super::convert::{Rules, convert, decode};
 use super::error::FormatError;
 use super::source::{Annotation, Discovery, Item, name_of};
-use super::staging::Staging;
 use super::tables::{RELLIS_IDS, RUGD_COLOURS};
 use super::{Format, MapChoice, PrepareOptions, botanic, folder, rellis, rugd, tinyagri};
 use crate::error::DataError;
@@ -49,6 +49,8 @@ pub struct PrepareSummary {
     pub ignored_pixels: u64,
     /// Counted warnings (lenient skips, thresholded masks, skipped shapes).
     pub warnings: Vec<String>,
+    /// Where `--force` moved the previous output (it is never deleted).
+    pub previous: Option<PathBuf>,
 }
 
 impl std::fmt::Display for PrepareSummary {
@@ -64,7 +66,11 @@ impl std::fmt::Display for PrepareSummary {
             100.0 * self.traversable_fraction,
             self.ignored_pixels,
             self.warnings.len()
-        )
+        )?;
+        match &self.previous {
+            Some(p) => write!(f, "; the previous {} is kept as {}", self.out.display(), p.display()),
+            None => Ok(()),
+        }
     }
 }
 
@@ -227,7 +233,12 @@ impl Plan {
         out: &Path,
         on_item: &(dyn Fn() + Sync),
     ) -> Result<PrepareSummary, FormatError> {
-        let staging = Staging::new(out, self.opts.force)?;
+        // All or nothing: built beside `out`, renamed into place; `--force` sets the old aside.
+        let if_occupied = if self.opts.force { IfOccupied::SetAside } else { IfOccupied::Refuse };
+        let staging = StagedDir::new(out, if_occupied).map_err(|e| match e {
+            nanou_io::Error::Occupied { path } => FormatError::OutputExists { path },
+            e => DataError::from(e).into(),
+        })?;
         let root = staging.path();
         for sp in Split::ALL {
             for sub in [IMG_DIR, MASK_DIR] {
@@ -248,8 +259,8 @@ impl Plan {
             .collect::<Result<_, FormatError>>()?;
         let mut warnings = self.warnings.clone();
         self.check_counts(&results, &mut warnings)?;
-        let summary = self.finish(root, out, results, warnings)?;
-        staging.commit()?;
+        let mut summary = self.finish(root, out, results, warnings)?;
+        summary.previous = staging.publish().map_err(DataError::from)?;
         Ok(summary)
     }
 
@@ -447,6 +458,7 @@ impl Plan {
             },
             ignored_pixels: ign,
             warnings,
+            previous: None,
         };
         let manifest = SplitManifest {
             version: MANIFEST_VERSION,

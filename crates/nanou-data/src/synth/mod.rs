@@ -27,7 +27,7 @@ pub use scene::Frame;
 
 use crate::dataset::{Dataset, Sample};
 use crate::error::DataError;
-use crate::layout::{IMG_DIR, MANIFEST_FILE, MASK_DIR, ensure_empty_or_absent};
+use crate::layout::{IMG_DIR, MANIFEST_FILE, MASK_DIR};
 use crate::manifest::{MANIFEST_VERSION, ManifestEntry, SplitManifest, sha256_hex};
 use crate::preprocess::normalize;
 use crate::split::{DEFAULT_RATIOS, Split, assign_sequences};
@@ -227,9 +227,11 @@ pub fn describe(cfg: &SynthConfig) -> String {
 
 /// Generates the dataset into `out` (absent or empty) in the canonical layout, with
 /// `split.json`. Frames render in parallel; `on_frame` is called once per finished frame.
-pub fn generate(out: &Path, cfg: &SynthConfig, on_frame: &(dyn Fn() + Sync)) -> Result<SynthSummary, DataError> {
+/// All or nothing: the set is built beside `out` and renamed into place when complete.
+pub fn generate(target: &Path, cfg: &SynthConfig, on_frame: &(dyn Fn() + Sync)) -> Result<SynthSummary, DataError> {
     validate(cfg)?;
-    ensure_empty_or_absent(out)?;
+    let staged = nanou_io::StagedDir::new(target, nanou_io::IfOccupied::Refuse)?;
+    let out = staged.path();
     for sp in Split::ALL {
         for sub in [IMG_DIR, MASK_DIR] {
             let d = out.join(sp.dir_name()).join(sub);
@@ -260,5 +262,6 @@ pub fn generate(out: &Path, cfg: &SynthConfig, on_frame: &(dyn Fn() + Sync)) -> 
     files.sort_by(|a, b| a.split.cmp(&b.split).then_with(|| a.image.cmp(&b.image)));
     let manifest = SplitManifest { version: MANIFEST_VERSION, ratios: cfg.ratios, generator: describe(cfg), files };
     manifest.write(&out.join(MANIFEST_FILE))?;
+    staged.publish()?;
     Ok(summary)
 }

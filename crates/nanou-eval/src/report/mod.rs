@@ -54,8 +54,5 @@ pub fn write_report(input: &ReportInput, out_dir: &Path) -> Result<ReportFiles> 
 }
 
 fn write(path: &Path, bytes: &[u8]) -> Result<()> {
-    std::fs::write(path, bytes).map_err(|source| EvalError::Io {
-        path: path.to_owned(),
-        source,
-    })
+    Ok(nanou_io::write_atomic(path, bytes)?)
 }

@@ -1,0 +1,77 @@
+//! Why a long command ends early: Ctrl-C, or its progress output closing (`… 2>&1 | head`).
+//! Either way training checkpoints at the next batch boundary, and the command exits with the
+//! Unix status of that signal: 130 (128 + SIGINT) or 141 (128 + SIGPIPE). Never 0, so
+//! `nanou train … && nanou export …` does not carry on with an unfinished model.
+
+use std::fmt::Arguments;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, OnceLock};
+
+use anyhow::Context;
+
+use crate::console::Closed;
+
+static STOP: OnceLock<Arc<AtomicBool>> = OnceLock::new();
+static OUTPUT_CLOSED: AtomicBool = AtomicBool::new(false);
+
+/// The process-wide stop flag. The first call installs the Ctrl-C handler: a first Ctrl-C
+/// sets the flag, a second one exits at once (130).
+pub fn flag() -> anyhow::Result<Arc<AtomicBool>> {
+    if let Some(f) = STOP.get() {
+        return Ok(f.clone());
+    }
+    let f = Arc::new(AtomicBool::new(false));
+    let handler_flag = f.clone();
+    ctrlc::set_handler(move || {
+        if handler_flag.swap(true, Ordering::SeqCst) {
+            std::process::exit(130);
+        }
+        let _ = crate::console::err(format_args!("\ninterrupt: saving a checkpoint at the next batch boundary (Ctrl-C again to abort)"));
+    })
+    .context("installing the Ctrl-C handler")?;
+    Ok(STOP.get_or_init(|| f).clone())
+}
+
+/// Writes a progress line to stderr; if stderr is gone, asks the run to stop (it checkpoints
+/// first) instead of panicking or losing the epoch.
+pub fn progress(flag: &AtomicBool, args: Arguments<'_>) {
+    if crate::console::err(args).is_err() {
+        output_closed(flag);
+    }
+}
+
+/// Records that the output went away and requests the stop.
+pub fn output_closed(flag: &AtomicBool) {
+    OUTPUT_CLOSED.store(true, Ordering::SeqCst);
+    flag.store(true, Ordering::SeqCst);
+}
+
+/// Ctrl-C stopped the command; the message says how to continue.
+#[derive(Debug)]
+pub struct Interrupted(pub String);
+
+impl std::fmt::Display for Interrupted {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "interrupted: {}", self.0)
+    }
+}
+
+impl std::error::Error for Interrupted {}
+
+/// The error a stopped command ends with: [`Closed`] if its output went away, else
+/// [`Interrupted`] with `how_to_continue`.
+pub fn stopped(how_to_continue: String) -> anyhow::Error {
+    if OUTPUT_CLOSED.load(Ordering::SeqCst) { Closed.into() } else { Interrupted(how_to_continue).into() }
+}
+
+/// The exit status of a failed command: 141 after a closed output (and nothing printed),
+/// 130 after Ctrl-C, 1 otherwise.
+pub fn exit_status(err: &anyhow::Error) -> u8 {
+    if err.chain().any(|e| e.is::<Closed>()) {
+        141
+    } else if err.chain().any(|e| e.is::<Interrupted>()) {
+        130
+    } else {
+        1
+    }
+}

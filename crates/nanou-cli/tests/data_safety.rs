@@ -1,0 +1,252 @@
+//! "Never lose a user's data" (issue 13), at the CLI: each case runs the real `nanou` binary
+//! and checks the exit status, the message, and that the sha256 of every input and earlier
+//! output is unchanged afterwards.
+#![cfg(unix)]
+
+mod support;
+
+use std::path::Path;
+use std::process::Stdio;
+
+use support::*;
+
+/// Case 2: a finished run is refused without --resume; --force moves it aside, intact.
+#[test]
+fn train_refuses_an_out_holding_a_run_unless_resume_or_force() {
+    let t = trained();
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("teacher");
+    copy_tree(t.teacher.parent().unwrap(), &out);
+    let before = snapshot(&out);
+    let args = ["train", "teacher", "--data", s(&t.data), "--out", s(&out), "--config", s(&t.config)];
+    let (so, se) = refused(&args);
+    assert!(se.contains("holds a training run") && se.contains("--resume") && se.contains("--force"), "{se}");
+    assert!(!so.contains("done"), "{so}");
+    assert_eq!(snapshot(&out), before, "a refused run changed the old one");
+
+    let log = ok(&[&args[..], &["--force"]].concat());
+    let old: Vec<_> = std::fs::read_dir(tmp.path()).unwrap().map(|e| e.unwrap().path()).filter(|p| p != &out).collect();
+    assert_eq!(old.len(), 1, "{old:?}");
+    assert!(old[0].file_name().unwrap().to_str().unwrap().starts_with("teacher.old-"), "{old:?}");
+    assert_eq!(snapshot(&old[0]), before, "--force must move the old run, not change it");
+    assert!(log.contains(&format!("moved the previous contents of {}", out.display())), "{log}");
+    assert!(out.join("best.ckpt").is_file());
+
+    // A folder with files training never writes is not taken over either.
+    let foreign = tmp.path().join("notes");
+    std::fs::create_dir(&foreign).unwrap();
+    std::fs::write(foreign.join("thesis.tex"), b"years of work").unwrap();
+    let (_, se) = refused(&["train", "teacher", "--data", s(&t.data), "--out", s(&foreign), "--config", s(&t.config)]);
+    assert!(se.contains("holds files that training does not write") && se.contains("thesis.tex"), "{se}");
+    assert_eq!(std::fs::read(foreign.join("thesis.tex")).unwrap(), b"years of work");
+}
+
+/// Case 3: `prepare --out SRC --force` (or inside SRC) is refused and SRC is untouched; a
+/// real --force moves the old output aside.
+#[test]
+fn prepare_never_overwrites_its_source_and_force_keeps_the_old_output() {
+    let t = trained();
+    let tmp = tempfile::tempdir().unwrap();
+    let src = tmp.path().join("src");
+    copy_tree(&t.data.join("train/img"), &src.join("img"));
+    copy_tree(&t.data.join("train/mask"), &src.join("mask"));
+    let before = snapshot(&src);
+    for out in [src.clone(), src.join("img"), src.join("img/new"), tmp.path().to_path_buf()] {
+        let (_, se) = refused(&["prepare", "--format", "folder", "--src", s(&src), "--out", s(&out), "--force"]);
+        assert!(se.contains(&format!("--out {}", out.display())) && se.contains(&format!("--src {}", src.display())), "{se}");
+        assert_eq!(snapshot(&src), before, "prepare --out {} --force changed the source", out.display());
+    }
+
+    let out = tmp.path().join("prepared");
+    let args = ["prepare", "--format", "folder", "--src", s(&src), "--out", s(&out)];
+    ok(&args);
+    let first = snapshot(&out);
+    let (_, se) = refused(&args);
+    assert!(se.contains("exists and is not empty") && se.contains("--force"), "{se}");
+    let log = ok(&[&args[..], &["--force"]].concat());
+    let old = std::fs::read_dir(tmp.path()).unwrap().map(|e| e.unwrap().path()).find(|p| p.to_string_lossy().contains("prepared.old-"));
+    let old = old.unwrap_or_else(|| panic!("no prepared.old-* after --force\n{log}"));
+    assert_eq!(snapshot(&old), first);
+    assert!(log.contains(&format!("kept as {}", old.display())), "{log}");
+    assert_eq!(snapshot(&out), first, "prepare is deterministic");
+    assert_eq!(snapshot(&src), before);
+}
+
+/// Case 4: an output that is an input is refused, naming both, and the input is untouched.
+#[test]
+fn outputs_that_are_inputs_are_refused() {
+    let t = trained();
+    let tmp = tempfile::tempdir().unwrap();
+    let model = tmp.path().join("m.tflite");
+    std::fs::copy(&t.model, &model).unwrap();
+    let x = tmp.path().join("x.npy");
+    nanou_engine::npy::NpyArray::from_i8(vec![1, 60, 80, 3], &vec![3i8; 60 * 80 * 3]).write(&x).unwrap();
+    let png = tmp.path().join("a.png");
+    std::fs::copy(t.data.join("test/img").read_dir().unwrap().next().unwrap().unwrap().path(), &png).unwrap();
+    let ckpt = tmp.path().join("s.ckpt");
+    std::fs::copy(&t.student, &ckpt).unwrap();
+    let inputs: [&Path; 4] = [&model, &x, &png, &ckpt];
+    let before = snapshots(&inputs);
+    let dotted = tmp.path().join("sub/../s.ckpt");
+    std::fs::create_dir(tmp.path().join("sub")).unwrap();
+    let cases: [(Vec<&str>, &str, &Path); 5] = [
+        (vec!["run", s(&model), "--input", s(&x), "--output", s(&model)], "MODEL", &model),
+        (vec!["run", s(&model), "--input", s(&x), "--output", s(&x)], "--input", &x),
+        (vec!["run", s(&model), "--image", s(&png), "--output", s(&png)], "--image", &png),
+        (vec!["export", "--checkpoint", s(&ckpt), "--out", s(&ckpt)], "--checkpoint", &ckpt),
+        (vec!["export", "--checkpoint", s(&ckpt), "--out", s(&dotted)], "--checkpoint", &ckpt),
+    ];
+    for (args, role, input) in &cases {
+        let (_, se) = refused(args);
+        assert!(se.contains("refusing to write") && se.contains(&format!("the input {role} {}", input.display())), "{args:?}: {se}");
+        assert_eq!(snapshots(&inputs), before, "{args:?} changed an input");
+    }
+    // The same commands with a separate output work: the refusals are not blanket failures.
+    ok(&["run", s(&model), "--input", s(&x), "--output", s(&tmp.path().join("y.npy"))]);
+    ok(&["export", "--checkpoint", s(&ckpt), "--out", s(&tmp.path().join("e.tflite"))]);
+    assert_eq!(snapshots(&inputs), before);
+}
+
+/// Case 5: while one `train` runs, a second on the same --out is told the first one's pid.
+#[test]
+fn a_second_train_on_a_busy_out_is_refused_with_the_holders_pid() {
+    let t = trained();
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("run");
+    let args = ["train", "teacher", "--data", s(&t.data), "--out", s(&out), "--config", s(&t.config)];
+    let mut first = start(&[&args[..], &["--epochs", "500"]].concat());
+    let pid = first.0.id();
+    let lock = out.join(nanou_io::LOCK_FILE);
+    wait_for(&mut first, "the first run locked --out", || std::fs::read_to_string(&lock).is_ok_and(|s| s.trim() == pid.to_string()));
+    for second in [&args[..], &[&args[..], &["--resume"]].concat(), &[&args[..], &["--force"]].concat()] {
+        let (_, se) = refused(second);
+        assert!(se.contains(&format!("{} is in use by pid {pid}", out.display())), "{se}");
+    }
+    assert!(first.0.try_wait().unwrap().is_none(), "the first run must be unaffected");
+    wait_for(&mut first, "a first checkpoint", || out.join("last.ckpt").is_file());
+    signal(pid, "INT");
+    assert_eq!(first.output().status.code(), Some(130));
+    assert!(std::fs::read_dir(tmp.path()).unwrap().count() == 1, "no second run folder appeared");
+}
+
+/// Case 6: a closed stdout ends `inspect` quietly (no backtrace, status 141).
+#[test]
+fn a_closed_stdout_ends_inspect_quietly() {
+    let t = trained();
+    for json in [false, true] {
+        let mut args = vec!["inspect", s(&t.model)];
+        if json {
+            args.push("--json");
+        }
+        let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_nanou"))
+            .args(&args)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        drop(child.stdout.take()); // `| head` that has read enough
+        let o = child.wait_with_output().unwrap();
+        let (_, se) = text(&o);
+        assert_eq!(o.status.code(), Some(141), "{se}");
+        assert!(se.is_empty(), "a closed pipe is not an error to report: {se}");
+    }
+}
+
+/// Case 6: training whose progress output closes (`2>&1 | head`) checkpoints and stops with
+/// 141 instead of dying mid-epoch; --resume then finishes it.
+#[test]
+fn a_closed_pipe_stops_training_after_a_checkpoint() {
+    let t = trained();
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("run");
+    let args = ["train", "teacher", "--data", s(&t.data), "--out", s(&out), "--config", s(&t.config), "--epochs", "3"];
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_nanou")).args(args).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().unwrap();
+    drop(child.stdout.take());
+    drop(child.stderr.take());
+    assert_eq!(child.wait().unwrap().code(), Some(141));
+    let ckpt = nanou_train::Checkpoint::load(&out.join("last.ckpt")).expect("the checkpoint was saved before stopping");
+    assert!(!ckpt.state.finished && ckpt.state.position.epoch < 3, "{:?}", ckpt.state.position);
+    let log = ok(&[&args[..], &["--resume"]].concat());
+    assert!(log.contains("done after 3 epochs"), "{log}");
+}
+
+/// Case 8: zero epochs produce no checkpoint, so nothing may say "done".
+#[test]
+fn zero_epochs_is_not_reported_as_done() {
+    let t = trained();
+    let tmp = tempfile::tempdir().unwrap();
+    let zero = tmp.path().join("zero.toml");
+    std::fs::write(&zero, CONFIG.replace("[teacher]\nepochs = 1", "[teacher]\nepochs = 0")).unwrap();
+    let a = tmp.path().join("a");
+    let b = tmp.path().join("b");
+    for args in [
+        vec!["train", "teacher", "--data", s(&t.data), "--out", s(&a), "--config", s(&t.config), "--epochs", "0"],
+        vec!["train", "teacher", "--data", s(&t.data), "--out", s(&b), "--config", s(&zero)],
+    ] {
+        let o = nanou(&args);
+        let (so, se) = text(&o);
+        assert!(!o.status.success(), "{args:?} succeeded:\n{so}{se}");
+        assert!(!so.contains("done") && !se.contains("panicked"), "{so}{se}");
+        assert!(se.contains("epoch"), "the message should say why: {se}");
+    }
+    assert!(!a.join("best.ckpt").exists() && !b.join("best.ckpt").exists());
+}
+
+/// Case 8: Ctrl-C saves a checkpoint and exits 130, so `train && export` stops.
+#[test]
+fn ctrl_c_saves_a_checkpoint_and_exits_130() {
+    let t = trained();
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("run");
+    let after = tmp.path().join("export-ran");
+    let train = format!(
+        "{} train teacher --data {} --out {} --config {} --epochs 500 && touch {}",
+        env!("CARGO_BIN_EXE_nanou"),
+        s(&t.data),
+        s(&out),
+        s(&t.config),
+        s(&after)
+    );
+    let mut shell = Running(std::process::Command::new("sh").args(["-c", &train]).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().unwrap());
+    let lock = out.join(nanou_io::LOCK_FILE);
+    wait_for(&mut shell, "a first checkpoint", || out.join("last.ckpt").is_file() && std::fs::read_to_string(&lock).is_ok_and(|s| !s.trim().is_empty()));
+    let pid: u32 = std::fs::read_to_string(&lock).unwrap().trim().parse().unwrap();
+    signal(pid, "INT");
+    let o = shell.output();
+    let (so, se) = text(&o);
+    assert_eq!(o.status.code(), Some(130), "{so}{se}");
+    assert!(so.contains("interrupted") && !so.contains("done"), "{so}");
+    assert!(se.contains("interrupted: checkpoint saved in"), "{se}");
+    assert!(!after.exists(), "the command after `&&` ran");
+    let ckpt = nanou_train::Checkpoint::load(&out.join("last.ckpt")).unwrap();
+    assert!(!ckpt.state.finished);
+}
+
+/// Case 8: two images with one stem would write the same files: refused before any work.
+#[test]
+fn predict_refuses_two_images_with_one_stem() {
+    let t = trained();
+    let tmp = tempfile::tempdir().unwrap();
+    let (a, b) = (tmp.path().join("a"), tmp.path().join("b"));
+    std::fs::create_dir_all(&a).unwrap();
+    std::fs::create_dir_all(&b).unwrap();
+    let mut imgs = t.data.join("test/img").read_dir().unwrap().map(|e| e.unwrap().path());
+    let (x, y) = (a.join("frame.png"), b.join("frame.png"));
+    std::fs::copy(imgs.next().unwrap(), &x).unwrap();
+    std::fs::copy(imgs.next().unwrap(), &y).unwrap();
+    let out = tmp.path().join("pred");
+    let (_, se) = refused(&["predict", s(&t.model), s(&x), s(&y), "--out", s(&out)]);
+    assert!(se.contains(s(&x)) && se.contains(s(&y)) && se.contains("same stem"), "{se}");
+    assert!(!out.join("frame.mask.png").exists());
+    // An output file that is an image is refused too (`--out` holding the images is fine).
+    let masked = a.join("x.mask.png");
+    std::fs::copy(&x, &masked).unwrap();
+    let before = snapshot(&masked);
+    let x2 = a.join("x.png");
+    std::fs::copy(&x, &x2).unwrap();
+    let (_, se) = refused(&["predict", s(&t.model), s(&x2), s(&masked), "--out", s(&a)]);
+    assert!(se.contains("refusing to write"), "{se}");
+    assert_eq!(snapshot(&masked), before);
+    let log = ok(&["predict", s(&t.model), s(&x), "--out", s(&a)]);
+    assert!(log.contains("predicted 1 image(s)"), "{log}");
+}

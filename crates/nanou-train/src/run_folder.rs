@@ -1,0 +1,76 @@
+//! What a training run leaves in its `--out`, so that a fresh start can tell a folder holding a
+//! run (refused without `--resume` or `--force`) from one that is empty or holds only what a
+//! start writes before its first checkpoint (a run killed that early has nothing to lose).
+
+use std::path::{Path, PathBuf};
+
+use crate::error::{Result, TrainError};
+
+/// Top-level names a run folder may hold: the trainer's, `nanou train`'s and the restarts'.
+const RUN_NAMES: &[&str] =
+    &["last.ckpt", "best.ckpt", "metrics.csv", "curves.png", "manifest.json", "transfer.json", "restarts.json", "restarts"];
+
+/// What a prospective run folder holds.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum RunContents {
+    /// Nothing worth keeping: absent, empty, or only files a fresh start rewrites.
+    Nothing,
+    /// A checkpoint (`last.ckpt`, `best.ckpt` or a restart candidate's).
+    Run(PathBuf),
+    /// A file or folder that training never writes: the folder is not a run folder.
+    Foreign(PathBuf),
+}
+
+/// Looks at `dir` (the lock file and temporaries of `nanou_io` are not content).
+pub fn run_contents(dir: &Path) -> Result<RunContents> {
+    let io = |source| TrainError::Io { op: "read run folder", path: dir.to_path_buf(), source };
+    let entries = match std::fs::read_dir(dir) {
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(RunContents::Nothing),
+        r => r.map_err(io)?,
+    };
+    let mut found = RunContents::Nothing;
+    for entry in entries {
+        let path = entry.map_err(io)?.path();
+        let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+        if name == nanou_io::LOCK_FILE || nanou_io::is_temp_name(&name) {
+            continue;
+        }
+        if !RUN_NAMES.contains(&name.as_str()) {
+            return Ok(RunContents::Foreign(path));
+        }
+        if found == RunContents::Nothing && holds_checkpoint(&path) {
+            found = RunContents::Run(path);
+        }
+    }
+    Ok(found)
+}
+
+/// A `.ckpt` file, or a folder with one anywhere inside (restart candidates).
+fn holds_checkpoint(path: &Path) -> bool {
+    if path.is_dir() {
+        std::fs::read_dir(path).into_iter().flatten().filter_map(|e| e.ok()).any(|e| holds_checkpoint(&e.path()))
+    } else {
+        path.extension().is_some_and(|e| e == "ckpt")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn checkpoints_make_a_run_and_unknown_names_a_foreign_folder() {
+        let dir = tempfile::tempdir().unwrap();
+        let d = dir.path();
+        assert_eq!(run_contents(&d.join("missing")).unwrap(), RunContents::Nothing);
+        std::fs::write(d.join(nanou_io::LOCK_FILE), b"1\n").unwrap();
+        std::fs::write(d.join("transfer.json"), b"{}").unwrap();
+        std::fs::write(d.join(".last.ckpt.tmp-7-0"), b"half").unwrap();
+        std::fs::create_dir_all(d.join("restarts/seed-3")).unwrap();
+        assert_eq!(run_contents(d).unwrap(), RunContents::Nothing, "a start killed before its first checkpoint");
+        std::fs::write(d.join("restarts/seed-3/last.ckpt"), b"c").unwrap();
+        assert_eq!(run_contents(d).unwrap(), RunContents::Run(d.join("restarts")));
+        std::fs::write(d.join("notes.txt"), b"mine").unwrap();
+        assert_eq!(run_contents(d).unwrap(), RunContents::Foreign(d.join("notes.txt")));
+    }
+}
