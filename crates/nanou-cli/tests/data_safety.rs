@@ -118,8 +118,9 @@ fn a_second_train_on_a_busy_out_is_refused_with_the_holders_pid() {
     let pid = first.0.id();
     let lock = out.join(nanou_io::LOCK_FILE);
     wait_for(&mut first, "the first run locked --out", || std::fs::read_to_string(&lock).is_ok_and(|s| s.trim() == pid.to_string()));
-    for second in [&args[..], &[&args[..], &["--resume"]].concat(), &[&args[..], &["--force"]].concat()] {
-        let (_, se) = refused(second);
+    for extra in [None, Some("--resume"), Some("--force")] {
+        let second: Vec<&str> = args.iter().copied().chain(extra).collect();
+        let (_, se) = refused(&second);
         assert!(se.contains(&format!("{} is in use by pid {pid}", out.display())), "{se}");
     }
     assert!(first.0.try_wait().unwrap().is_none(), "the first run must be unaffected");

@@ -287,7 +287,7 @@ fn kill_loop_reruns_match_uninterrupted_runs() {
             args: &|| synth_args.clone(),
             complete: &|| data.join("split.json").is_file(),
             fingerprint: &|| files(&data),
-            check: &|r| absent_or_equal(&data, r, "dataset"),
+            check: &|r: &[(String, String)]| absent_or_equal(&data, r, "dataset"),
             kills: 5,
             max_delay: Duration::from_secs(20),
         },
@@ -307,7 +307,7 @@ fn kill_loop_reruns_match_uninterrupted_runs() {
             args: &|| prep_args.clone(),
             complete: &|| prep.join("split.json").is_file(),
             fingerprint: &|| files(&prep),
-            check: &|r| absent_or_equal(&prep, r, "prepared dataset"),
+            check: &|r: &[(String, String)]| absent_or_equal(&prep, r, "prepared dataset"),
             kills: 4,
             max_delay: Duration::from_secs(20),
         },
@@ -317,9 +317,7 @@ fn kill_loop_reruns_match_uninterrupted_runs() {
     let run = tmp.path().join("teacher");
     let train_args = || {
         let mut a = strings(&["train", "teacher", "--data", s(&t.data), "--out", s(&run), "--config", s(&t.config), "--epochs", "3"]);
-        if matches!(nanou_train::run_contents(&run), Ok(nanou_train::RunContents::Run(_))) {
-            a.push("--resume".into());
-        }
+        a.extend(nanou_train::continue_flag(&run).unwrap().map(String::from));
         a
     };
     kills += kill_loop(
@@ -329,7 +327,7 @@ fn kill_loop_reruns_match_uninterrupted_runs() {
             args: &train_args,
             complete: &|| false,
             fingerprint: &|| checkpoints(&run),
-            check: &|_| {
+            check: &|_: &[(String, String)]| {
                 checkpoints(&run);
             },
             kills: 5,
@@ -347,7 +345,7 @@ fn kill_loop_reruns_match_uninterrupted_runs() {
             args: &|| export_args.clone(),
             complete: &|| false,
             fingerprint: &|| files(&model),
-            check: &|r| absent_or_equal(&model, r, "model"),
+            check: &|r: &[(String, String)]| absent_or_equal(&model, r, "model"),
             kills: 3,
             max_delay: Duration::from_secs(20),
         },
@@ -370,7 +368,7 @@ fn kill_loop_reruns_match_uninterrupted_runs() {
             args: &|| pipe_args.clone(),
             complete: &|| false,
             fingerprint: &pipe_fingerprint,
-            check: &|r| {
+            check: &|r: &[(String, String)]| {
                 let data: Vec<_> = r.iter().filter(|(k, _)| !k.contains(' ') && !k.is_empty()).cloned().collect();
                 absent_or_equal(&pipe.join("data"), &data, "pipeline dataset");
                 checkpoints(&pipe.join("teacher"));

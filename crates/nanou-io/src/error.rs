@@ -38,7 +38,7 @@ pub enum Error {
         holder: Option<u32>,
     },
     /// A folder that must be absent or empty holds files.
-    #[error("{path} exists and is not empty")]
+    #[error("{path} already exists and is not empty")]
     Occupied {
         /// The folder.
         path: PathBuf,

@@ -1,6 +1,6 @@
-//! What a training run leaves in its `--out`, so that a fresh start can tell a folder holding a
-//! run (refused without `--resume` or `--force`) from one that is empty or holds only what a
-//! start writes before its first checkpoint (a run killed that early has nothing to lose).
+//! What a training run leaves in its `--out`, so that a start can tell a folder holding a run
+//! (refused without `--resume` or `--force`) from one that is empty or holds only what a start
+//! writes before its first checkpoint (a run killed that early has nothing to lose).
 
 use std::path::{Path, PathBuf};
 
@@ -15,8 +15,11 @@ const RUN_NAMES: &[&str] =
 pub enum RunContents {
     /// Nothing worth keeping: absent, empty, or only files a fresh start rewrites.
     Nothing,
-    /// A checkpoint (`last.ckpt`, `best.ckpt` or a restart candidate's).
-    Run(PathBuf),
+    /// A run `--resume` continues: `last.ckpt`, or restart candidates' checkpoints.
+    Resumable(PathBuf),
+    /// Checkpoints but no `last.ckpt` to continue from: a first epoch cut between its `best`
+    /// and `last` saves, or a folder pruned by hand. Only `--force` (moving it aside) frees it.
+    Stranded(PathBuf),
     /// A file or folder that training never writes: the folder is not a run folder.
     Foreign(PathBuf),
 }
@@ -28,7 +31,7 @@ pub fn run_contents(dir: &Path) -> Result<RunContents> {
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(RunContents::Nothing),
         r => r.map_err(io)?,
     };
-    let mut found = RunContents::Nothing;
+    let mut checkpoints = Vec::new();
     for entry in entries {
         let path = entry.map_err(io)?.path();
         let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
@@ -38,11 +41,26 @@ pub fn run_contents(dir: &Path) -> Result<RunContents> {
         if !RUN_NAMES.contains(&name.as_str()) {
             return Ok(RunContents::Foreign(path));
         }
-        if found == RunContents::Nothing && holds_checkpoint(&path) {
-            found = RunContents::Run(path);
+        if holds_checkpoint(&path) {
+            checkpoints.push((name, path));
         }
     }
-    Ok(found)
+    checkpoints.sort();
+    Ok(match checkpoints.iter().find(|(n, _)| n == "last.ckpt" || n == "restarts") {
+        Some((_, p)) => RunContents::Resumable(p.clone()),
+        None => checkpoints.pop().map_or(RunContents::Nothing, |(_, p)| RunContents::Stranded(p)),
+    })
+}
+
+/// The `nanou train` flag that carries on with whatever a job's folder holds: `--resume` for
+/// a run, `--force` for stranded checkpoints (moved aside, never deleted), none for a fresh
+/// start. What `nanou cv` gives its jobs.
+pub fn continue_flag(dir: &Path) -> Result<Option<&'static str>> {
+    Ok(match run_contents(dir)? {
+        RunContents::Resumable(_) => Some("--resume"),
+        RunContents::Stranded(_) => Some("--force"),
+        RunContents::Nothing | RunContents::Foreign(_) => None,
+    })
 }
 
 /// A `.ckpt` file, or a folder with one anywhere inside (restart candidates).
@@ -68,8 +86,15 @@ mod tests {
         std::fs::write(d.join(".last.ckpt.tmp-7-0"), b"half").unwrap();
         std::fs::create_dir_all(d.join("restarts/seed-3")).unwrap();
         assert_eq!(run_contents(d).unwrap(), RunContents::Nothing, "a start killed before its first checkpoint");
+        assert_eq!(continue_flag(d).unwrap(), None);
+        std::fs::write(d.join("best.ckpt"), b"c").unwrap();
+        assert_eq!(run_contents(d).unwrap(), RunContents::Stranded(d.join("best.ckpt")));
+        assert_eq!(continue_flag(d).unwrap(), Some("--force"));
         std::fs::write(d.join("restarts/seed-3/last.ckpt"), b"c").unwrap();
-        assert_eq!(run_contents(d).unwrap(), RunContents::Run(d.join("restarts")));
+        assert_eq!(run_contents(d).unwrap(), RunContents::Resumable(d.join("restarts")));
+        std::fs::write(d.join("last.ckpt"), b"c").unwrap();
+        assert_eq!(run_contents(d).unwrap(), RunContents::Resumable(d.join("last.ckpt")));
+        assert_eq!(continue_flag(d).unwrap(), Some("--resume"));
         std::fs::write(d.join("notes.txt"), b"mine").unwrap();
         assert_eq!(run_contents(d).unwrap(), RunContents::Foreign(d.join("notes.txt")));
     }

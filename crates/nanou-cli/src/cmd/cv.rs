@@ -24,7 +24,7 @@ use nanou_data::folds::{DEFAULT_EARLY_STOP_FRACTION, Fold, grouped_k_fold};
 use nanou_data::Split;
 use nanou_train::cv::{CvLayout, FoldResult, GridPoint, Job, RankedPoint, plan_jobs, rank, ranking_table};
 use nanou_io::{Role, RunLock, refuse_overlap, write_atomic};
-use nanou_train::{Checkpoint, RunContents, run_contents};
+use nanou_train::{Checkpoint, continue_flag};
 
 use crate::cmd::train::DeviceArg;
 use crate::stop;
@@ -233,18 +233,11 @@ fn relay(id: String, stream: impl std::io::Read + Send + 'static, stop: Arc<Atom
     })
 }
 
-/// Whether a job's folder holds a run to continue (also one still choosing among restart
-/// candidates, before its own `last.ckpt` exists).
-fn resumable(job: &Job) -> anyhow::Result<bool> {
-    Ok(matches!(run_contents(&job.out_dir)?, RunContents::Run(_)))
-}
 
 fn spawn(job: &Job, stop: &Arc<AtomicBool>) -> anyhow::Result<(Child, Vec<std::thread::JoinHandle<()>>)> {
     let exe = std::env::current_exe().context("locating the nanou executable")?;
     let mut args = job.args.clone();
-    if resumable(job)? {
-        args.push("--resume".into());
-    }
+    args.extend(continue_flag(&job.out_dir)?.map(String::from));
     let mut child = Command::new(exe)
         .args(&args)
         .stdin(Stdio::null())
@@ -291,7 +284,7 @@ fn run_jobs(jobs: &[Job], parallel: usize) -> anyhow::Result<()> {
             });
             let Some(pos) = ready else { break };
             let job = queue.remove(pos);
-            let resuming = resumable(job)?;
+            let resuming = continue_flag(&job.out_dir)? == Some("--resume");
             stop::progress(&stop, format_args!("[start {}/{total}] {}{}", total - queue.len(), job.id, if resuming { " (resuming)" } else { "" }));
             let (child, relays) = spawn(job, &stop)?;
             running.push(Running { job, child, relays, started: Instant::now() });

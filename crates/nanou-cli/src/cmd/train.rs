@@ -236,18 +236,16 @@ fn refuse_overlaps(args: &Args) -> anyhow::Result<()> {
 /// run in it (or `--force`, which moves that run aside), `--resume` one with a run.
 fn claim(out: &Path, resume: bool, force: bool) -> anyhow::Result<RunLock> {
     let lock = RunLock::acquire(out)?;
-    let contents = run_contents(out)?;
-    if resume {
-        if contents == RunContents::Nothing {
-            bail!("--resume: {} holds no run to continue (start one without --resume)", out.display());
-        }
-        return Ok(lock);
-    }
-    let what = match contents {
-        RunContents::Nothing => return Ok(lock),
-        RunContents::Run(p) => format!("holds a training run ({}); pass --resume to continue it,", p.display()),
-        RunContents::Foreign(p) => format!("holds files that training does not write ({});", p.display()),
+    let what = match (run_contents(out)?, resume) {
+        (RunContents::Resumable(_), true) | (RunContents::Nothing, false) => return Ok(lock),
+        (RunContents::Nothing, true) => bail!("--resume: {} holds no run to continue (start one without --resume)", out.display()),
+        (RunContents::Resumable(p), false) => format!("holds a training run ({}); pass --resume to continue it,", p.display()),
+        (RunContents::Stranded(p), _) => format!("holds checkpoints ({}) but no last.ckpt to continue from; pass", p.display()),
+        (RunContents::Foreign(p), _) => format!("holds files that training does not write ({}); pass", p.display()),
     };
+    if resume {
+        bail!("--resume: {} {what} --force to move them aside and start afresh", out.display());
+    }
     if !force {
         bail!("{} {what} --force to move it to {}.old-<time> and start afresh, or choose another --out", out.display(), out.display());
     }
