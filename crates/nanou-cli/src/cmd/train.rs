@@ -190,7 +190,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     bar.finish_and_clear();
     write_curves(&args.out, args.phase)?;
     if let Some(err) = unfinished(&summary, "resume with --resume") {
-        let _ = print_summary(args.phase, &summary, args.json);
+        if summary.interrupted {
+            let _ = print_summary(args.phase, &summary, args.json); // says "interrupted"
+        }
         return Err(err);
     }
     print_summary(args.phase, &summary, args.json)?;
