@@ -11,21 +11,9 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant, SystemTime};
 
-const CONFIG: &str = r#"
-name = "cv-test"
-teacher_width = 0.03125
-observer_momentum = 0.1
-[teacher]
-epochs = 1
-batch_size = 4
-lr = 5e-3
-[student]
-epochs = 2
-batch_size = 4
-lr = 5e-3
-[augment]
-rotate_deg = 0.0
-"#;
+mod support;
+
+use support::CONFIG;
 
 fn nanou(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_nanou")).args(args).output().expect("start nanou")

@@ -184,13 +184,12 @@ struct Subject<'a> {
     out: PathBuf,
     /// Arguments of the next attempt (a rerun may differ, e.g. `--resume`).
     args: &'a dyn Fn() -> Vec<String>,
-    /// Whether a finished output is already there (then a rerun would rightly refuse it).
-    complete: &'a dyn Fn() -> bool,
     /// What must match an uninterrupted run.
     fingerprint: &'a dyn Fn() -> Vec<(String, String)>,
     /// After a kill: nothing partial may pass for done.
     check: &'a dyn Fn(&[(String, String)]),
-    /// Kills to deal, and the longest delay before one.
+    /// SIGKILLs to deal (attempts that finish first do not count), and the longest delay
+    /// before one.
     kills: usize,
     max_delay: Duration,
 }
@@ -200,19 +199,27 @@ fn run_to_end(args: &[String]) {
     ok(&a);
 }
 
-/// Runs `subj` once uninterrupted (the reference and its duration), then again under random
-/// SIGKILLs of its whole process group, checking after each, and finally to the end.
+fn reset(out: &Path) {
+    let _ = std::fs::remove_dir_all(out);
+    let _ = std::fs::remove_file(out);
+}
+
+/// Runs `subj` once uninterrupted (the reference and its duration), then reruns it in place
+/// under random SIGKILLs of its whole process group, checking after each attempt (one that
+/// finished first must equal the reference; its output is then removed to go on killing),
+/// and finally once to the end. Returns the SIGKILLs dealt.
 fn kill_loop(subj: &Subject<'_>, rng: &mut Rng) -> usize {
-    let _ = std::fs::remove_dir_all(&subj.out);
-    let _ = std::fs::remove_file(&subj.out);
+    use std::os::unix::process::ExitStatusExt;
+    reset(&subj.out);
     let started = Instant::now();
     run_to_end(&(subj.args)());
     let took = started.elapsed().min(subj.max_delay);
     let reference = (subj.fingerprint)();
-    let _ = std::fs::remove_dir_all(&subj.out);
-    let _ = std::fs::remove_file(&subj.out);
-    for k in 0..subj.kills {
-        if (subj.complete)() {
+    reset(&subj.out);
+    let mut kills = 0;
+    // A fast command (export: milliseconds) often finishes before its kill: allow retries.
+    for k in 0..10 * subj.kills {
+        if kills == subj.kills {
             break;
         }
         let mut child = Command::new(env!("CARGO_BIN_EXE_nanou"))
@@ -226,14 +233,19 @@ fn kill_loop(subj: &Subject<'_>, rng: &mut Rng) -> usize {
         std::thread::sleep(delay);
         let _ = Command::new("kill").args(["-KILL", "--", &format!("-{}", child.id())]).status();
         let status = child.wait().unwrap();
-        eprintln!("kill loop: {} attempt {k} killed after {:.2} s ({status})", subj.name, delay.as_secs_f64());
-        (subj.check)(&reference);
+        eprintln!("kill loop: {} attempt {k}, SIGKILL after {:.2} s: {status}", subj.name, delay.as_secs_f64());
+        if status.signal() == Some(9) {
+            kills += 1;
+            (subj.check)(&reference);
+        } else {
+            assert!(status.success(), "{} attempt {k} failed: {status}", subj.name);
+            assert_eq!((subj.fingerprint)(), reference, "{}: a run after kills differs from an uninterrupted one", subj.name);
+            reset(&subj.out);
+        }
     }
-    if !(subj.complete)() {
-        run_to_end(&(subj.args)());
-    }
+    run_to_end(&(subj.args)());
     assert_eq!((subj.fingerprint)(), reference, "{}: a killed and rerun command differs from an uninterrupted one", subj.name);
-    subj.kills
+    kills
 }
 
 fn strings(v: &[&str]) -> Vec<String> {
@@ -245,9 +257,11 @@ fn files(root: &Path) -> Vec<(String, String)> {
     snapshot(root).into_iter().collect()
 }
 
-/// The deterministic content of a run's checkpoints: weights, optimizer state and the metric
-/// history (without wall-clock seconds); a checkpoint that exists must load.
-fn checkpoints(dir: &Path) -> Vec<(String, String)> {
+/// What a run's checkpoints hold that an uninterrupted run reproduces: the position, the
+/// metric history at full precision (without wall-clock seconds) and the predictions on
+/// `data`'s val split (the confusion counts). Not the record bytes: burn stores random
+/// parameter ids in them. A checkpoint that exists must load.
+fn checkpoints(dir: &Path, data: &Path) -> Vec<(String, String)> {
     let mut v = Vec::new();
     for name in ["last.ckpt", "best.ckpt"] {
         let p = dir.join(name);
@@ -257,11 +271,26 @@ fn checkpoints(dir: &Path) -> Vec<(String, String)> {
         let c = nanou_train::Checkpoint::load(&p).unwrap_or_else(|e| panic!("{} does not load after a kill: {e}", p.display()));
         let history: Vec<String> =
             c.state.history.iter().map(|r| format!("{} {} {} {} {}", r.epoch, r.train_loss, r.val_loss, r.val_miou, r.lr)).collect();
-        v.push((format!("{name} model"), sha256(&c.model)));
-        v.push((format!("{name} optimizer"), sha256(&c.optimizer)));
         v.push((format!("{name} state"), format!("{:?} {} {history:?}", c.state.position, c.state.finished)));
+        if c.state.finished || name == "best.ckpt" {
+            let o = nanou(&["eval", "--model", s(&p), "--data", s(data), "--split", "val", "--json", "--no-oracle"]);
+            assert!(o.status.success(), "eval {}: {}", p.display(), text(&o).1);
+            let json: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+            v.push((format!("{name} val confusion"), json["summary"]["confusion"].to_string()));
+        }
     }
     v
+}
+
+/// A `.tflite`'s graph: tensors (with their data) and operators, not the metadata, whose run
+/// manifest records the training's wall-clock start. An existing model must parse.
+fn graph(model: &Path) -> Vec<(String, String)> {
+    if !model.exists() {
+        return Vec::new();
+    }
+    let mut g = nanou_tflite::read_file(model).unwrap_or_else(|e| panic!("{} does not parse after a kill: {e}", model.display()));
+    g.metadata.clear();
+    vec![("model graph".into(), sha256(format!("{:?}", (&g.tensors, &g.operators, &g.inputs, &g.outputs)).as_bytes()))]
 }
 
 /// A folder that exists must be the complete reference output.
@@ -285,7 +314,6 @@ fn kill_loop_reruns_match_uninterrupted_runs() {
             name: "synth",
             out: data.clone(),
             args: &|| synth_args.clone(),
-            complete: &|| data.join("split.json").is_file(),
             fingerprint: &|| files(&data),
             check: &|r: &[(String, String)]| absent_or_equal(&data, r, "dataset"),
             kills: 5,
@@ -305,7 +333,6 @@ fn kill_loop_reruns_match_uninterrupted_runs() {
             name: "prepare",
             out: prep.clone(),
             args: &|| prep_args.clone(),
-            complete: &|| prep.join("split.json").is_file(),
             fingerprint: &|| files(&prep),
             check: &|r: &[(String, String)]| absent_or_equal(&prep, r, "prepared dataset"),
             kills: 4,
@@ -325,10 +352,9 @@ fn kill_loop_reruns_match_uninterrupted_runs() {
             name: "train",
             out: run.clone(),
             args: &train_args,
-            complete: &|| false,
-            fingerprint: &|| checkpoints(&run),
+            fingerprint: &|| checkpoints(&run, &t.data),
             check: &|_: &[(String, String)]| {
-                checkpoints(&run);
+                checkpoints(&run, &t.data);
             },
             kills: 5,
             max_delay: Duration::from_secs(60),
@@ -343,7 +369,6 @@ fn kill_loop_reruns_match_uninterrupted_runs() {
             name: "export",
             out: model.clone(),
             args: &|| export_args.clone(),
-            complete: &|| false,
             fingerprint: &|| files(&model),
             check: &|r: &[(String, String)]| absent_or_equal(&model, r, "model"),
             kills: 3,
@@ -356,9 +381,9 @@ fn kill_loop_reruns_match_uninterrupted_runs() {
     let pipe_args = strings(&["pipeline", "--out", s(&pipe), "--epochs", "1", "--sequences", "7", "--frames", "8", "--no-oracle"]);
     let pipe_fingerprint = || {
         let mut v = files(&pipe.join("data"));
-        v.extend(checkpoints(&pipe.join("teacher")));
-        v.extend(checkpoints(&pipe.join("student")));
-        v.extend(files(&pipe.join("model.tflite")));
+        v.extend(checkpoints(&pipe.join("teacher"), &pipe.join("data")));
+        v.extend(checkpoints(&pipe.join("student"), &pipe.join("data")));
+        v.extend(graph(&pipe.join("model.tflite")));
         v
     };
     kills += kill_loop(
@@ -366,16 +391,15 @@ fn kill_loop_reruns_match_uninterrupted_runs() {
             name: "pipeline",
             out: pipe.clone(),
             args: &|| pipe_args.clone(),
-            complete: &|| false,
             fingerprint: &pipe_fingerprint,
             check: &|r: &[(String, String)]| {
-                let data: Vec<_> = r.iter().filter(|(k, _)| !k.contains(' ') && !k.is_empty()).cloned().collect();
+                let data: Vec<_> = r.iter().filter(|(k, _)| !k.contains(' ')).cloned().collect();
                 absent_or_equal(&pipe.join("data"), &data, "pipeline dataset");
-                checkpoints(&pipe.join("teacher"));
-                checkpoints(&pipe.join("student"));
+                checkpoints(&pipe.join("teacher"), &pipe.join("data"));
+                checkpoints(&pipe.join("student"), &pipe.join("data"));
                 let m = pipe.join("model.tflite");
                 if m.exists() {
-                    assert_eq!(files(&m), r.iter().filter(|(k, _)| k.is_empty()).cloned().collect::<Vec<_>>(), "partial model.tflite");
+                    assert_eq!(graph(&m), r.iter().filter(|(k, _)| k == "model graph").cloned().collect::<Vec<_>>(), "partial model.tflite");
                 }
             },
             kills: 4,

@@ -6,6 +6,21 @@ use std::path::Path;
 
 use crate::error::{Error, Result};
 
+/// Whether two metadata describe the same file (device and inode); `None` where the platform
+/// does not say.
+pub(crate) fn same_file(a: &std::fs::Metadata, b: &std::fs::Metadata) -> Option<bool> {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::MetadataExt;
+        Some(a.dev() == b.dev() && a.ino() == b.ino())
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = (a, b);
+        None
+    }
+}
+
 /// The folder that holds `path` (`.` for a bare name).
 pub(crate) fn parent_of(path: &Path) -> &Path {
     path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."))

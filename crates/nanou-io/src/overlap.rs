@@ -5,6 +5,7 @@
 
 use std::path::{Component, Path, PathBuf};
 
+use crate::durability::same_file;
 use crate::error::{Error, Result};
 
 /// A path and the option it was given with, for messages.
@@ -29,7 +30,7 @@ pub fn refuse_overlap(output: Role<'_>, inputs: &[Role<'_>]) -> Result<()> {
     let out = resolve(output.path)?;
     for input in inputs {
         let inp = resolve(input.path)?;
-        let relation = if out == inp || same_file(output.path, input.path) {
+        let relation = if out == inp || hard_linked(output.path, input.path) {
             "is the same as"
         } else if out.starts_with(&inp) {
             "lies inside"
@@ -90,18 +91,12 @@ fn canonical(p: &Path, shown: &Path) -> Result<Option<PathBuf>> {
     }
 }
 
-#[cfg(unix)]
-fn same_file(a: &Path, b: &Path) -> bool {
-    use std::os::unix::fs::MetadataExt;
+/// Two existing paths naming one file (a hard link has no canonical form to compare).
+fn hard_linked(a: &Path, b: &Path) -> bool {
     match (std::fs::metadata(a), std::fs::metadata(b)) {
-        (Ok(x), Ok(y)) => x.dev() == y.dev() && x.ino() == y.ino(),
+        (Ok(x), Ok(y)) => same_file(&x, &y).unwrap_or(false),
         _ => false,
     }
-}
-
-#[cfg(not(unix))]
-fn same_file(_: &Path, _: &Path) -> bool {
-    false
 }
 
 #[cfg(test)]

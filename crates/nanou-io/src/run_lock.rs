@@ -7,6 +7,7 @@ use std::fs::{File, OpenOptions, TryLockError};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
+use crate::durability::same_file;
 use crate::error::{Error, Result};
 use crate::set_aside::set_aside;
 use crate::temp_name::{is_temp_name, remove_stale};
@@ -69,18 +70,12 @@ fn holder(path: &Path) -> Option<u32> {
     std::fs::read_to_string(path).ok()?.trim().parse().ok()
 }
 
-#[cfg(unix)]
+/// Whether the locked `file` is still the one at `path` (not moved aside meanwhile).
 fn still_at(file: &File, path: &Path) -> bool {
-    use std::os::unix::fs::MetadataExt;
     match (file.metadata(), std::fs::metadata(path)) {
-        (Ok(a), Ok(b)) => a.dev() == b.dev() && a.ino() == b.ino(),
+        (Ok(a), Ok(b)) => same_file(&a, &b).unwrap_or(true),
         _ => false,
     }
-}
-
-#[cfg(not(unix))]
-fn still_at(_: &File, _: &Path) -> bool {
-    true
 }
 
 #[cfg(test)]

@@ -11,9 +11,9 @@ use std::time::{Duration, Instant};
 
 use sha2::{Digest, Sha256};
 
-/// A training preset small enough for one-second epochs.
+/// A training preset small enough for one-second epochs (teacher 1 epoch, student 2).
 pub const CONFIG: &str = r#"
-name = "safety-test"
+name = "cv-test"
 teacher_width = 0.03125
 observer_momentum = 0.1
 [teacher]
@@ -21,7 +21,7 @@ epochs = 1
 batch_size = 4
 lr = 5e-3
 [student]
-epochs = 1
+epochs = 2
 batch_size = 4
 lr = 5e-3
 [augment]
@@ -123,7 +123,7 @@ pub fn trained() -> &'static Trained {
         let (t, st) = (root.join("teacher"), root.join("student"));
         ok(&["train", "teacher", "--data", s(&data), "--out", s(&t), "--config", s(&config)]);
         let teacher = t.join("best.ckpt");
-        ok(&["train", "student", "--data", s(&data), "--out", s(&st), "--config", s(&config), "--teacher", s(&teacher)]);
+        ok(&["train", "student", "--data", s(&data), "--out", s(&st), "--config", s(&config), "--teacher", s(&teacher), "--epochs", "1"]);
         let student = st.join("best.ckpt");
         let model = root.join("model.tflite");
         ok(&["export", "--checkpoint", s(&student), "--out", s(&model)]);
