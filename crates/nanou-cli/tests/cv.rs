@@ -11,21 +11,9 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant, SystemTime};
 
-const CONFIG: &str = r#"
-name = "cv-test"
-teacher_width = 0.03125
-observer_momentum = 0.1
-[teacher]
-epochs = 1
-batch_size = 4
-lr = 5e-3
-[student]
-epochs = 2
-batch_size = 4
-lr = 5e-3
-[augment]
-rotate_deg = 0.0
-"#;
+mod support;
+
+use support::CONFIG;
 
 fn nanou(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_nanou")).args(args).output().expect("start nanou")
@@ -186,7 +174,10 @@ fn cv_resumes_after_a_kill_recomputes_only_missing_results_and_ranks_by_them() {
     assert_eq!(json(&transfer.join("transfer.json"))["freeze"], "encoder");
     let err = fails(&[&base[..], &["--resume"]].concat());
     assert!(err.contains("different transfer options"), "{err}");
-    let err = fails(&[&base[..], &["--init", t, "--freeze", "encoder"]].concat());
+    // A fresh --out: `transfer` holds a run, which a start without --resume is refused.
+    let fresh = tmp.path().join("transfer-2");
+    let fresh_base = [&base[..base.len() - 1], &[fresh.to_str().unwrap()]].concat();
+    let err = fails(&[&fresh_base[..], &["--init", t, "--freeze", "encoder"]].concat());
     assert!(err.contains("--init") && err.contains("teacher"), "{err}");
     let err = fails(&[&base[..], &["--init", i, "--freeze", "decoder"]].concat());
     assert!(err.contains("decoder") && err.contains("encoder-and-bottleneck"), "{err}");
