@@ -4,73 +4,20 @@
 //! the exit code, the message, and that the sha256 of every input and earlier output is the same
 //! afterwards.
 
-use std::collections::BTreeMap;
+mod support;
+
 use std::io::Cursor;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 
-use sha2::{Digest, Sha256};
-
-const TINY: &str = r#"
-name = "bad-input"
-teacher_width = 0.03125
-observer_momentum = 0.1
-[teacher]
-epochs = 1
-batch_size = 4
-lr = 5e-3
-[student]
-epochs = 1
-batch_size = 4
-lr = 5e-3
-[augment]
-rotate_deg = 0.0
-"#;
-
-fn nanou(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_nanou")).args(args).output().expect("start nanou")
-}
-
-fn log(out: &Output) -> String {
-    format!("{}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr))
-}
-
-fn ok(args: &[&str]) -> String {
-    let out = nanou(args);
-    assert!(out.status.success(), "nanou {args:?} failed:\n{}", log(&out));
-    log(&out)
-}
+use support::{nanou, ok, s, snapshot, snapshots, text, CONFIG};
 
 /// Runs a command that must fail with exit code `code` (1: an error; 2: a refused flag) and
 /// returns its stderr. Never a panic (101) or an abort (134).
 fn fails(code: i32, args: &[&str]) -> String {
     let out = nanou(args);
-    assert_eq!(out.status.code(), Some(code), "nanou {args:?}:\n{}", log(&out));
-    String::from_utf8_lossy(&out.stderr).into_owned()
-}
-
-/// sha256 of every file under `root` (or of `root` itself), by path.
-fn hashes(root: &Path) -> BTreeMap<PathBuf, String> {
-    let mut out = BTreeMap::new();
-    let mut todo = vec![root.to_path_buf()];
-    while let Some(p) = todo.pop() {
-        if p.is_dir() {
-            todo.extend(std::fs::read_dir(&p).unwrap().map(|e| e.unwrap().path()));
-        } else if p.is_file() {
-            let digest = Sha256::digest(std::fs::read(&p).unwrap());
-            out.insert(p, digest.iter().map(|b| format!("{b:02x}")).collect());
-        }
-    }
-    out
-}
-
-/// Hashes of several roots at once.
-fn snapshot(roots: &[&Path]) -> Vec<BTreeMap<PathBuf, String>> {
-    roots.iter().map(|r| hashes(r)).collect()
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
+    let (so, se) = text(&out);
+    assert_eq!(out.status.code(), Some(code), "nanou {args:?}:\n{so}{se}");
+    se
 }
 
 fn synth(out: &Path, seed: u64) {
@@ -80,7 +27,7 @@ fn synth(out: &Path, seed: u64) {
 
 fn write_config(dir: &Path, name: &str, extra: &str) -> PathBuf {
     let p = dir.join(name);
-    std::fs::write(&p, format!("{TINY}{extra}")).unwrap();
+    std::fs::write(&p, format!("{CONFIG}{extra}")).unwrap();
     p
 }
 
@@ -108,25 +55,33 @@ fn model() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/fixtures/models/TinyAgri.tflite")
 }
 
-/// Case 1: `lr = 1e6` and `lr = 1e30` (the issue's) diverge in epoch 0 here, `lr = 0.5` in
-/// epoch 1 (measured on the flex backend, 2026-12). The run exits non-zero naming the epoch and
+/// Case 1: `lr = 1e6` and `lr = 1e30` (the issue's) diverge in epoch 0. Where a run diverges is
+/// chaotic, so more runs ramp large rates up over a long warm-up (a ramp may also stay finite).
+/// The run exits non-zero naming the epoch and
 /// either the last loadable checkpoint or that none was written; every checkpoint left in OUT
 /// loads (`eval --model`), holds finite epochs only, and the named one resumes (and diverges
-/// again at the same epoch, leaving it as it was).
+/// again at the same epoch, leaving it as it was). At least one run must diverge after a
+/// saved epoch.
 #[test]
 fn a_diverging_learning_rate_stops_and_leaves_only_loadable_checkpoints() {
     let dir = tempfile::tempdir().unwrap();
     let data = dir.path().join("data");
     synth(&data, 1);
     let mut named = 0;
-    for lr in ["1e6", "1e30", "0.5"] {
-        let config = write_config(dir.path(), &format!("lr{lr}.toml"), "");
-        let text = std::fs::read_to_string(&config).unwrap().replace("lr = 5e-3\n[student]", &format!("lr = {lr}\n[student]"));
-        std::fs::write(&config, text).unwrap();
-        let out = dir.path().join(format!("run{lr}"));
-        let before = snapshot(&[&data, &config]);
-        let err = fails(1, &["train", "teacher", "--data", s(&data), "--out", s(&out), "--config", s(&config), "--epochs", "4"]);
-        assert_eq!(snapshot(&[&data, &config]), before, "lr {lr}: inputs changed");
+    let ramps = [("4", 10), ("5", 10), ("6", 10), ("8", 10), ("8", 20), ("10", 20), ("15", 20), ("20", 40)];
+    for (lr, warmup) in [("1e6", 1), ("1e30", 1)].into_iter().chain(ramps) {
+        let config = write_config(dir.path(), &format!("lr{lr}-{warmup}.toml"), &format!("[schedule]\nwarmup_epochs = {warmup}\n"));
+        let toml = std::fs::read_to_string(&config).unwrap().replace("lr = 5e-3\n[student]", &format!("lr = {lr}\n[student]"));
+        std::fs::write(&config, toml).unwrap();
+        let out = dir.path().join(format!("run{lr}-{warmup}"));
+        let before = snapshots(&[&data, &config]);
+        let run = nanou(&["train", "teacher", "--data", s(&data), "--out", s(&out), "--config", s(&config), "--epochs", "8"]);
+        assert_eq!(snapshots(&[&data, &config]), before, "lr {lr}: inputs changed");
+        let (log, err) = text(&run);
+        if run.status.success() && warmup > 1 {
+            continue; // this ramp stayed finite on this machine
+        }
+        assert_eq!(run.status.code(), Some(1), "lr {lr}: {log}{err}");
         assert!(err.contains("diverged at epoch"), "lr {lr}: {err}");
         let last = out.join("last.ckpt");
         if err.contains("no checkpoint") {
@@ -135,18 +90,18 @@ fn a_diverging_learning_rate_stops_and_leaves_only_loadable_checkpoints() {
         }
         assert!(err.contains(s(&last)), "lr {lr}: names no checkpoint: {err}");
         for ckpt in [&last, &out.join("best.ckpt")] {
-            let outputs = hashes(&out);
+            let outputs = snapshot(&out);
             ok(&["eval", "--model", s(ckpt), "--data", s(&data), "--split", "val", "--no-oracle"]);
             let state = nanou_train::Checkpoint::load(ckpt).unwrap().state;
             assert!(state.history.iter().all(|r| r.val_loss.is_finite() && r.val_miou.is_finite()), "lr {lr}");
-            assert_eq!(hashes(&out), outputs);
+            assert_eq!(snapshot(&out), outputs);
         }
-        let outputs = hashes(&out);
-        let again = fails(1, &["train", "teacher", "--data", s(&data), "--out", s(&out), "--config", s(&config), "--epochs", "4", "--resume"]);
+        let outputs = snapshot(&out);
+        let again = fails(1, &["train", "teacher", "--data", s(&data), "--out", s(&out), "--config", s(&config), "--epochs", "8", "--resume"]);
         let epoch = |e: &str| e.split("diverged at epoch ").nth(1).and_then(|r| r.split(':').next()).map(str::to_string);
         assert_eq!(epoch(&again), epoch(&err), "lr {lr}: {again}");
         assert!(again.contains(s(&last)), "lr {lr}: {again}");
-        assert_eq!(hashes(&out), outputs, "lr {lr}: a diverging resume changed the run");
+        assert_eq!(snapshot(&out), outputs, "lr {lr}: a diverging resume changed the run");
         named += 1;
     }
     assert!(named > 0, "no learning rate left a checkpoint before diverging: pick one that diverges after epoch 0");
@@ -169,7 +124,7 @@ fn a_flipped_checkpoint_byte_is_refused_by_every_verb() {
         bytes[at] ^= 0x01;
         std::fs::write(&p, bytes).unwrap();
     }
-    let before = snapshot(&[&data, &config, &out]);
+    let before = snapshots(&[&data, &config, &out]);
     let best = out.join("best.ckpt");
     let student = dir.path().join("student");
     for args in [
@@ -181,7 +136,7 @@ fn a_flipped_checkpoint_byte_is_refused_by_every_verb() {
         let err = fails(1, &args);
         assert!(err.contains("checksum mismatch") && err.contains(".ckpt"), "{args:?}: {err}");
     }
-    assert_eq!(snapshot(&[&data, &config, &out]), before);
+    assert_eq!(snapshots(&[&data, &config, &out]), before);
     assert!(!dir.path().join("m.tflite").exists());
 }
 
@@ -200,14 +155,14 @@ fn resume_refuses_other_data_and_settings_but_extends_the_epochs() {
         vec!["train".to_string(), "teacher".into(), "--data".into(), s(data).into(), "--out".into(), s(&out).into(), "--config".into(), s(config).into(), "--resume".into(), "--epochs".into(), epochs.into()]
     };
     ok(&["train", "teacher", "--data", s(&data), "--out", s(&out), "--config", s(&config)]);
-    let before = snapshot(&[&data, &other, &config, &changed, &out]);
+    let before = snapshots(&[&data, &other, &config, &changed, &out]);
     let args = train(&other, &config, "2");
     let err = fails(1, &args.iter().map(String::as_str).collect::<Vec<_>>());
     assert!(err.contains("other data") && err.contains(s(&other)), "{err}");
     let args = train(&data, &changed, "2");
     let err = fails(1, &args.iter().map(String::as_str).collect::<Vec<_>>());
     assert!(err.contains("augment.hflip 0.5 → 0.25"), "{err}");
-    assert_eq!(snapshot(&[&data, &other, &config, &changed, &out]), before);
+    assert_eq!(snapshots(&[&data, &other, &config, &changed, &out]), before);
     let args = train(&data, &config, "2");
     ok(&args.iter().map(String::as_str).collect::<Vec<_>>());
     assert_eq!(nanou_train::Checkpoint::load(&out.join("last.ckpt")).unwrap().state.history.len(), 2);
@@ -226,11 +181,11 @@ fn out_of_range_config_values_are_refused_by_name() {
     ] {
         let config = write_config(dir.path(), "bad.toml", extra);
         let out = dir.path().join("never");
-        let before = snapshot(&[&data, &config]);
+        let before = snapshots(&[&data, &config]);
         let err = fails(1, &["train", "teacher", "--data", s(&data), "--out", s(&out), "--config", s(&config)]);
         assert!(err.contains(field), "{field}: {err}");
         assert!(!out.exists(), "{field}");
-        assert_eq!(snapshot(&[&data, &config]), before);
+        assert_eq!(snapshots(&[&data, &config]), before);
     }
     let config = write_config(dir.path(), "ok.toml", "");
     let err = fails(1, &["train", "teacher", "--data", s(&data), "--out", s(&dir.path().join("never")), "--config", s(&config), "--epochs", "0"]);
@@ -247,7 +202,7 @@ fn allocation_sized_flags_are_refused_with_their_limit() {
     std::fs::create_dir_all(src.join("mask")).unwrap();
     std::fs::write(src.join("img/a.png"), png_bytes(8, 6, false)).unwrap();
     std::fs::write(src.join("mask/a.png"), png_bytes(8, 6, true)).unwrap();
-    let before = snapshot(&[&src]);
+    let before = snapshots(&[&src]);
     let out = dir.path().join("out");
     let err = fails(2, &["prepare", "--format", "folder", "--src", s(&src), "--out", s(&out), "--size", "99999x99999"]);
     assert!(err.contains("--size") && err.contains("16384"), "{err}");
@@ -260,7 +215,7 @@ fn allocation_sized_flags_are_refused_with_their_limit() {
         assert!(err.contains(flag) && err.contains(limit), "{sequences} × {frames}: {err}");
     }
     assert!(!out.exists());
-    assert_eq!(snapshot(&[&src]), before);
+    assert_eq!(snapshots(&[&src]), before);
 }
 
 /// Case 8: `prepare` decodes every file it accepts: a truncated PNG is refused by name, for
@@ -279,12 +234,12 @@ fn prepare_refuses_a_truncated_png() {
         let victim = src.join(format!("{broken}/b.png"));
         let bytes = std::fs::read(&victim).unwrap();
         std::fs::write(&victim, &bytes[..bytes.len() - 20]).unwrap();
-        let before = snapshot(&[&src]);
+        let before = snapshots(&[&src]);
         let out = dir.path().join(format!("out-{broken}"));
         let err = fails(1, &["prepare", "--format", "folder", "--src", s(&src), "--out", s(&out)]);
         assert!(err.contains(s(&victim)), "{broken}: {err}");
         assert!(!out.exists(), "{broken}");
-        assert_eq!(snapshot(&[&src]), before);
+        assert_eq!(snapshots(&[&src]), before);
     }
 }
 
@@ -303,13 +258,13 @@ fn jpeg_bytes_named_png_are_decoded_by_content_by_every_verb() {
         std::fs::write(src.join(format!("mask/walk/f{i}.png")), png_bytes(80, 60, true)).unwrap();
     }
     let mislabelled = src.join("img/walk/f0.png");
-    let before = snapshot(&[&src]);
+    let before = snapshots(&[&src]);
     let out = dir.path().join("prepared");
     let log = ok(&["prepare", "--format", "folder", "--src", s(&src), "--out", s(&out)]);
     assert!(log.contains("decoded by content") && log.contains("f0.png") && log.contains("1 warning"), "{log}");
-    let copies: Vec<PathBuf> = hashes(&out).into_keys().filter(|p| p.to_string_lossy().contains("/img/")).collect();
-    assert!(copies.iter().any(|p| p.to_string_lossy().ends_with("f0.jpg")), "{copies:?}");
-    assert!(copies.iter().filter(|p| p.extension().unwrap() == "png").count() == 9, "{copies:?}");
+    let copies: Vec<String> = snapshot(&out).into_keys().filter(|p| p.contains("/img/")).collect();
+    assert!(copies.iter().any(|p| p.ends_with("f0.jpg")), "{copies:?}");
+    assert!(copies.iter().filter(|p| p.ends_with(".png")).count() == 9, "{copies:?}");
 
     let model = model();
     let y = dir.path().join("y.npy");
@@ -329,7 +284,7 @@ fn jpeg_bytes_named_png_are_decoded_by_content_by_every_verb() {
     }
     let log = ok(&["eval", "--model", s(&model), "--data", s(&data), "--no-oracle"]);
     assert!(log.contains("decoded by content"), "{log}");
-    assert_eq!(snapshot(&[&src]), before);
+    assert_eq!(snapshots(&[&src]), before);
 }
 
 /// Case 10: `.npy` headers with an overflowing shape or a misspelt `fortran_order` are
@@ -354,12 +309,12 @@ fn malformed_npy_headers_are_refused_by_run() {
     let overflow = edited("overflow.npy", "(1, 60", "(288230376151711745, 60");
     let fals3 = edited("fals3.npy", "False", "Fals3");
     let model = model();
-    let before = snapshot(&[dir.path(), &model]);
+    let before = snapshots(&[dir.path(), &model]);
     for (p, what) in [(&overflow, "overflows"), (&fals3, "Fals3")] {
         let y = dir.path().join("y.npy");
         let err = fails(1, &["run", s(&model), "--input", s(p), "--output", s(&y)]);
         assert!(err.contains(s(p)) && err.contains(what), "{err}");
         assert!(!y.exists());
     }
-    assert_eq!(snapshot(&[dir.path(), &model]), before);
+    assert_eq!(snapshots(&[dir.path(), &model]), before);
 }

@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 use crate::early_stop::Goal;
 use crate::error::{Result, TrainError};
 use crate::loss::DistillLoss;
-use crate::schedule::{ScheduleConfig, ScheduleKind};
+use crate::schedule::ScheduleConfig;
 
 /// Hyper-parameters of one phase (teacher or student).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -210,7 +210,7 @@ impl Default for TrainConfig {
             student: PhaseConfig::student(),
             restarts: RestartConfig::default(),
             distill: DistillLoss { temperature: 4.0, alpha: 0.5 },
-            schedule: ScheduleConfig { kind: ScheduleKind::Cosine, warmup_epochs: 1, ..ScheduleConfig::default() },
+            schedule: ScheduleConfig::default(),
             plateau: PlateauConfig::default(),
             augment: AugmentConfig::default(),
             select_by: SelectBy::ValMiou,
@@ -227,13 +227,21 @@ impl TrainConfig {
     pub fn from_toml_file(path: &Path) -> Result<Self> {
         let text = std::fs::read_to_string(path)
             .map_err(|source| TrainError::Io { op: "read config", path: path.to_path_buf(), source })?;
-        let config: Self = toml::from_str(&text).map_err(|e| TrainError::Corrupt {
-            what: "config",
-            path: path.to_path_buf(),
-            reason: e.to_string(),
-        })?;
+        let config = Self::from_toml_str(&text).map_err(|reason| TrainError::Corrupt { what: "config", path: path.to_path_buf(), reason })?;
         config.validate()?;
         Ok(config)
+    }
+
+    /// Parses a TOML preset. A table names only what it changes; its other fields keep the
+    /// default recipe's values for that table, so a `[teacher]` that sets only `epochs` keeps
+    /// the teacher's learning rate (serde's per-type defaults could only give one for both).
+    pub fn from_toml_str(text: &str) -> std::result::Result<Self, String> {
+        // Parsed once as given for errors with line numbers and unknown fields named.
+        toml::from_str::<Self>(text).map_err(|e| e.to_string())?;
+        let given: toml::Table = toml::from_str(text).map_err(|e| e.to_string())?;
+        let mut merged = toml::Table::try_from(Self::default()).map_err(|e| e.to_string())?;
+        overlay(&mut merged, given);
+        merged.try_into().map_err(|e: toml::de::Error| e.to_string())
     }
 
     /// Range checks with the offending field named: every value of a preset, so that a typo
@@ -314,6 +322,18 @@ pub const MAX_TEACHER_WIDTH: f64 = 4.0;
 /// Most restart candidates.
 pub const MAX_RESTARTS: usize = 1000;
 
+/// Writes `top`'s values over `base`'s, table by table.
+fn overlay(base: &mut toml::Table, top: toml::Table) {
+    for (key, value) in top {
+        match (base.get_mut(&key), value) {
+            (Some(toml::Value::Table(b)), toml::Value::Table(t)) => overlay(b, t),
+            (_, value) => {
+                base.insert(key, value);
+            }
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -352,7 +372,7 @@ mod tests {
     /// even while the validation loss rises.
     #[test]
     fn plateau_monitor_chooses_the_watched_value() {
-        let c: TrainConfig = toml::from_str("[plateau]\nmonitor = \"val_miou\"\npatience = 1\nfactor = 0.5").unwrap();
+        let c = TrainConfig::from_toml_str("[plateau]\nmonitor = \"val_miou\"\npatience = 1\nfactor = 0.5").unwrap();
         assert_eq!(c.plateau.monitor, SelectBy::ValMiou);
         assert_eq!(TrainConfig::default().plateau.monitor, SelectBy::ValLoss);
         assert_eq!(SelectBy::ValMiou.to_minimize(0.3, 0.8), -0.8);
@@ -366,10 +386,25 @@ mod tests {
         assert_eq!(lr_after(SelectBy::ValLoss), 0.25);
     }
 
+    /// A table that sets one field keeps the default recipe's other values for that table,
+    /// not a generic per-type default (a teacher with the student's LR, a plateau schedule).
+    #[test]
+    fn a_partial_table_keeps_the_recipe_for_that_table() {
+        let c = TrainConfig::from_toml_str("[teacher]\nepochs = 3\n[schedule]\nwarmup_epochs = 2\n[augment]\nhflip = 0.0").unwrap();
+        let d = TrainConfig::default();
+        assert_eq!(c.teacher, PhaseConfig { epochs: 3, ..PhaseConfig::teacher() });
+        assert_ne!(PhaseConfig::teacher().lr, PhaseConfig::student().lr, "the case must tell the two apart");
+        assert_eq!(c.schedule, ScheduleConfig { warmup_epochs: 2, ..d.schedule.clone() });
+        assert_eq!(c.augment, AugmentConfig { hflip: 0.0, ..d.augment.clone() });
+        assert_eq!(TrainConfig { teacher: d.teacher.clone(), schedule: d.schedule.clone(), augment: d.augment.clone(), ..c }, d);
+        let err = TrainConfig::from_toml_str("[teacher]\nlr = \"fast\"").unwrap_err();
+        assert!(err.contains("line 2") && err.contains("lr"), "{err}");
+    }
+
     #[test]
     fn unknown_and_out_of_range_fields_are_named() {
-        let err = toml::from_str::<TrainConfig>("bogus = 1").unwrap_err();
-        assert!(err.to_string().contains("bogus"), "{err}");
+        let err = TrainConfig::from_toml_str("bogus = 1").unwrap_err();
+        assert!(err.contains("bogus"), "{err}");
         let c = TrainConfig { distill: DistillLoss { temperature: 4.0, alpha: 1.5 }, ..Default::default() };
         assert!(c.validate().unwrap_err().to_string().contains("distill.alpha"));
     }
@@ -403,7 +438,7 @@ mod tests {
             ("student_beta_init = inf", "student_beta_init"),
         ];
         for (toml_text, field) in cases {
-            let c: TrainConfig = toml::from_str(toml_text).unwrap_or_else(|e| panic!("{toml_text}: {e}"));
+            let c = TrainConfig::from_toml_str(toml_text).unwrap_or_else(|e| panic!("{toml_text}: {e}"));
             let e = c.validate().map(|_| ()).unwrap_err().to_string();
             assert!(e.contains(field), "{toml_text:?} → {e}");
         }

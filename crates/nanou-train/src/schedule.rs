@@ -34,9 +34,11 @@ pub struct ScheduleConfig {
     pub horizon_epochs: usize,
 }
 
+/// The default recipe's schedule: one epoch of warm-up, then cosine. A config that names only
+/// some `[schedule]` fields keeps the others from here, so it never falls back to plateau.
 impl Default for ScheduleConfig {
     fn default() -> Self {
-        Self { kind: ScheduleKind::Plateau, warmup_epochs: 0, final_lr_fraction: 0.01, horizon_epochs: 0 }
+        Self { kind: ScheduleKind::Cosine, warmup_epochs: 1, final_lr_fraction: 0.01, horizon_epochs: 0 }
     }
 }
 
@@ -123,6 +125,7 @@ mod tests {
 
     #[test]
     fn the_plateau_schedule_has_no_step_rate() {
-        assert_eq!(ScheduleConfig::default().cosine_lr(1.0, at(0, 0)), None);
+        let plateau = ScheduleConfig { kind: ScheduleKind::Plateau, ..ScheduleConfig::default() };
+        assert_eq!(plateau.cosine_lr(1.0, at(0, 0)), None);
     }
 }

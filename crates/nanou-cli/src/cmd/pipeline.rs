@@ -86,7 +86,7 @@ fn preset_config(args: &Args) -> anyhow::Result<TrainConfig> {
         Preset::Default | Preset::Smoke => DEFAULT,
         Preset::Paper => PAPER,
     };
-    let mut c: TrainConfig = toml::from_str(text).context("parsing the built-in preset")?;
+    let mut c = TrainConfig::from_toml_str(text).map_err(anyhow::Error::msg).context("parsing the built-in preset")?;
     if args.preset == Preset::Smoke {
         (c.name, c.teacher.epochs, c.student.epochs) = ("smoke".into(), 1, 1);
     }
