@@ -29,8 +29,8 @@ use crate::stop;
 /// What the pipeline runs.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum Preset {
-    /// The default recipe (`presets/default.toml`) on 2,000 built-in synthetic frames: a model
-    /// worth deploying, in about a quarter of an hour on 2 cores.
+    /// The default recipe (`presets/default.toml`) on 2,000 built-in synthetic frames in 100
+    /// sequences: a model worth deploying, in about a quarter of an hour on 2 cores.
     Default,
     /// The default recipe for one epoch per phase on 56 frames: seconds, to check a set-up.
     Smoke,
@@ -40,10 +40,13 @@ pub enum Preset {
 
 impl Preset {
     /// Built-in synthetic set size (sequences, frames per sequence) when no --data is given.
+    /// Many short sequences: frames of one sequence are near-duplicates, so diversity comes from
+    /// sequences. With 20 of 100 frames, validation held 4 sequences and swung by 0.15 mIoU
+    /// between epochs; with 100 of 20 it holds 20 and moves smoothly (bench/README.md).
     fn synthetic_size(self) -> (usize, usize) {
         match self {
             Preset::Smoke => (7, 8),
-            Preset::Default | Preset::Paper => (20, 100),
+            Preset::Default | Preset::Paper => (100, 20),
         }
     }
 }
@@ -67,10 +70,10 @@ pub struct Args {
     /// Override both training phases' epoch counts.
     #[arg(long)]
     pub epochs: Option<usize>,
-    /// Synthetic set size when no --data: sequences (default: 20; smoke: 7).
+    /// Synthetic set size when no --data: sequences (default: 100; smoke: 7).
     #[arg(long)]
     pub sequences: Option<usize>,
-    /// Frames per synthetic sequence (default: 100; smoke: 8).
+    /// Frames per synthetic sequence (default: 20; smoke: 8).
     #[arg(long)]
     pub frames: Option<usize>,
     /// Skip the LiteRT comparison.
