@@ -29,7 +29,7 @@ use crate::stop;
 /// What the pipeline runs.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum Preset {
-    /// The default recipe (`presets/default.toml`) on 2,000 built-in synthetic frames in 100
+    /// The default recipe (`presets/default.toml`) on 2,000 built-in synthetic frames in 200
     /// sequences: a model worth deploying, in about a quarter of an hour on 2 cores.
     Default,
     /// The default recipe for one epoch per phase on 56 frames: seconds, to check a set-up.
@@ -42,11 +42,12 @@ impl Preset {
     /// Built-in synthetic set size (sequences, frames per sequence) when no --data is given.
     /// Many short sequences: frames of one sequence are near-duplicates, so diversity comes from
     /// sequences. With 20 of 100 frames, validation held 4 sequences and swung by 0.15 mIoU
-    /// between epochs; with 100 of 20 it holds 20 and moves smoothly (bench/README.md).
+    /// between epochs; on 300 unseen scenes, teachers trained on 200 of 10 beat those on 100 of
+    /// 20 by 1.3 and 1.4 points on two data seeds, and 400 of 5 fell between (bench/README.md).
     fn synthetic_size(self) -> (usize, usize) {
         match self {
             Preset::Smoke => (7, 8),
-            Preset::Default | Preset::Paper => (100, 20),
+            Preset::Default | Preset::Paper => (200, 10),
         }
     }
 }
@@ -70,10 +71,10 @@ pub struct Args {
     /// Override both training phases' epoch counts.
     #[arg(long)]
     pub epochs: Option<usize>,
-    /// Synthetic set size when no --data: sequences (default: 100; smoke: 7).
+    /// Synthetic set size when no --data: sequences (default: 200; smoke: 7).
     #[arg(long)]
     pub sequences: Option<usize>,
-    /// Frames per synthetic sequence (default: 20; smoke: 8).
+    /// Frames per synthetic sequence (default: 10; smoke: 8).
     #[arg(long)]
     pub frames: Option<usize>,
     /// Skip the LiteRT comparison.
