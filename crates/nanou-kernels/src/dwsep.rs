@@ -89,7 +89,7 @@ pub fn depthwise_separable(
         let r1 = (r0 + rows_per_step).min(total_rows);
         let mid_rows = &mut scratch[..(r1 - r0) * row];
         depthwise_rows(dw, input_shape, input, block.dw_filter, block.dw_bias, mid.c, r0..r1, mid_rows);
-        crate::conv_1x1::pointwise(pw, mid.c, output_shape.c, mid_rows, block.pw_filter, block.pw_bias, out);
+        crate::conv::fast_1x1::pointwise(pw, mid.c, output_shape.c, mid_rows, block.pw_filter, block.pw_bias, out);
     }
     Ok(())
 }

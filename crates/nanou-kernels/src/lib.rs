@@ -69,10 +69,7 @@ pub mod add;
 pub mod concat;
 pub mod conv;
 mod cpu;
-mod conv_1x1;
 pub mod depthwise_conv;
-#[cfg(feature = "fast-paths")]
-mod depthwise_3x3;
 pub mod dequantize;
 #[cfg(feature = "fast-paths")]
 mod dual16;

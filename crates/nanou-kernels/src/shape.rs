@@ -124,13 +124,19 @@ fn effective_kernel(kernel: usize, dilation: usize) -> usize {
     kernel.saturating_sub(1).saturating_mul(dilation).saturating_add(1)
 }
 
-/// Output size along one axis (TFLite's `ComputeOutSize`).
-pub fn output_size(padding: Padding, input: usize, kernel: usize, stride: usize, dilation: usize) -> usize {
-    let effective = effective_kernel(kernel, dilation);
+/// Output size along one axis (TFLite's `ComputeOutSize`): SAME gives ⌈in / stride⌉, VALID
+/// ⌈(in − k_eff + 1) / stride⌉ with the dilated kernel `k_eff = (k − 1)·dilation + 1`. `None`
+/// when VALID's window is larger than the input, or for a zero kernel or stride or an
+/// overflowing kernel. The one place the rule is written: the validator, the engine and the
+/// test-model builders all call it.
+pub fn output_size(padding: Padding, input: usize, kernel: usize, stride: usize, dilation: usize) -> Option<usize> {
+    let effective = kernel.checked_sub(1)?.checked_mul(dilation)?.checked_add(1)?;
+    if stride == 0 {
+        return None;
+    }
     match padding {
-        Padding::Same => input.div_ceil(stride),
-        Padding::Valid if input >= effective => (input - effective) / stride + 1,
-        Padding::Valid => 0,
+        Padding::Same => Some(input.div_ceil(stride)),
+        Padding::Valid => Some((input.checked_sub(effective)? + 1).div_ceil(stride)),
     }
 }
 
@@ -160,8 +166,10 @@ impl Window {
         if dims.iter().any(|&d| d > LIMIT) {
             return Err(invalid(op, "window", "kernel, stride, dilation and input sizes must be at most 2^20"));
         }
-        let out_h = output_size(spec.padding, in_h, spec.kernel_h, spec.stride_h, spec.dilation_h);
-        let out_w = output_size(spec.padding, in_w, spec.kernel_w, spec.stride_w, spec.dilation_w);
+        // The checks above leave only a VALID window wider than the input to give `None`: it
+        // has no output positions (the validator rejects such files; the kernels run empty).
+        let out_h = output_size(spec.padding, in_h, spec.kernel_h, spec.stride_h, spec.dilation_h).unwrap_or(0);
+        let out_w = output_size(spec.padding, in_w, spec.kernel_w, spec.stride_w, spec.dilation_w).unwrap_or(0);
         Ok(Self {
             kernel_h: spec.kernel_h,
             kernel_w: spec.kernel_w,
@@ -196,10 +204,10 @@ mod tests {
     #[test]
     fn same_padding_puts_the_odd_row_bottom_right() {
         // in 5, k 3, stride 2: out = ceil(5/2) = 3; total = (3-1)*2 + 3 - 5 = 2 → 1 before, 1 after.
-        assert_eq!(output_size(Padding::Same, 5, 3, 2, 1), 3);
+        assert_eq!(output_size(Padding::Same, 5, 3, 2, 1), Some(3));
         assert_eq!(pad_before(5, 3, 3, 2, 1), 1);
         // in 4, k 3, stride 2: out = 2; total = 2 + 3 - 4 = 1 → 0 before, 1 after (bottom/right).
-        assert_eq!(output_size(Padding::Same, 4, 3, 2, 1), 2);
+        assert_eq!(output_size(Padding::Same, 4, 3, 2, 1), Some(2));
         assert_eq!(pad_before(4, 2, 3, 2, 1), 0);
         // in 4, k 4, stride 1: out = 4; total = 3 + 4 - 4 = 3 → 1 before, 2 after.
         assert_eq!(pad_before(4, 4, 4, 1, 1), 1);
@@ -210,12 +218,37 @@ mod tests {
     #[test]
     fn valid_padding_sizes() {
         // (10 - 3) / 2 + 1 = 4; effective 5 with dilation 2: (10 - 5) / 1 + 1 = 6.
-        assert_eq!(output_size(Padding::Valid, 10, 3, 2, 1), 4);
-        assert_eq!(output_size(Padding::Valid, 10, 3, 1, 2), 6);
-        assert_eq!(output_size(Padding::Valid, 2, 3, 1, 1), 0);
+        assert_eq!(output_size(Padding::Valid, 10, 3, 2, 1), Some(4));
+        assert_eq!(output_size(Padding::Valid, 10, 3, 1, 2), Some(6));
+        // A window wider than the input has no position; a plan of it runs an empty output.
+        assert_eq!(output_size(Padding::Valid, 2, 3, 1, 1), None);
+        assert_eq!(Window::plan("CONV_2D", WindowSpec::new(Padding::Valid, 3, 3, 1, 1), 2, 2).unwrap().out_h, 0);
         // MaxPool 3×2 with stride 3×2 on 15×20 (Nano-U enc3): 5×10, no padding.
         let w = Window::plan("MAX_POOL_2D", WindowSpec::new(Padding::Valid, 3, 2, 3, 2), 15, 20).unwrap();
         assert_eq!((w.out_h, w.out_w, w.pad_top, w.pad_left), (5, 10, 0, 0));
+    }
+
+    #[test]
+    fn same_padding_rounds_up() {
+        // 60 / 2 = 30; 15 / 2 = 7.5 → 8; stride 1 keeps the size whatever the kernel.
+        assert_eq!(output_size(Padding::Same, 60, 3, 2, 1), Some(30));
+        assert_eq!(output_size(Padding::Same, 15, 3, 2, 1), Some(8));
+        assert_eq!(output_size(Padding::Same, 5, 7, 1, 1), Some(5));
+    }
+
+    #[test]
+    fn valid_padding_counts_whole_windows() {
+        // 15 rows, 3-row pool, stride 3 → 5 (the reference model's enc3 pool).
+        assert_eq!(output_size(Padding::Valid, 15, 3, 3, 1), Some(5));
+        // 7 wide, 3 kernel, stride 2 → positions 0, 2, 4 → 3.
+        assert_eq!(output_size(Padding::Valid, 7, 3, 2, 1), Some(3));
+        // Dilation 2 makes a 3-tap kernel span 5.
+        assert_eq!(output_size(Padding::Valid, 5, 3, 1, 2), Some(1));
+        assert_eq!(output_size(Padding::Valid, 4, 3, 1, 2), None);
+        // No kernel or stride, or a kernel whose span overflows: no size.
+        assert_eq!(output_size(Padding::Same, 4, 0, 1, 1), None);
+        assert_eq!(output_size(Padding::Same, 4, 3, 0, 1), None);
+        assert_eq!(output_size(Padding::Valid, 4, usize::MAX, 1, 2), None);
     }
 
     #[test]

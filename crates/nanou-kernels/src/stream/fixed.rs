@@ -45,7 +45,7 @@ pub fn pointwise_row_fixed<const CI: usize, const CO: usize, const FORM: u8>(p: 
             check_size(PW, "bias", CO, b.len())?;
         }
         check_form::<FORM>(PW, p.multipliers, p.output_offset, p.activation)?;
-        crate::conv_1x1::pointwise_fixed::<CI, CO, FORM>(p, in_row, filter, bias, out);
+        crate::conv::fast_1x1::pointwise_fixed::<CI, CO, FORM>(p, in_row, filter, bias, out);
         Ok(())
     }
     #[cfg(not(feature = "fast-paths"))]
@@ -72,7 +72,7 @@ pub fn depthwise_row_3x3<const C: usize, const FORM: u8>(p: &DepthwiseParams<'_>
         shifted.window.pad_top = (rows.start as isize - iy0) as usize;
         shifted.window.out_h = 1;
         let sub = Shape4::new(1, rows.len(), input_shape.w, C);
-        crate::depthwise_3x3::depthwise_3x3::<C, FORM>(&shifted, sub, data, filter, bias, 0..1, out);
+        crate::depthwise_conv::fast_3x3::depthwise_3x3::<C, FORM>(&shifted, sub, data, filter, bias, 0..1, out);
         Ok(())
     }
     #[cfg(not(feature = "fast-paths"))]
@@ -107,7 +107,7 @@ pub fn depthwise_row_3x3_upsampled<const C: usize, const FORM: u8>(p: &Depthwise
         }
     }
     #[cfg(feature = "fast-paths")]
-    crate::depthwise_3x3::depthwise_3x3_upsampled::<C, FORM>(p, rows, cols, filter, bias, out);
+    crate::depthwise_conv::fast_3x3::depthwise_3x3_upsampled::<C, FORM>(p, rows, cols, filter, bias, out);
     #[cfg(not(feature = "fast-paths"))]
     upsampled_general(p, rows, cols, filter, bias, out);
     Ok(())

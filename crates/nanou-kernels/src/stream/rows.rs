@@ -111,7 +111,7 @@ pub fn pointwise_row(p: &ConvParams<'_>, in_c: usize, out_c: usize, in_row: &[i8
     if let Some(b) = bias {
         check_size(PW, "bias", out_c, b.len())?;
     }
-    crate::conv_1x1::pointwise(p, in_c, out_c, in_row, filter, bias, out);
+    crate::conv::fast_1x1::pointwise(p, in_c, out_c, in_row, filter, bias, out);
     Ok(())
 }
 

@@ -1,12 +1,12 @@
 //! Fast path of CONV_2D for pointwise (1×1, stride 1) convolutions, the bulk of Nano-U.
 //!
-//! Same arithmetic as [`crate::conv::conv_2d`]; only the loop structure differs: the filter
+//! Same arithmetic as the general kernel ([`super::general`]); only the loop structure differs: the filter
 //! is transposed onto the stack so each input channel updates all `CO` accumulators with
 //! one vector multiply-add, and the input offset is folded into the bias
 //! (`Σ (x + off)·w = Σ x·w + off·Σ w`, exact in wrapping i32 arithmetic). A 1×1 window
 //! never touches padding, so the fold is valid for every pixel.
 
-use crate::conv::{ConvParams, dot_with_offset, finish};
+use super::general::{ConvParams, dot_with_offset, finish};
 #[cfg(feature = "fast-paths")]
 use crate::quant::{ChannelRequant, requant_form};
 

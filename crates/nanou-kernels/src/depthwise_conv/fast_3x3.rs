@@ -14,7 +14,7 @@
 
 use core::ops::Range;
 
-use crate::depthwise_conv::DepthwiseParams;
+use super::general::DepthwiseParams;
 use crate::dual16::{pack, quad_tap, quad_window_3x3};
 use crate::quant::{ChannelRequant, requant_form};
 use crate::shape::{Shape4, valid_taps};
