@@ -133,6 +133,26 @@ pub enum Activation {
     Relu6,
 }
 
+impl From<Padding> for nanou_kernels::Padding {
+    fn from(p: Padding) -> Self {
+        match p {
+            Padding::Same => Self::Same,
+            Padding::Valid => Self::Valid,
+        }
+    }
+}
+
+impl From<Activation> for nanou_kernels::quant::FusedActivation {
+    fn from(a: Activation) -> Self {
+        match a {
+            Activation::None => Self::None,
+            Activation::Relu => Self::Relu,
+            Activation::ReluN1To1 => Self::ReluN1To1,
+            Activation::Relu6 => Self::Relu6,
+        }
+    }
+}
+
 /// Options of CONV_2D.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Conv2DOptions {

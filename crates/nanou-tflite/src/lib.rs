@@ -37,5 +37,5 @@ pub use error::{ReadError, ValidateError, WriteError};
 pub use ir::*;
 pub use opcode::builtin_name;
 pub use read::{read, read_file};
-pub use validate::validate;
+pub use validate::{Rules, validate, validate_with};
 pub use write::{encode, to_schema, write};

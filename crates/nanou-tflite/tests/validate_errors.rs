@@ -5,8 +5,8 @@
 mod support;
 
 use nanou_tflite::{
-    Activation, Conv2DOptions, DType, Graph, OpKind, Operator, Padding, Quantization, Tensor,
-    ValidateError, read, validate, write,
+    Activation, Conv2DOptions, DType, Graph, OpKind, Operator, Padding, Quantization, Rules,
+    Tensor, ValidateError, read, validate, validate_with, write,
 };
 use support::{activation, small_graph};
 
@@ -113,6 +113,29 @@ fn conv_output_shape_must_follow_padding_and_stride() {
         &err,
         &["operator 1 (CONV_2D)", "'pw'", "expected [1, 2, 4, 2]"],
     );
+}
+
+#[test]
+fn op_rules_alone_leave_out_what_litert_adds() {
+    // Each patch breaks only a LiteRT addition, which Rules::Ops (the engine's check) lets pass.
+    let litert_only: [fn(&mut Graph); 3] = [
+        |g| g.operators[OP_PW].inputs[2] = None,
+        |g| g.tensors[PW_BIAS].quant.as_mut().unwrap().scale[1] = 0.03,
+        |g| g.tensors[POOL_OUT].quant = Some(Quantization::per_tensor(0.3, -128)),
+    ];
+    for patch in litert_only {
+        let mut g = small_graph();
+        patch(&mut g);
+        assert!(validate(&g).is_err());
+        validate_with(&g, Rules::Ops).unwrap();
+    }
+    // An op rule fails under both.
+    let mut g = small_graph();
+    if let OpKind::Conv2D(o) = &mut g.operators[OP_PW].kind {
+        o.stride_h = 2;
+    }
+    let err = validate_with(&g, Rules::Ops).unwrap_err();
+    assert_mentions(&err, &["operator 1 (CONV_2D)", "expected [1, 2, 4, 2]"]);
 }
 
 #[test]

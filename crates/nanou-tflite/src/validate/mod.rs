@@ -10,16 +10,36 @@ mod site;
 use crate::error::ValidateError;
 use crate::{DType, Graph};
 
-/// Checks that `graph` is an int8 model the engine can run: int8 per-tensor activations,
+/// Which rules [`validate_with`] applies.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Rules {
+    /// Everything [`validate`] checks: the op rules of [`Rules::Ops`] plus what LiteRT's int8
+    /// kernels and nanou's int8-only models add: int8 graph inputs and outputs (so no float side
+    /// on QUANTIZE or DEQUANTIZE), a bias on every CONV_2D with scale `s_in · s_w[c]`, the
+    /// 1/256 output of LOGISTIC and SOFTMAX, and unchanged quantization through pools, PAD,
+    /// RESIZE and RESHAPE.
+    LiteRt,
+    /// The op rules alone: arity, element types, layouts, per-tensor int8 activations and
+    /// output shapes, which any implementation of the ops needs. The engine checks these before
+    /// lowering; it also runs float QUANTIZE inputs and DEQUANTIZE outputs.
+    Ops,
+}
+
+/// Checks that `graph` is an int8 model LiteRT and the engine run: int8 per-tensor activations,
 /// per-op arity, types, quantization and shapes, valid graph inputs/outputs, and topological
 /// operator order. Errors name the operator index, op name and tensor.
 pub fn validate(graph: &Graph) -> Result<(), ValidateError> {
+    validate_with(graph, Rules::LiteRt)
+}
+
+/// [`validate`] with the given rules.
+pub fn validate_with(graph: &Graph, rules: Rules) -> Result<(), ValidateError> {
     check_references(graph)?;
     check_tensors(graph)?;
     for index in 0..graph.operators.len() {
-        ops::check_operator(&site::OpSite::new(graph, index))?;
+        ops::check_operator(&site::OpSite::new(graph, index, rules))?;
     }
-    check_graph_io(graph)?;
+    check_graph_io(graph, rules)?;
     check_order(graph)
 }
 
@@ -86,8 +106,9 @@ fn check_tensors(graph: &Graph) -> Result<(), ValidateError> {
     Ok(())
 }
 
-/// Graph inputs are non-constant int8 tensors; outputs are int8; both lists are non-empty.
-fn check_graph_io(graph: &Graph) -> Result<(), ValidateError> {
+/// Graph inputs are non-constant tensors, int8 under [`Rules::LiteRt`], as are the outputs; both
+/// lists are non-empty.
+fn check_graph_io(graph: &Graph, rules: Rules) -> Result<(), ValidateError> {
     if graph.inputs.is_empty() || graph.outputs.is_empty() {
         return Err(graph_error(format!(
             "{} inputs and {} outputs; at least one of each is needed",
@@ -98,7 +119,7 @@ fn check_graph_io(graph: &Graph) -> Result<(), ValidateError> {
     for (what, list) in [("input", &graph.inputs), ("output", &graph.outputs)] {
         for &t in list {
             let tensor = &graph.tensors[t];
-            if tensor.dtype != DType::Int8 {
+            if rules == Rules::LiteRt && tensor.dtype != DType::Int8 {
                 return Err(graph_error(format!(
                     "{what} tensor {t} '{}' is {:?}; nanou runs int8 models only (float-only and uint8 models are unsupported)",
                     tensor.name, tensor.dtype
@@ -123,7 +144,7 @@ fn check_order(graph: &Graph) -> Result<(), ValidateError> {
         available[t] = true;
     }
     for (i, op) in graph.operators.iter().enumerate() {
-        let site = site::OpSite::new(graph, i);
+        let site = site::OpSite::new(graph, i, Rules::Ops);
         for t in op.inputs.iter().flatten().copied() {
             if !available[t] {
                 return Err(site.tensor_error(

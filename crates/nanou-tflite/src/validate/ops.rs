@@ -1,7 +1,9 @@
 //! Per-operator rules: arity, element types, quantization and output shapes, following what
 //! TFLite's int8 kernels (`Prepare` functions) require.
 
-use super::shape::{broadcast, window_output};
+use nanou_kernels::shape::output_size;
+
+use super::shape::broadcast;
 use super::site::OpSite;
 use crate::error::ValidateError;
 use crate::{DType, OpKind, Padding};
@@ -57,10 +59,13 @@ pub(super) fn check_operator(site: &OpSite<'_>) -> Result<(), ValidateError> {
         OpKind::Reshape { .. } => reshape(site),
         OpKind::Pad => pad(site),
         OpKind::Quantize | OpKind::Dequantize => {
-            // int8 → int8 requantization only: a float side means a float model.
+            // Under LiteRT int8 → int8 requantization only: a float side means a float model.
             site.arity(1..=1, 1)?;
-            site.activation(site.input(0)?)?;
-            site.activation(site.output(0))?;
+            for t in [site.input(0)?, site.output(0)] {
+                if site.litert() || site.tensor(t).dtype != DType::Float32 {
+                    site.activation(t)?;
+                }
+            }
             Ok(())
         }
     }
@@ -121,7 +126,7 @@ fn conv_like(site: &OpSite<'_>, conv: Conv) -> Result<(), ValidateError> {
     // LiteRT's int8 CONV_2D demands a bias (conv.cc `has_bias`); both ops reject a listed but
     // omitted (-1) bias ("Tensor at index 2 was optional but was expected"). Measured with
     // ai-edge-litert 2.3.0 BUILTIN_REF.
-    let bias_required = !conv.depthwise || site.op.inputs.len() == 3;
+    let bias_required = site.litert() && (!conv.depthwise || site.op.inputs.len() == 3);
     match site.optional_input(2) {
         Some(bias) => check_bias(site, bias, out_channels, in_q.scale[0], &w_scales)?,
         None if bias_required => {
@@ -194,7 +199,8 @@ fn weights(
     Ok(q.scale.clone())
 }
 
-/// int32 constant bias [O], zero point 0, scale input_scale × weight_scale[c].
+/// int32 constant bias [O]; under LiteRT with zero point 0 and scale input_scale ×
+/// weight_scale[c] (the engine adds the integers as they are).
 fn check_bias(
     site: &OpSite<'_>,
     bias: usize,
@@ -205,6 +211,9 @@ fn check_bias(
     site.dtype(bias, DType::Int32, "bias")?;
     site.constant(bias, "bias")?;
     site.expect_shape(bias, &[channels])?;
+    if !site.litert() {
+        return Ok(());
+    }
     let q = site.quantized(bias)?;
     if q.zero_point.iter().any(|&z| z != 0) {
         return Err(site.tensor_error(bias, "bias zero point must be 0"));
@@ -245,7 +254,7 @@ fn window(
             "stride {stride} and dilation {dilation} must be positive"
         )));
     }
-    window_output(input, kernel, stride, dilation, padding).ok_or_else(|| {
+    output_size(padding.into(), input, kernel, stride, dilation).ok_or_else(|| {
         site.tensor_error(output, format!(
             "a {kernel}-wide window (dilation {dilation}) does not fit the {input}-wide input with VALID padding"
         ))
@@ -290,7 +299,7 @@ fn resize_nearest(site: &OpSite<'_>) -> Result<(), ValidateError> {
     site.expect_shape(output, &[s[0], h, w, s[3]])
 }
 
-/// LOGISTIC / SOFTMAX: same shape, output scale 1/256 and zero point −128.
+/// LOGISTIC / SOFTMAX: same shape; under LiteRT output scale 1/256 and zero point −128.
 fn probability_output(
     site: &OpSite<'_>,
     inputs: std::ops::RangeInclusive<usize>,
@@ -299,7 +308,7 @@ fn probability_output(
     let (input, output) = (site.input(0)?, site.output(0));
     site.activation(input)?;
     let q = site.activation(output)?;
-    if q.scale[0] != PROBABILITY_SCALE || q.zero_point[0] != PROBABILITY_ZERO_POINT {
+    if site.litert() && (q.scale[0] != PROBABILITY_SCALE || q.zero_point[0] != PROBABILITY_ZERO_POINT) {
         return Err(site.tensor_error(
             output,
             format!(

@@ -1,27 +1,5 @@
-//! Output-shape rules of TFLite's windowed ops and elementwise broadcasting.
-
-use crate::Padding;
-
-/// Output length of a convolution or pool along one axis (TFLite's
-/// `ComputeOutSize`): SAME gives ⌈in / stride⌉, VALID gives ⌈(in − k_eff + 1) / stride⌉ with the
-/// dilated kernel `k_eff = (k − 1)·dilation + 1`. `None` when VALID's window is larger than
-/// the input.
-pub(super) fn window_output(
-    input: usize,
-    kernel: usize,
-    stride: usize,
-    dilation: usize,
-    padding: Padding,
-) -> Option<usize> {
-    let effective = kernel
-        .checked_sub(1)?
-        .checked_mul(dilation)?
-        .checked_add(1)?;
-    match padding {
-        Padding::Same => Some(input.div_ceil(stride)),
-        Padding::Valid => Some((input.checked_sub(effective)? + 1).div_ceil(stride)),
-    }
-}
+//! Elementwise broadcasting (the windowed ops' output size is the kernels'
+//! [`nanou_kernels::shape::output_size`]).
 
 /// NumPy-style broadcast of two shapes (right-aligned; each pair of dimensions equal or one of
 /// them 1), as TFLite's ADD does. `None` if they do not broadcast.
@@ -45,25 +23,6 @@ pub(super) fn broadcast(a: &[usize], b: &[usize]) -> Option<Vec<usize>> {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn same_padding_rounds_up() {
-        // 60 / 2 = 30; 15 / 2 = 7.5 → 8; stride 1 keeps the size whatever the kernel.
-        assert_eq!(window_output(60, 3, 2, 1, Padding::Same), Some(30));
-        assert_eq!(window_output(15, 3, 2, 1, Padding::Same), Some(8));
-        assert_eq!(window_output(5, 7, 1, 1, Padding::Same), Some(5));
-    }
-
-    #[test]
-    fn valid_padding_counts_whole_windows() {
-        // 15 rows, 3-row pool, stride 3 → 5 (the reference model's enc3 pool).
-        assert_eq!(window_output(15, 3, 3, 1, Padding::Valid), Some(5));
-        // 7 wide, 3 kernel, stride 2 → positions 0, 2, 4 → 3.
-        assert_eq!(window_output(7, 3, 2, 1, Padding::Valid), Some(3));
-        // Dilation 2 makes a 3-tap kernel span 5.
-        assert_eq!(window_output(5, 3, 1, 2, Padding::Valid), Some(1));
-        assert_eq!(window_output(4, 3, 1, 2, Padding::Valid), None);
-    }
 
     #[test]
     fn broadcast_follows_numpy() {

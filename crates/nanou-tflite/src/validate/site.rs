@@ -2,6 +2,7 @@
 
 use std::ops::RangeInclusive;
 
+use super::Rules;
 use crate::error::ValidateError;
 use crate::{DType, Graph, Operator, Quantization, Tensor};
 
@@ -10,15 +11,22 @@ pub(super) struct OpSite<'g> {
     pub graph: &'g Graph,
     pub index: usize,
     pub op: &'g Operator,
+    rules: Rules,
 }
 
 impl<'g> OpSite<'g> {
-    pub fn new(graph: &'g Graph, index: usize) -> Self {
+    pub fn new(graph: &'g Graph, index: usize, rules: Rules) -> Self {
         Self {
             graph,
             index,
             op: &graph.operators[index],
+            rules,
         }
+    }
+
+    /// Whether LiteRT's additions to the op rules apply ([`Rules::LiteRt`]).
+    pub fn litert(&self) -> bool {
+        self.rules == Rules::LiteRt
     }
 
     pub fn name(&self) -> &'static str {
@@ -167,10 +175,11 @@ impl<'g> OpSite<'g> {
         Ok(())
     }
 
-    /// Output quantization must equal the input's (ops that move values without rescaling).
+    /// Two activations, under LiteRT also of equal quantization (ops that move values without
+    /// rescaling).
     pub fn same_quant(&self, input: usize, output: usize) -> Result<(), ValidateError> {
         let (a, b) = (self.activation(input)?, self.activation(output)?);
-        if a != b {
+        if self.litert() && a != b {
             return Err(self.tensor_error(
                 output,
                 format!(
