@@ -24,6 +24,7 @@
 
 use std::fmt::Write as _;
 
+mod literal;
 mod rows;
 
 use crate::exec::check_disjoint;
@@ -31,7 +32,7 @@ use crate::lower::lower;
 use crate::plan::{ArenaPlan, plan};
 use crate::program::{Program, Step, StepKind};
 use crate::stream_plan::{PipelineOptions, RowPipeline, row_pipeline_with};
-use nanou_kernels::quant::{ActivationRange, FixedMultiplier, QuantParams};
+use literal::{array, multipliers, nhwc, quant_src, range_src, shape_src, window_src};
 use nanou_tflite::{DType, Graph, OpKind};
 
 /// What the caller of [`generate`] wants in the generated module.
@@ -108,24 +109,6 @@ fn emit(
         None => predict(&mut s, program, plan, input, output),
     }
     Ok(s)
-}
-
-fn quant_src(q: QuantParams) -> String {
-    format!(
-        "::nanou_kernels::quant::QuantParams {{ scale: {}f32, zero_point: {} }}",
-        float_lit(q.scale),
-        q.zero_point
-    )
-}
-
-/// An f32 literal that round-trips exactly (`{:?}` prints the shortest exact form).
-fn float_lit(x: f32) -> String {
-    let s = format!("{x:?}");
-    if s.contains(['.', 'e', 'E']) || s.contains("inf") || s.contains("NaN") {
-        s
-    } else {
-        format!("{s}.0")
-    }
 }
 
 fn header(
@@ -218,68 +201,6 @@ fn header(
     );
 }
 
-fn array<T: std::fmt::Display>(s: &mut String, name: &str, ty: &str, values: &[T]) {
-    let _ = write!(s, "static {name}: [{ty}; {}] = [", values.len());
-    for (i, v) in values.iter().enumerate() {
-        if i % 32 == 0 {
-            s.push('\n');
-        }
-        let _ = write!(s, "{v},");
-    }
-    s.push_str("\n];\n");
-}
-
-fn multipliers(s: &mut String, name: &str, ms: &[FixedMultiplier]) {
-    let _ = write!(
-        s,
-        "static {name}: [::nanou_kernels::quant::FixedMultiplier; {}] = [",
-        ms.len()
-    );
-    for m in ms {
-        let _ = write!(
-            s,
-            "\n::nanou_kernels::quant::FixedMultiplier {{ multiplier: {}, shift: {} }},",
-            m.multiplier, m.shift
-        );
-    }
-    s.push_str("\n];\n");
-}
-
-fn range_src(r: ActivationRange) -> String {
-    format!(
-        "::nanou_kernels::quant::ActivationRange {{ min: {}, max: {} }}",
-        r.min, r.max
-    )
-}
-
-/// The kernels' `Window` from the engine's window fields (the engine's type is private to it).
-macro_rules! window_src {
-    ($w:expr) => {{
-        let w = &$w;
-        format!(
-            "::nanou_kernels::Window {{ kernel_h: {}, kernel_w: {}, stride_h: {}, stride_w: {}, \
-             dilation_h: {}, dilation_w: {}, pad_top: {}, pad_left: {}, out_h: {}, out_w: {} }}",
-            w.filter[0],
-            w.filter[1],
-            w.stride[0],
-            w.stride[1],
-            w.dilation[0],
-            w.dilation[1],
-            w.pad[0],
-            w.pad[1],
-            w.output[1],
-            w.output[2]
-        )
-    }};
-}
-
-pub(crate) fn shape_src(d: [usize; 4]) -> String {
-    format!(
-        "::nanou_kernels::Shape4::new({}, {}, {}, {})",
-        d[0], d[1], d[2], d[3]
-    )
-}
-
 /// Emits the constants of step `k` (weights, biases, multipliers, params).
 fn constants(s: &mut String, graph: &Graph, k: usize, step: &Step) -> Result<(), String> {
     let unsupported = || {
@@ -290,33 +211,33 @@ fn constants(s: &mut String, graph: &Graph, k: usize, step: &Step) -> Result<(),
     };
     match &step.kind {
         StepKind::Conv2D(c) => {
-            array(s, &format!("W{k}"), "i8", &c.filter);
-            array(s, &format!("B{k}"), "i32", &c.bias);
-            multipliers(s, &format!("M{k}"), &c.multipliers);
+            array(s, &format!("W{k}"), "i8", &c.filter.weights);
+            array(s, &format!("B{k}"), "i32", &c.filter.bias);
+            multipliers(s, &format!("M{k}"), &c.filter.multipliers);
             let _ = writeln!(
                 s,
                 "const P{k}: ::nanou_kernels::conv::ConvParams<'static> = ::nanou_kernels::conv::ConvParams {{ \
                  window: {}, input_offset: {}, output_offset: {}, multipliers: &M{k}, activation: {} }};",
-                window_src!(c.win),
-                c.input_offset,
-                c.output_offset,
-                range_src(c.range)
+                window_src(&c.win),
+                c.filter.input_offset,
+                c.filter.output_offset,
+                range_src(c.filter.range)
             );
         }
         StepKind::DepthwiseConv2D(d) => {
-            array(s, &format!("W{k}"), "i8", &d.filter);
-            array(s, &format!("B{k}"), "i32", &d.bias);
-            multipliers(s, &format!("M{k}"), &d.multipliers);
+            array(s, &format!("W{k}"), "i8", &d.filter.weights);
+            array(s, &format!("B{k}"), "i32", &d.filter.bias);
+            multipliers(s, &format!("M{k}"), &d.filter.multipliers);
             let _ = writeln!(
                 s,
                 "const P{k}: ::nanou_kernels::depthwise_conv::DepthwiseParams<'static> = \
                  ::nanou_kernels::depthwise_conv::DepthwiseParams {{ window: {}, depth_multiplier: {}, \
                  input_offset: {}, output_offset: {}, multipliers: &M{k}, activation: {} }};",
-                window_src!(d.win),
+                window_src(&d.win),
                 d.depth_multiplier,
-                d.input_offset,
-                d.output_offset,
-                range_src(d.range)
+                d.filter.input_offset,
+                d.filter.output_offset,
+                range_src(d.filter.range)
             );
         }
         StepKind::MaxPool2D(p) | StepKind::AveragePool2D(p) => {
@@ -324,7 +245,7 @@ fn constants(s: &mut String, graph: &Graph, k: usize, step: &Step) -> Result<(),
                 s,
                 "const P{k}: ::nanou_kernels::pool::PoolParams = ::nanou_kernels::pool::PoolParams {{ \
                  window: {}, activation: {} }};",
-                window_src!(p.win),
+                window_src(&p.win),
                 range_src(p.range)
             );
         }
@@ -471,13 +392,4 @@ fn entry_points_streamed(s: &mut String) {
          \x20   })\n\
          }\n",
     );
-}
-
-/// A shape as NHWC with leading 1s (TFLite's extended shape).
-pub(crate) fn nhwc(shape: &[usize]) -> [usize; 4] {
-    let mut d = [1; 4];
-    for (i, &v) in shape.iter().rev().take(4).enumerate() {
-        d[3 - i] = v;
-    }
-    d
 }

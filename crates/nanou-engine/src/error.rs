@@ -1,5 +1,6 @@
 //! Errors of lowering, loading and running a model.
 
+use nanou_tflite::ValidateError;
 use thiserror::Error;
 
 /// Everything that can go wrong between a `.tflite` file and its output.
@@ -34,6 +35,35 @@ pub enum EngineError {
     /// Reading or parsing the model file failed.
     #[error("{path}: {reason}")]
     Load { path: String, reason: String },
+}
+
+/// The op rules' verdict ([`nanou_tflite::validate_with`]) in the engine's terms: the same
+/// operator, tensor and reason.
+impl From<ValidateError> for EngineError {
+    fn from(e: ValidateError) -> Self {
+        match e {
+            ValidateError::Operator { operator, op, problem } => EngineError::Unsupported {
+                index: operator,
+                op,
+                reason: problem,
+            },
+            ValidateError::Tensor { operator, op, tensor, name, problem } => EngineError::BadTensor {
+                index: operator,
+                op,
+                tensor,
+                name,
+                reason: problem,
+            },
+            ValidateError::NotInt8 { operator, op, tensor, name, dtype } => EngineError::BadTensor {
+                index: operator,
+                op,
+                tensor,
+                name,
+                reason: format!("dtype {dtype:?}, expected Int8"),
+            },
+            ValidateError::Graph { problem } => EngineError::Graph(problem),
+        }
+    }
 }
 
 /// Shorthand for results of this crate.

@@ -14,7 +14,7 @@ use crate::program::{Program, Step, StepKind};
 pub fn check_disjoint(program: &Program, plan: &ArenaPlan) -> Result<()> {
     for s in &program.steps {
         let out = plan.range(s.output);
-        let in_place_ok = !s.io().in_place.is_empty();
+        let in_place_ok = !s.in_place_inputs().is_empty();
         let mut shared = 0;
         for &i in &s.inputs {
             let r = plan.range(i);

@@ -1,7 +1,7 @@
 //! nanou-engine: lowering, static memory planning and the host runtime for INT8 TFLite graphs.
 //!
 //! The pipeline is tract-shaped, each stage a function you can test alone:
-//! `nanou_tflite::read` (parse + validate) → [`lower()`] (IR → [`Program`]) → [`plan()`]
+//! `nanou_tflite::read` (parse) → [`lower()`] (op rules, IR → [`Program`]) → [`plan()`]
 //! (→ [`ArenaPlan`]) → [`Model::run`].
 
 pub mod codegen;

@@ -5,16 +5,19 @@
 
 use std::collections::HashMap;
 
-use nanou_kernels::quant::{FusedActivation, QuantParams};
-use nanou_tflite::{Activation, DType, Graph, OpKind, Operator, Padding, Tensor};
+use nanou_tflite::{Graph, OpKind, Rules, validate_with};
 
 use crate::error::{EngineError, Result};
 use crate::ops;
+use crate::ops::ctx::{OpCtx, per_tensor};
+use crate::ops::quantize::Quantize;
 use crate::program::{Buffer, BufferId, Program, Step, StepKind};
 
-/// Lowers a validated graph. Fails on the first operator or tensor the engine cannot run,
-/// naming the op index and TFLite op name.
+/// Lowers a graph. It must pass the op rules ([`Rules::Ops`]: the validator is where they are
+/// written); then lowering fails only on what the engine does not run. Errors name the op index
+/// and TFLite op name.
 pub fn lower(graph: &Graph) -> Result<Program> {
+    validate_with(graph, Rules::Ops)?;
     let mut b = Builder {
         graph,
         buffers: Vec::new(),
@@ -79,7 +82,10 @@ fn lower_op(ctx: &OpCtx) -> Result<StepKind> {
             StepKind::Concatenation(ops::concat::lower(ctx, *axis, *activation)?)
         }
         OpKind::Pad => StepKind::Pad(ops::pad::lower(ctx)?),
-        OpKind::Quantize => ops::quantize::lower_quantize(ctx)?,
+        OpKind::Quantize => match ops::quantize::lower_quantize(ctx)? {
+            Quantize::FromFloat(q) => StepKind::Quantize(q),
+            Quantize::Requantize(r) => StepKind::Requantize(r),
+        },
         OpKind::Dequantize => StepKind::Dequantize(ops::quantize::lower_dequantize(ctx)?),
         OpKind::Logistic => StepKind::Logistic(ops::logistic::lower(ctx)?),
         OpKind::Softmax { beta } => StepKind::Softmax(ops::softmax::lower(ctx, *beta)?),
@@ -150,18 +156,11 @@ impl Builder<'_> {
         })
     }
 
-    /// RESHAPE only reinterprets bytes (same dtype, same element count), so its output names the
-    /// input's buffer and no step runs.
+    /// RESHAPE only reinterprets bytes (the op rules keep the dtype and element count), so its
+    /// output names the input's buffer and no step runs.
     fn alias_reshape(&mut self, ctx: &OpCtx) -> Result<()> {
         let in_t = ctx.input_index(0)?;
         let out_t = ctx.output_index(0)?;
-        let (a, o) = (&self.graph.tensors[in_t], ctx.tensor(out_t)?);
-        if a.dtype != o.dtype || a.len() != o.len() {
-            return Err(ctx.unsupported(&format!(
-                "reshape {:?} {:?} → {:?} {:?} changes dtype or element count",
-                a.dtype, a.shape, o.dtype, o.shape
-            )));
-        }
         if self.by_tensor.contains_key(&out_t) {
             return Err(ctx.unsupported(&format!("output tensor {out_t} is written twice")));
         }
@@ -171,247 +170,3 @@ impl Builder<'_> {
     }
 }
 
-/// Builds [`QuantParams`] from the IR's per-tensor entry.
-pub(crate) fn per_tensor(scale: f32, zero_point: i64) -> QuantParams {
-    QuantParams {
-        scale,
-        zero_point: zero_point as i32,
-    }
-}
-
-/// One operator being lowered, with accessors that turn malformed input into errors naming
-/// the op and tensor.
-pub struct OpCtx<'g> {
-    /// The whole graph (tensors are looked up here).
-    pub graph: &'g Graph,
-    /// Operator index in the graph.
-    pub index: usize,
-    /// The operator.
-    pub op: &'g Operator,
-}
-
-impl<'g> OpCtx<'g> {
-    /// TFLite op name.
-    pub fn name(&self) -> &'static str {
-        self.op.kind.name()
-    }
-
-    /// Error naming this op.
-    pub fn unsupported(&self, reason: &str) -> EngineError {
-        EngineError::Unsupported {
-            index: self.index,
-            op: self.name(),
-            reason: reason.to_string(),
-        }
-    }
-
-    /// Error naming this op and a tensor.
-    pub fn bad_tensor(&self, t: usize, reason: &str) -> EngineError {
-        let name = self
-            .graph
-            .tensors
-            .get(t)
-            .map(|x| x.name.clone())
-            .unwrap_or_default();
-        EngineError::BadTensor {
-            index: self.index,
-            op: self.name(),
-            tensor: t,
-            name,
-            reason: reason.to_string(),
-        }
-    }
-
-    /// The tensor at graph index `t`.
-    pub fn tensor(&self, t: usize) -> Result<&'g Tensor> {
-        self.graph
-            .tensors
-            .get(t)
-            .ok_or_else(|| self.unsupported(&format!("tensor {t} does not exist")))
-    }
-
-    /// Graph index of required input `i`.
-    pub fn input_index(&self, i: usize) -> Result<usize> {
-        self.op
-            .inputs
-            .get(i)
-            .copied()
-            .flatten()
-            .ok_or_else(|| self.unsupported(&format!("missing input {i}")))
-    }
-
-    /// Graph index of output `i`.
-    pub fn output_index(&self, i: usize) -> Result<usize> {
-        self.op
-            .outputs
-            .get(i)
-            .copied()
-            .ok_or_else(|| self.unsupported(&format!("missing output {i}")))
-    }
-
-    /// Required input `i`.
-    pub fn input(&self, i: usize) -> Result<&'g Tensor> {
-        self.tensor(self.input_index(i)?)
-    }
-
-    /// Optional input `i` (absent or `-1` in the file).
-    pub fn opt_input(&self, i: usize) -> Result<Option<(usize, &'g Tensor)>> {
-        match self.op.inputs.get(i).copied().flatten() {
-            Some(t) => Ok(Some((t, self.tensor(t)?))),
-            None => Ok(None),
-        }
-    }
-
-    /// Output `i`.
-    pub fn output(&self, i: usize) -> Result<&'g Tensor> {
-        self.tensor(self.output_index(i)?)
-    }
-
-    /// Inputs that are activations (not constants), in order: what the step reads at run time.
-    pub fn data_inputs(&self) -> Vec<usize> {
-        self.op
-            .inputs
-            .iter()
-            .flatten()
-            .copied()
-            .filter(|&t| self.graph.tensors.get(t).is_some_and(|x| x.data.is_none()))
-            .collect()
-    }
-
-    /// Checks a tensor's dtype.
-    pub fn expect_dtype(&self, t: usize, want: DType) -> Result<()> {
-        let got = self.tensor(t)?.dtype;
-        if got != want {
-            return Err(self.bad_tensor(t, &format!("dtype {got:?}, expected {want:?}")));
-        }
-        Ok(())
-    }
-
-    /// Per-tensor quantization of tensor `t` (required).
-    pub fn quant(&self, t: usize) -> Result<QuantParams> {
-        match &self.tensor(t)?.quant {
-            Some(q) if q.is_per_tensor() && q.zero_point.len() == 1 => {
-                if !(q.scale[0] > 0.0 && q.scale[0].is_finite()) {
-                    return Err(self.bad_tensor(
-                        t,
-                        &format!("scale {} is not a positive finite number", q.scale[0]),
-                    ));
-                }
-                Ok(per_tensor(q.scale[0], q.zero_point[0]))
-            }
-            Some(_) => Err(self.bad_tensor(t, "expected per-tensor quantization")),
-            None => Err(self.bad_tensor(t, "tensor is not quantized")),
-        }
-    }
-
-    /// Shape of tensor `t` as NHWC; other ranks are rejected.
-    pub fn nhwc(&self, t: usize) -> Result<[usize; 4]> {
-        let s = &self.tensor(t)?.shape;
-        <[usize; 4]>::try_from(s.as_slice())
-            .map_err(|_| self.bad_tensor(t, &format!("shape {s:?} is not 4-D NHWC")))
-    }
-
-    /// Decoded int8 constant.
-    pub fn const_i8(&self, t: usize) -> Result<Vec<i8>> {
-        let x = self.tensor(t)?;
-        self.expect_dtype(t, DType::Int8)?;
-        let d = self.const_bytes(t, x.len())?;
-        Ok(d.iter().map(|&b| b as i8).collect())
-    }
-
-    /// Decoded int32 constant (little-endian).
-    pub fn const_i32(&self, t: usize) -> Result<Vec<i32>> {
-        let x = self.tensor(t)?;
-        self.expect_dtype(t, DType::Int32)?;
-        let d = self.const_bytes(t, x.len() * 4)?;
-        Ok(d.chunks_exact(4)
-            .map(|c| i32::from_le_bytes([c[0], c[1], c[2], c[3]]))
-            .collect())
-    }
-
-    fn const_bytes(&self, t: usize, want: usize) -> Result<&'g [u8]> {
-        let d = self
-            .tensor(t)?
-            .data
-            .as_deref()
-            .ok_or_else(|| self.bad_tensor(t, "expected a constant tensor"))?;
-        if d.len() != want {
-            return Err(self.bad_tensor(t, &format!("holds {} bytes, shape needs {want}", d.len())));
-        }
-        Ok(d)
-    }
-
-    /// Scales of a symmetric weight tensor, one per output channel along `axis` (a per-tensor
-    /// scale is repeated). Non-zero weight zero points are rejected: TFLite requires 0 for int8
-    /// per-channel weights.
-    pub fn weight_scales(&self, t: usize, channels: usize, axis: usize) -> Result<Vec<f32>> {
-        let q = self
-            .tensor(t)?
-            .quant
-            .as_ref()
-            .ok_or_else(|| self.bad_tensor(t, "weights are not quantized"))?;
-        if q.zero_point.iter().any(|&z| z != 0) {
-            return Err(self.bad_tensor(t, "weight zero points must be 0"));
-        }
-        let scales = if q.scale.len() == 1 {
-            vec![q.scale[0]; channels]
-        } else if q.scale.len() == channels && q.axis == axis {
-            q.scale.clone()
-        } else {
-            return Err(self.bad_tensor(
-                t,
-                &format!(
-                    "{} scales on axis {}, expected 1 or {channels} on axis {axis}",
-                    q.scale.len(),
-                    q.axis
-                ),
-            ));
-        };
-        if let Some(s) = scales.iter().find(|s| !(**s > 0.0 && s.is_finite())) {
-            return Err(self.bad_tensor(
-                t,
-                &format!("weight scale {s} is not a positive finite number"),
-            ));
-        }
-        Ok(scales)
-    }
-
-    /// Optional int32 bias of `channels` entries (zeros when absent).
-    pub fn bias(&self, i: usize, channels: usize) -> Result<Vec<i32>> {
-        match self.opt_input(i)? {
-            None => Ok(vec![0; channels]),
-            Some((t, x)) => {
-                if x.len() != channels {
-                    return Err(self.bad_tensor(
-                        t,
-                        &format!("bias has {} entries, expected {channels}", x.len()),
-                    ));
-                }
-                self.const_i32(t)
-            }
-        }
-    }
-}
-
-/// IR activation → kernel activation.
-pub fn fused(a: Activation) -> FusedActivation {
-    match a {
-        Activation::None => FusedActivation::None,
-        Activation::Relu => FusedActivation::Relu,
-        Activation::ReluN1To1 => FusedActivation::ReluN1To1,
-        Activation::Relu6 => FusedActivation::Relu6,
-    }
-}
-
-/// IR padding → kernel padding (the kernels own TFLite's SAME/VALID geometry).
-pub fn padding(p: Padding) -> nanou_kernels::Padding {
-    match p {
-        Padding::Same => nanou_kernels::Padding::Same,
-        Padding::Valid => nanou_kernels::Padding::Valid,
-    }
-}
-
-/// A kernel's parameter or size error, naming the op it came from.
-pub fn kernel_error(ctx: &OpCtx, e: nanou_kernels::KernelError) -> EngineError {
-    ctx.unsupported(&e.to_string())
-}

@@ -5,7 +5,7 @@
 //! writes it to the last step that reads it; graph inputs live from before the first step and
 //! graph outputs until after the last, so the caller can fill and read them around a run.
 
-use crate::program::{BufferId, Program};
+use crate::program::{BufferId, Program, Step};
 
 /// Byte alignment of every offset in the arena. 16 keeps int32/f32 tensors aligned on any target
 /// and lets SIMD loads start on a boundary.
@@ -21,6 +21,17 @@ pub struct StepIo {
     /// Inputs whose storage the step may overwrite with its (single) output, because the
     /// kernel is elementwise and reads element `i` before it writes element `i`.
     pub in_place: Vec<BufferId>,
+}
+
+impl StepIo {
+    /// The planner's view of a program step.
+    pub fn of(step: &Step) -> Self {
+        StepIo {
+            inputs: step.inputs.clone(),
+            outputs: vec![step.output],
+            in_place: step.in_place_inputs(),
+        }
+    }
 }
 
 /// Live interval of a buffer, in step indexes: written at `start`, last read at `end`.
@@ -64,7 +75,7 @@ impl ArenaPlan {
 /// Plans the arena of a lowered program.
 pub fn plan(program: &Program) -> ArenaPlan {
     let sizes: Vec<usize> = program.buffers.iter().map(|b| b.byte_len()).collect();
-    let io: Vec<StepIo> = program.steps.iter().map(|s| s.io()).collect();
+    let io: Vec<StepIo> = program.steps.iter().map(StepIo::of).collect();
     plan_io(&sizes, &io, &program.inputs, &program.outputs)
 }
 

@@ -16,7 +16,6 @@ use crate::ops::{
     resize::ResizeStep,
     softmax::SoftmaxStep,
 };
-use crate::plan::StepIo;
 
 /// Index of a [`Buffer`] in [`Program::buffers`].
 pub type BufferId = usize;
@@ -89,17 +88,13 @@ pub struct Step {
 }
 
 impl Step {
-    /// The view of the step the memory planner needs.
-    pub fn io(&self) -> StepIo {
-        let in_place = match self.kind {
+    /// Inputs whose storage the kernel may overwrite with the output: elementwise kernels that
+    /// read element `i` before they write it.
+    pub fn in_place_inputs(&self) -> Vec<BufferId> {
+        match self.kind {
             StepKind::Logistic(_) | StepKind::Requantize(_) => self.inputs.clone(),
             StepKind::Add(ref a) if !a.broadcast => self.inputs.clone(),
             _ => Vec::new(),
-        };
-        StepIo {
-            inputs: self.inputs.clone(),
-            outputs: vec![self.output],
-            in_place,
         }
     }
 }

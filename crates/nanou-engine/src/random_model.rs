@@ -4,6 +4,7 @@
 //! tests). Weights and quantization are random but plausible: output scales follow the
 //! accumulator's typical spread, so activations are neither all saturated nor all zero.
 
+use nanou_kernels::shape::output_size;
 use nanou_tflite::{
     Activation, Conv2DOptions, DType, DepthwiseConv2DOptions, Graph, OpKind, Operator, Padding,
     Pool2DOptions, Quantization, ResizeNearestOptions, Tensor,
@@ -143,13 +144,9 @@ impl Builder {
     }
 }
 
-/// TFLite's output size of a window (SAME: ceil(in/stride); VALID: no padding).
+/// TFLite's output size of a window (the kernels' rule); 0 where a VALID window does not fit.
 fn out_size(p: Padding, input: usize, k: usize, stride: usize, dilation: usize) -> usize {
-    let eff = (k - 1) * dilation + 1;
-    match p {
-        Padding::Same => input.div_ceil(stride),
-        Padding::Valid => (input + stride).saturating_sub(eff) / stride,
-    }
+    output_size(p.into(), input, k, stride, dilation).unwrap_or(0)
 }
 
 const HALF_PIXEL: ResizeNearestOptions = ResizeNearestOptions { align_corners: false, half_pixel_centers: true };

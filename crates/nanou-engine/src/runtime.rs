@@ -5,7 +5,8 @@ use nanou_tflite::{DType, Graph};
 
 use crate::error::{EngineError, Result};
 use crate::exec::{check_disjoint, run_step};
-use crate::lower::{lower, per_tensor};
+use crate::lower::lower;
+use crate::ops::ctx::per_tensor;
 use crate::plan::{ArenaPlan, plan};
 use crate::program::{BufferId, Program};
 

@@ -264,7 +264,7 @@ pub fn stream_plan_with(program: &Program, options: PipelineOptions) -> StreamPl
     let mut stages: Vec<StepIo> = Vec::new();
     let mut next = 0;
     for chain in &chains {
-        stages.extend(program.steps[next..chain.steps.start].iter().map(Step::io));
+        stages.extend(program.steps[next..chain.steps.start].iter().map(StepIo::of));
         let first = &program.steps[chain.steps.start];
         let last = &program.steps[chain.steps.end - 1];
         let mut outputs = vec![last.output];
@@ -277,7 +277,7 @@ pub fn stream_plan_with(program: &Program, options: PipelineOptions) -> StreamPl
         stages.push(StepIo { inputs: first.inputs.clone(), outputs, in_place: Vec::new() });
         next = chain.steps.end;
     }
-    stages.extend(program.steps[next..].iter().map(Step::io));
+    stages.extend(program.steps[next..].iter().map(StepIo::of));
     let arena = plan_io(&sizes, &stages, &program.inputs, &program.outputs);
     StreamPlan { chains, arena, whole_tensor_peak_bytes: plan(program).peak_bytes, pipeline: row_pipeline_with(program, options) }
 }

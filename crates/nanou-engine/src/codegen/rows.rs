@@ -18,7 +18,7 @@ use std::fmt::Write as _;
 use nanou_kernels::quant::{ActivationRange, FixedMultiplier, requant_form};
 use nanou_kernels::resize_nearest::nearest_index;
 
-use super::{nhwc, shape_src};
+use super::literal::{nhwc, shape_src};
 use crate::program::{Program, StepKind};
 use crate::stream_plan::{PipelineBuffer, RowPipeline};
 
@@ -213,7 +213,7 @@ fn fill_from_scratch(s: &mut String, program: &Program, rp: &RowPipeline, k: usi
     };
     let (ci, co) = (c.win.input[3], c.win.output[3]);
     let conv = if ci * co <= MAX_FIXED_FILTER {
-        let form = form_src(&c.multipliers, c.output_offset, c.range);
+        let form = form_src(&c.filter.multipliers, c.filter.output_offset, c.filter.range);
         format!("{K}::stream::pointwise_row_fixed::<{ci}, {co}, {form}>(&P{k}, row, &W{k}, Some(&B{k}), y)")
     } else {
         format!("{K}::stream::pointwise_row(&P{k}, {ci}, {co}, row, &W{k}, Some(&B{k}), y)")
@@ -271,7 +271,7 @@ fn stage(program: &Program, rp: &RowPipeline, k: usize) -> (String, String) {
                 format!(
                     "{K}::stream::depthwise_row_3x3_upsampled::<{c}, {form}>(&P{k}, P{u}, {src}, {xs}, x, &U{u}, &W{k}, Some(&B{k}), r, y)",
                     c = d.win.input[3],
-                    form = form_src(&d.multipliers, d.output_offset, d.range),
+                    form = form_src(&d.filter.multipliers, d.filter.output_offset, d.filter.range),
                     u = k - 1,
                     src = shape_src(rs.input),
                 ),
@@ -283,7 +283,7 @@ fn stage(program: &Program, rp: &RowPipeline, k: usize) -> (String, String) {
                 format!(
                     "{K}::stream::depthwise_row_3x3::<{}, {}>(&P{k}, {xs}, x, &W{k}, Some(&B{k}), r, y)",
                     d.win.input[3],
-                    form_src(&d.multipliers, d.output_offset, d.range)
+                    form_src(&d.filter.multipliers, d.filter.output_offset, d.filter.range)
                 )
             } else {
                 format!("{K}::stream::depthwise_row(&P{k}, {xs}, x, &W{k}, Some(&B{k}), r, y)")
@@ -293,7 +293,7 @@ fn stage(program: &Program, rp: &RowPipeline, k: usize) -> (String, String) {
             let (ci, co) = (c.win.input[3], c.win.output[3]);
             let need = format!("{K}::stream::conv_input_rows(&P{k}, r, {})", x.height);
             if is_pointwise(c.win.filter, c.win.stride) && ci * co <= MAX_FIXED_FILTER {
-                let form = form_src(&c.multipliers, c.output_offset, c.range);
+                let form = form_src(&c.filter.multipliers, c.filter.output_offset, c.filter.range);
                 (
                     need,
                     format!(

@@ -1,15 +1,14 @@
-//! DEPTHWISE_CONV_2D lowering: decodes the tensors and builds the kernels'
-//! [`DepthwiseParams`] once; the step runs [`nanou_kernels::depthwise_conv::depthwise_conv_2d`].
+//! DEPTHWISE_CONV_2D lowering: the kernels' [`DepthwiseParams`] built once over the shared
+//! [`FilterStep`]; the step runs [`nanou_kernels::depthwise_conv::depthwise_conv_2d`].
 
 use nanou_kernels::depthwise_conv::{DepthwiseParams, depthwise_conv_2d};
-use nanou_kernels::quant::{ActivationRange, FixedMultiplier};
 use nanou_kernels::{KernelError, Shape4, WindowSpec};
-use nanou_tflite::{DType, DepthwiseConv2DOptions};
+use nanou_tflite::DepthwiseConv2DOptions;
 
-use super::conv::plan_filter_op;
+use super::ctx::OpCtx;
+use super::filter::FilterStep;
 use super::window::Window;
 use crate::error::Result;
-use crate::lower::{OpCtx, fused, padding};
 
 /// Precomputed DEPTHWISE_CONV_2D.
 #[derive(Clone, Debug, PartialEq)]
@@ -18,86 +17,41 @@ pub struct DepthwiseStep {
     pub win: Window,
     /// Channel multiplier: output channel `c·m + j` reads input channel `c`.
     pub depth_multiplier: usize,
-    /// Weights `[kh][kw][out_c]`.
-    pub filter: Vec<i8>,
-    /// Bias per output channel.
-    pub bias: Vec<i32>,
-    /// `-input_zero_point`.
-    pub input_offset: i32,
-    /// Output zero point.
-    pub output_offset: i32,
-    /// Per-channel `s_in · s_w[c] / s_out`.
-    pub multipliers: Vec<FixedMultiplier>,
-    /// Fused activation clamp.
-    pub range: ActivationRange,
+    /// Weights `[kh][kw][out_c]`, bias and requantization.
+    pub filter: FilterStep,
 }
 
-/// Builds the step from the operator's tensors.
+/// Builds the step from the operator's tensors (validated by [`crate::lower()`]).
 pub fn lower(ctx: &OpCtx, o: &DepthwiseConv2DOptions) -> Result<DepthwiseStep> {
-    let (x_t, w_t, y_t) = (
-        ctx.input_index(0)?,
-        ctx.input_index(1)?,
-        ctx.output_index(0)?,
-    );
-    for t in [x_t, w_t, y_t] {
-        ctx.expect_dtype(t, DType::Int8)?;
-    }
-    let input = ctx.nhwc(x_t)?;
-    let [one, kh, kw, oc] = ctx.nhwc(w_t)?;
-    if one != 1 {
-        return Err(ctx.bad_tensor(w_t, "depthwise filter must have leading dimension 1"));
-    }
+    let input = ctx.nhwc(ctx.input_index(0)?)?;
+    let [_, kh, kw, oc] = ctx.nhwc(ctx.input_index(1)?)?;
     // TFLite derives the multiplier from the shapes; the option is only a hint.
-    if input[3] == 0 || oc % input[3] != 0 {
-        return Err(ctx.bad_tensor(
-            w_t,
-            &format!(
-                "{oc} output channels is not a multiple of {} input channels",
-                input[3]
-            ),
-        ));
-    }
     let depth_multiplier = oc / input[3];
-    let (qx, qy) = (ctx.quant(x_t)?, ctx.quant(y_t)?);
-    let scales = ctx.weight_scales(w_t, oc, 3)?;
-    let spec = WindowSpec::new(padding(o.padding), kh, kw, o.stride_h, o.stride_w)
+    let spec = WindowSpec::new(o.padding.into(), kh, kw, o.stride_h, o.stride_w)
         .with_dilation(o.dilation_h, o.dilation_w);
-    let f = plan_filter_op(ctx, y_t, input, oc, |m| {
+    let (window, filter) = FilterStep::lower(ctx, oc, |qx, scales, qy, m| {
         let x_shape = Shape4::from_dims(input);
-        let p = DepthwiseParams::new(
-            spec,
-            depth_multiplier,
-            x_shape,
-            qx,
-            &scales,
-            qy,
-            fused(o.activation),
-            m,
-        )?;
+        let p = DepthwiseParams::new(spec, depth_multiplier, x_shape, qx, scales, qy, o.activation.into(), m)?;
         Ok((p.window, p.input_offset, p.output_offset, p.activation))
     })?;
     Ok(DepthwiseStep {
-        win: f.win,
+        win: Window::from_kernel(input, oc, window),
         depth_multiplier,
-        filter: ctx.const_i8(w_t)?,
-        bias: ctx.bias(2, oc)?,
-        input_offset: f.input_offset,
-        output_offset: f.output_offset,
-        multipliers: f.multipliers,
-        range: f.range,
+        filter,
     })
 }
 
 impl DepthwiseStep {
     /// The kernels' params over this step's multipliers.
     pub fn params(&self) -> DepthwiseParams<'_> {
+        let f = &self.filter;
         DepthwiseParams {
             window: self.win.kernel(),
             depth_multiplier: self.depth_multiplier,
-            input_offset: self.input_offset,
-            output_offset: self.output_offset,
-            multipliers: &self.multipliers,
-            activation: self.range,
+            input_offset: f.input_offset,
+            output_offset: f.output_offset,
+            multipliers: &f.multipliers,
+            activation: f.range,
         }
     }
 
@@ -114,8 +68,8 @@ impl DepthwiseStep {
             self.win.input_shape(),
             x,
             self.filter_shape(),
-            &self.filter,
-            Some(&self.bias),
+            &self.filter.weights,
+            Some(&self.filter.bias),
             self.win.output_shape(),
             y,
         )

@@ -4,10 +4,9 @@
 
 use nanou_kernels::KernelError;
 use nanou_kernels::logistic::{LogisticTable, logistic_table, logistic_table_in_place};
-use nanou_tflite::DType;
 
+use super::ctx::OpCtx;
 use crate::error::Result;
-use crate::lower::{OpCtx, kernel_error};
 
 /// Precomputed LOGISTIC.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -16,13 +15,10 @@ pub struct LogisticStep {
     pub table: Box<LogisticTable>,
 }
 
-/// Builds the step from the operator's tensors.
+/// Builds the step from the operator's tensors (validated by [`crate::lower()`]).
 pub fn lower(ctx: &OpCtx) -> Result<LogisticStep> {
     let (x_t, y_t) = (ctx.input_index(0)?, ctx.output_index(0)?);
-    ctx.expect_dtype(x_t, DType::Int8)?;
-    ctx.expect_dtype(y_t, DType::Int8)?;
-    let t =
-        LogisticTable::new(ctx.quant(x_t)?, ctx.quant(y_t)?).map_err(|e| kernel_error(ctx, e))?;
+    let t = LogisticTable::new(ctx.quant(x_t)?, ctx.quant(y_t)?).map_err(|e| ctx.kernel_error(e))?;
     Ok(LogisticStep { table: Box::new(t) })
 }
 

@@ -4,12 +4,11 @@
 use nanou_kernels::pool::{PoolParams, average_pool_2d, max_pool_2d};
 use nanou_kernels::quant::ActivationRange;
 use nanou_kernels::{KernelError, Shape4, WindowSpec};
-use nanou_tflite::{DType, Pool2DOptions};
+use nanou_tflite::Pool2DOptions;
 
-use super::conv::check_output;
+use super::ctx::OpCtx;
 use super::window::Window;
 use crate::error::Result;
-use crate::lower::{OpCtx, fused, kernel_error, padding};
 
 /// Precomputed pooling (max or average, chosen by the step kind).
 #[derive(Clone, Debug, PartialEq)]
@@ -20,32 +19,22 @@ pub struct PoolStep {
     pub range: ActivationRange,
 }
 
-/// Builds the step from the operator's tensors.
+/// Builds the step from the operator's tensors (validated by [`crate::lower()`]).
 pub fn lower(ctx: &OpCtx, o: &Pool2DOptions) -> Result<PoolStep> {
     let (x_t, y_t) = (ctx.input_index(0)?, ctx.output_index(0)?);
-    ctx.expect_dtype(x_t, DType::Int8)?;
-    ctx.expect_dtype(y_t, DType::Int8)?;
     let input = ctx.nhwc(x_t)?;
-    let spec = WindowSpec::new(
-        padding(o.padding),
-        o.filter_h,
-        o.filter_w,
-        o.stride_h,
-        o.stride_w,
-    );
-    // The clamp is in the output's quantized domain (equal to the input's for valid files).
+    let spec = WindowSpec::new(o.padding.into(), o.filter_h, o.filter_w, o.stride_h, o.stride_w);
+    // The clamp is in the output's quantized domain (equal to the input's for LiteRT files).
     let p = PoolParams::new(
         ctx.name(),
         spec,
         Shape4::from_dims(input),
         ctx.quant(y_t)?,
-        fused(o.activation),
+        o.activation.into(),
     )
-    .map_err(|e| kernel_error(ctx, e))?;
-    let win = Window::from_kernel(input, input[3], p.window);
-    check_output(ctx, y_t, win.output)?;
+    .map_err(|e| ctx.kernel_error(e))?;
     Ok(PoolStep {
-        win,
+        win: Window::from_kernel(input, input[3], p.window),
         range: p.activation,
     })
 }

@@ -10,9 +10,8 @@ use nanou_kernels::quant::QuantParams;
 use nanou_kernels::quantize::{RequantizeParams, quantize, requantize, requantize_in_place};
 use nanou_tflite::DType;
 
+use super::ctx::OpCtx;
 use crate::error::Result;
-use crate::lower::OpCtx;
-use crate::program::StepKind;
 
 /// float32 → int8 with the output's parameters (TFLite `AffineQuantize`).
 #[derive(Clone, Debug, PartialEq)]
@@ -35,21 +34,29 @@ pub struct DequantizeStep {
     pub q: QuantParams,
 }
 
-/// Float input gives a [`QuantizeStep`]; int8 input a [`RequantizeStep`].
-pub fn lower_quantize(ctx: &OpCtx) -> Result<StepKind> {
+/// What a QUANTIZE lowers to, by its input type.
+pub enum Quantize {
+    /// float32 → int8.
+    FromFloat(QuantizeStep),
+    /// int8 → int8.
+    Requantize(RequantizeStep),
+}
+
+/// Float input gives a [`QuantizeStep`]; int8 input a [`RequantizeStep`]. (The op rules allow
+/// int8 or float32 on either side; the engine runs these pairs.)
+pub fn lower_quantize(ctx: &OpCtx) -> Result<Quantize> {
     let (x_t, y_t) = (ctx.input_index(0)?, ctx.output_index(0)?);
     ctx.expect_dtype(y_t, DType::Int8)?;
     let qy = ctx.quant(y_t)?;
     match ctx.tensor(x_t)?.dtype {
-        DType::Float32 => Ok(StepKind::Quantize(QuantizeStep { q: qy })),
-        DType::Int8 => Ok(StepKind::Requantize(RequantizeStep {
+        DType::Float32 => Ok(Quantize::FromFloat(QuantizeStep { q: qy })),
+        _ => Ok(Quantize::Requantize(RequantizeStep {
             params: RequantizeParams::new(ctx.quant(x_t)?, qy),
         })),
-        other => Err(ctx.bad_tensor(x_t, &format!("QUANTIZE from {other:?} is not supported"))),
     }
 }
 
-/// DEQUANTIZE of an int8 tensor.
+/// DEQUANTIZE of an int8 tensor to float32.
 pub fn lower_dequantize(ctx: &OpCtx) -> Result<DequantizeStep> {
     let (x_t, y_t) = (ctx.input_index(0)?, ctx.output_index(0)?);
     ctx.expect_dtype(x_t, DType::Int8)?;

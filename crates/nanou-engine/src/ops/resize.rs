@@ -1,13 +1,12 @@
-//! RESIZE_NEAREST_NEIGHBOR lowering: checks the size constant and shapes; the step runs
-//! [`nanou_kernels::resize_nearest::resize_nearest`].
+//! RESIZE_NEAREST_NEIGHBOR lowering: the output size comes from the validated tensors; the step
+//! runs [`nanou_kernels::resize_nearest::resize_nearest`].
 
 use nanou_kernels::resize_nearest::{ResizeNearestParams, resize_nearest};
 use nanou_kernels::{KernelError, Shape4};
-use nanou_tflite::{DType, ResizeNearestOptions};
+use nanou_tflite::ResizeNearestOptions;
 
-use super::conv::check_output;
+use super::ctx::OpCtx;
 use crate::error::Result;
-use crate::lower::OpCtx;
 
 /// Precomputed nearest-neighbour resize.
 #[derive(Clone, Debug, PartialEq)]
@@ -20,26 +19,17 @@ pub struct ResizeStep {
     pub params: ResizeNearestParams,
 }
 
-/// Builds the step from the operator's tensors.
+/// Builds the step from the operator's tensors (validated by [`crate::lower()`]: the output is
+/// `[n, size[0], size[1], c]`).
 pub fn lower(ctx: &OpCtx, o: &ResizeNearestOptions) -> Result<ResizeStep> {
-    let (x_t, size_t, y_t) = (
-        ctx.input_index(0)?,
-        ctx.input_index(1)?,
-        ctx.output_index(0)?,
-    );
-    ctx.expect_dtype(x_t, DType::Int8)?;
-    ctx.expect_dtype(y_t, DType::Int8)?;
-    let input = ctx.nhwc(x_t)?;
-    let size = ctx.const_i32(size_t)?;
-    let [h, w] = <[i32; 2]>::try_from(size.as_slice())
-        .map_err(|_| ctx.bad_tensor(size_t, "size must hold 2 values"))?;
-    if h <= 0 || w <= 0 {
-        return Err(ctx.bad_tensor(size_t, &format!("size [{h}, {w}] must be positive")));
-    }
-    let output = [input[0], h as usize, w as usize, input[3]];
-    check_output(ctx, y_t, output)?;
+    let (x_t, y_t) = (ctx.input_index(0)?, ctx.output_index(0)?);
+    let (input, output) = (ctx.nhwc(x_t)?, ctx.nhwc(y_t)?);
+    // The nearest-index map needs a pixel to map from and to.
     if input[1] == 0 || input[2] == 0 {
         return Err(ctx.bad_tensor(x_t, "empty input"));
+    }
+    if output[1] == 0 || output[2] == 0 {
+        return Err(ctx.bad_tensor(y_t, "empty output size"));
     }
     Ok(ResizeStep {
         input,

@@ -3,10 +3,9 @@
 
 use nanou_kernels::KernelError;
 use nanou_kernels::softmax::{SoftmaxParams, softmax};
-use nanou_tflite::DType;
 
+use super::ctx::OpCtx;
 use crate::error::Result;
-use crate::lower::{OpCtx, kernel_error};
 
 /// Precomputed SOFTMAX.
 #[derive(Clone, Debug, PartialEq)]
@@ -17,26 +16,20 @@ pub struct SoftmaxStep {
     pub depth: usize,
 }
 
-/// Builds the step from the operator's tensors.
+/// Builds the step from the operator's tensors (validated by [`crate::lower()`]: the output
+/// has the input's shape).
 pub fn lower(ctx: &OpCtx, beta: f32) -> Result<SoftmaxStep> {
     let (x_t, y_t) = (ctx.input_index(0)?, ctx.output_index(0)?);
-    ctx.expect_dtype(x_t, DType::Int8)?;
-    ctx.expect_dtype(y_t, DType::Int8)?;
-    let (xs, ys) = (&ctx.tensor(x_t)?.shape, &ctx.tensor(y_t)?.shape);
-    if xs != ys {
-        return Err(ctx.bad_tensor(
-            y_t,
-            &format!("output shape {ys:?} differs from input {xs:?}"),
-        ));
-    }
-    let depth = *xs
+    let depth = *ctx
+        .tensor(x_t)?
+        .shape
         .last()
         .ok_or_else(|| ctx.bad_tensor(x_t, "scalar input"))?;
     if depth == 0 {
         return Err(ctx.bad_tensor(x_t, "empty innermost axis"));
     }
     let params = SoftmaxParams::new(beta, ctx.quant(x_t)?, ctx.quant(y_t)?)
-        .map_err(|e| kernel_error(ctx, e))?;
+        .map_err(|e| ctx.kernel_error(e))?;
     Ok(SoftmaxStep { params, depth })
 }
 

@@ -143,12 +143,9 @@ fn rand_padding(rng: &mut Rng) -> Padding {
     }
 }
 
+/// TFLite's output size of a window (the kernels' rule); 0 where a VALID window does not fit.
 fn out_size(p: Padding, input: usize, k: usize, s: usize, d: usize) -> usize {
-    let eff = (k - 1) * d + 1;
-    match p {
-        Padding::Same => input.div_ceil(s),
-        Padding::Valid => (input + s).saturating_sub(eff) / s,
-    }
+    nanou_kernels::shape::output_size(p.into(), input, k, s, d).unwrap_or(0)
 }
 
 /// Per-channel weight scales: a per-case base in [1e-5, 10], spread ×[1/4, 4] per channel.

@@ -7,23 +7,10 @@ mod ops;
 mod shape;
 mod site;
 
+pub use site::Rules;
+
 use crate::error::ValidateError;
 use crate::{DType, Graph};
-
-/// Which rules [`validate_with`] applies.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Rules {
-    /// Everything [`validate`] checks: the op rules of [`Rules::Ops`] plus what LiteRT's int8
-    /// kernels and nanou's int8-only models add: int8 graph inputs and outputs (so no float side
-    /// on QUANTIZE or DEQUANTIZE), a bias on every CONV_2D with scale `s_in · s_w[c]`, the
-    /// 1/256 output of LOGISTIC and SOFTMAX, and unchanged quantization through pools, PAD,
-    /// RESIZE and RESHAPE.
-    LiteRt,
-    /// The op rules alone: arity, element types, layouts, per-tensor int8 activations and
-    /// output shapes, which any implementation of the ops needs. The engine checks these before
-    /// lowering; it also runs float QUANTIZE inputs and DEQUANTIZE outputs.
-    Ops,
-}
 
 /// Checks that `graph` is an int8 model LiteRT and the engine run: int8 per-tensor activations,
 /// per-op arity, types, quantization and shapes, valid graph inputs/outputs, and topological

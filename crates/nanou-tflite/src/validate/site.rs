@@ -1,10 +1,25 @@
-//! One operator under validation: access to its tensors and errors that name it.
+//! One operator under validation: the rules it is held to, access to its tensors and errors
+//! that name it.
 
 use std::ops::RangeInclusive;
 
-use super::Rules;
 use crate::error::ValidateError;
 use crate::{DType, Graph, Operator, Quantization, Tensor};
+
+/// Which rules [`validate_with`](crate::validate_with) applies.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Rules {
+    /// Everything [`validate`](crate::validate) checks: the op rules of [`Rules::Ops`] plus what
+    /// LiteRT's int8 kernels and nanou's int8-only models add: int8 graph inputs and outputs (so
+    /// no float side on QUANTIZE or DEQUANTIZE), a bias on every CONV_2D with scale
+    /// `s_in · s_w[c]`, the 1/256 output of LOGISTIC and SOFTMAX, and unchanged quantization
+    /// through pools, PAD, RESIZE and RESHAPE.
+    LiteRt,
+    /// The op rules alone: arity, element types, layouts, per-tensor int8 activations and
+    /// output shapes, which any implementation of the ops needs. The engine checks these before
+    /// lowering; it also runs float QUANTIZE inputs and DEQUANTIZE outputs.
+    Ops,
+}
 
 /// Operator `index` of `graph`, with checked access to its inputs and outputs.
 pub(super) struct OpSite<'g> {
