@@ -36,14 +36,7 @@ impl<'a> ConvParams<'a> {
         storage: &'a mut [FixedMultiplier],
     ) -> Result<Self, KernelError> {
         let window = Window::plan(OP, spec, input_shape.h, input_shape.w)?;
-        if !per_channel_multipliers(input.scale, filter_scales, output.scale, storage) {
-            return Err(KernelError::SizeMismatch {
-                op: OP,
-                field: "filter_scales",
-                expected: storage.len(),
-                got: filter_scales.len(),
-            });
-        }
+        channel_multipliers(OP, input, filter_scales, output, storage)?;
         Ok(Self {
             window,
             input_offset: -input.zero_point,
@@ -52,6 +45,15 @@ impl<'a> ConvParams<'a> {
             activation: ActivationRange::int8(activation, output),
         })
     }
+}
+
+/// Fills `storage` with one multiplier `s_in · s_w[c] / s_out` per output channel, from one
+/// filter scale (per-tensor) or one per channel: the per-channel part of a filter op's Prepare.
+pub(crate) fn channel_multipliers(op: &'static str, input: QuantParams, filter_scales: &[f32], output: QuantParams, storage: &mut [FixedMultiplier]) -> Result<(), KernelError> {
+    if per_channel_multipliers(input.scale, filter_scales, output.scale, storage) {
+        return Ok(());
+    }
+    Err(KernelError::SizeMismatch { op, field: "filter_scales", expected: storage.len(), got: filter_scales.len() })
 }
 
 /// `Σ (x + offset) · w` over two equally long runs; written as a zipped iterator so the
@@ -70,16 +72,7 @@ pub(crate) fn finish(acc: i32, bias: i32, m: FixedMultiplier, output_offset: i32
 
 /// Any window, stride and dilation; sizes are checked by [`super::conv_2d`].
 #[allow(clippy::too_many_arguments)]
-pub(super) fn convolve(
-    p: &ConvParams<'_>,
-    input_shape: Shape4,
-    input: &[i8],
-    filter_shape: Shape4,
-    filter: &[i8],
-    bias: Option<&[i32]>,
-    output_shape: Shape4,
-    output: &mut [i8],
-) {
+pub(super) fn convolve(p: &ConvParams<'_>, input_shape: Shape4, input: &[i8], filter_shape: Shape4, filter: &[i8], bias: Option<&[i32]>, output_shape: Shape4, output: &mut [i8]) {
     let w = &p.window;
     let in_c = input_shape.c;
     let filter_len = filter_shape.h * filter_shape.w * in_c;

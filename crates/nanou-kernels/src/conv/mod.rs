@@ -12,7 +12,7 @@ pub(crate) mod fast_1x1;
 mod general;
 
 pub use general::ConvParams;
-pub(crate) use general::{OP, finish};
+pub(crate) use general::{OP, channel_multipliers, finish};
 
 use crate::error::{KernelError, check_size, invalid};
 use crate::shape::{Shape4, Window};

@@ -1,9 +1,9 @@
 //! The general DEPTHWISE_CONV_2D kernel, TFLite's `reference_integer_ops::DepthwiseConvPerChannel`
 //! loop, with its parameters (TFLite's Prepare), which the fast path shares.
 
-use crate::conv::finish;
+use crate::conv::{channel_multipliers, finish};
 use crate::error::{KernelError, invalid};
-use crate::quant::{ActivationRange, FixedMultiplier, FusedActivation, QuantParams, per_channel_multipliers};
+use crate::quant::{ActivationRange, FixedMultiplier, FusedActivation, QuantParams};
 use crate::shape::{Shape4, Window, WindowSpec, valid_taps};
 
 pub(crate) const OP: &str = "DEPTHWISE_CONV_2D";
@@ -43,14 +43,7 @@ impl<'a> DepthwiseParams<'a> {
             return Err(invalid(OP, "depth_multiplier", "must be at least 1"));
         }
         let window = Window::plan(OP, spec, input_shape.h, input_shape.w)?;
-        if !per_channel_multipliers(input.scale, filter_scales, output.scale, storage) {
-            return Err(KernelError::SizeMismatch {
-                op: OP,
-                field: "filter_scales",
-                expected: storage.len(),
-                got: filter_scales.len(),
-            });
-        }
+        channel_multipliers(OP, input, filter_scales, output, storage)?;
         Ok(Self {
             window,
             depth_multiplier,
@@ -67,16 +60,7 @@ const CHANNEL_BLOCK: usize = 64;
 
 /// [`super::depthwise_rows`] for any window, stride, dilation and depth multiplier.
 #[allow(clippy::too_many_arguments)]
-pub(super) fn depthwise_rows(
-    p: &DepthwiseParams<'_>,
-    input_shape: Shape4,
-    input: &[i8],
-    filter: &[i8],
-    bias: Option<&[i32]>,
-    out_c: usize,
-    rows: core::ops::Range<usize>,
-    output: &mut [i8],
-) {
+pub(super) fn depthwise_rows(p: &DepthwiseParams<'_>, input_shape: Shape4, input: &[i8], filter: &[i8], bias: Option<&[i32]>, out_c: usize, rows: core::ops::Range<usize>, output: &mut [i8]) {
     let w = &p.window;
     let mult = p.depth_multiplier;
     let mut out_px = output.chunks_exact_mut(out_c);
