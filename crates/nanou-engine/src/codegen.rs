@@ -289,16 +289,11 @@ fn predict(s: &mut String, program: &Program, plan: &ArenaPlan, input: usize, ou
         let call = match &step.kind {
             StepKind::Conv2D(c) => format!(
                 "::nanou_kernels::conv::conv_2d(&P{k}, {xs}, x, {}, &W{k}, Some(&B{k}), {ys}, y)?;",
-                shape_src([
-                    c.win.output[3],
-                    c.win.filter[0],
-                    c.win.filter[1],
-                    c.win.input[3]
-                ])
+                shape_src(c.filter.shape.dims())
             ),
             StepKind::DepthwiseConv2D(d) => format!(
                 "::nanou_kernels::depthwise_conv::depthwise_conv_2d(&P{k}, {xs}, x, {}, &W{k}, Some(&B{k}), {ys}, y)?;",
-                shape_src([1, d.win.filter[0], d.win.filter[1], d.win.output[3]])
+                shape_src(d.filter.shape.dims())
             ),
             StepKind::MaxPool2D(_) => {
                 format!("::nanou_kernels::pool::max_pool_2d(&P{k}, {xs}, x, {ys}, y)?;")

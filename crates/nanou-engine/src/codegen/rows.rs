@@ -306,7 +306,7 @@ fn stage(program: &Program, rp: &RowPipeline, k: usize) -> (String, String) {
                     need,
                     format!(
                         "{K}::stream::conv_row(&P{k}, {xs}, x, {}, &W{k}, Some(&B{k}), r, y)",
-                        shape_src([co, c.win.filter[0], c.win.filter[1], ci])
+                        shape_src(c.filter.shape.dims())
                     ),
                 )
             }

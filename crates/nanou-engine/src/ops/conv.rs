@@ -48,23 +48,8 @@ impl ConvStep {
         }
     }
 
-    /// Filter shape OHWI.
-    pub fn filter_shape(&self) -> Shape4 {
-        let w = &self.win;
-        Shape4::new(w.output[3], w.filter[0], w.filter[1], w.input[3])
-    }
-
     /// Runs the convolution over one NHWC input.
     pub fn run(&self, x: &[i8], y: &mut [i8]) -> std::result::Result<(), KernelError> {
-        conv_2d(
-            &self.params(),
-            self.win.input_shape(),
-            x,
-            self.filter_shape(),
-            &self.filter.weights,
-            Some(&self.filter.bias),
-            self.win.output_shape(),
-            y,
-        )
+        self.filter.run_windowed(conv_2d, &self.params(), &self.win, x, y)
     }
 }

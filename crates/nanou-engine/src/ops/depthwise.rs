@@ -55,23 +55,8 @@ impl DepthwiseStep {
         }
     }
 
-    /// Filter shape `[1, kh, kw, out_c]`.
-    pub fn filter_shape(&self) -> Shape4 {
-        let w = &self.win;
-        Shape4::new(1, w.filter[0], w.filter[1], w.output[3])
-    }
-
     /// Runs the depthwise convolution over one NHWC input.
     pub fn run(&self, x: &[i8], y: &mut [i8]) -> std::result::Result<(), KernelError> {
-        depthwise_conv_2d(
-            &self.params(),
-            self.win.input_shape(),
-            x,
-            self.filter_shape(),
-            &self.filter.weights,
-            Some(&self.filter.bias),
-            self.win.output_shape(),
-            y,
-        )
+        self.filter.run_windowed(depthwise_conv_2d, &self.params(), &self.win, x, y)
     }
 }

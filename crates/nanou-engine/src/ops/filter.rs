@@ -2,10 +2,11 @@
 //! int32 bias and the per-channel requantization their kernel's params constructor (TFLite's
 //! Prepare) computed. Each op adds only its geometry.
 
-use nanou_kernels::KernelError;
 use nanou_kernels::quant::{ActivationRange, FixedMultiplier, QuantParams};
+use nanou_kernels::{KernelError, Shape4};
 
 use super::ctx::OpCtx;
+use super::window::Window;
 use crate::error::Result;
 
 /// The constants of a filter op (input 1 the weights, input 2 the optional bias).
@@ -13,6 +14,8 @@ use crate::error::Result;
 pub struct FilterStep {
     /// Weights in the op's layout (OHWI, `[1, kh, kw, out_c]`, `[out, in]`).
     pub weights: Vec<i8>,
+    /// Their shape, with leading 1s to 4-D.
+    pub shape: Shape4,
     /// Bias per output channel (zeros when the op has none).
     pub bias: Vec<i32>,
     /// `-input_zero_point`.
@@ -24,6 +27,19 @@ pub struct FilterStep {
     /// Fused activation clamp.
     pub range: ActivationRange,
 }
+
+/// The signature `conv_2d` and `depthwise_conv_2d` share: params, input shape and data, filter
+/// shape and data, bias, output shape and data.
+pub(crate) type WindowedKernel<P> = fn(
+    &P,
+    Shape4,
+    &[i8],
+    Shape4,
+    &[i8],
+    Option<&[i32]>,
+    Shape4,
+    &mut [i8],
+) -> std::result::Result<(), KernelError>;
 
 /// What a filter op's kernel params constructor gives back: its geometry (a window, or `()` for
 /// FULLY_CONNECTED), the input offset, the output offset and the activation clamp.
@@ -56,6 +72,7 @@ impl FilterStep {
                 .map_err(|e| ctx.kernel_error(e))?;
         let step = FilterStep {
             weights: ctx.const_i8(w_t)?,
+            shape: ctx.shape4(w_t)?,
             bias: ctx.bias(2, channels)?,
             input_offset,
             output_offset,
@@ -63,5 +80,19 @@ impl FilterStep {
             range,
         };
         Ok((geometry, step))
+    }
+
+    /// Runs a sliding-window filter kernel (`kernel` with `params`) over one NHWC input laid out
+    /// by `win`, with these weights and bias.
+    pub(crate) fn run_windowed<P>(
+        &self,
+        kernel: WindowedKernel<P>,
+        params: &P,
+        win: &Window,
+        x: &[i8],
+        y: &mut [i8],
+    ) -> std::result::Result<(), KernelError> {
+        let (input, output) = (win.input_shape(), win.output_shape());
+        kernel(params, input, x, self.shape, &self.weights, Some(&self.bias), output, y)
     }
 }
