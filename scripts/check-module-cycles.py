@@ -11,17 +11,21 @@ What counts as A using B:
   - a `use` path, or a qualified path in code (`crate::x::f()`, `super::T`, `ops::conv::lower`
     after `use crate::ops;`), that names an item defined in B. Paths are resolved the way rustc
     does for `crate`, `self`, `super`, `$crate`, child modules and `use` bindings (renames
-    included); a path through a re-export (`pub use`) is followed to the file that defines the
-    item, so importing `crate::Shape4` depends on shape.rs, not on lib.rs.
+    included). A path through a re-export (`pub use`) is followed to the file that defines the
+    item, so importing `crate::Shape4` depends on shape.rs, not on lib.rs; the re-export itself
+    is a use of that file by the re-exporting one.
+  - so a child using an item of its parent file (`super::helper`, `use super::*`) counts, and
+    so does a parent using an item of its child.
   - a glob import `use m::*` depends on m's file (it takes everything there).
   - a bare `name!` call of a `macro_rules!` defined in another file of the crate (the
     `#[macro_use]` textual scope, which has no path).
+  - test modules and `cfg`-gated code count like any other (all cfgs at once).
 What does not count:
   - `mod child;` in a parent file (declaring is not using), and a `use` that names only a module
     (`use crate::ops;`): the later `ops::conv::…` paths are what reach a file.
   - comments, doc links and strings; paths to other crates (Cargo already forbids those cycles).
-Known limits: a `use` inside a function counts for the whole module; items reached only through
-a glob import of a glob import are attributed to the first glob's module.
+Known limits: a `use` inside a function counts for the whole module; an item the checker cannot
+find (made by a macro, or behind a `$name` of one) is taken to be in the file the path reaches.
 
 Known cycles that other work will remove are listed, with why, in
 scripts/module-cycles.allow (one cycle a line: the crate, then its files). A cycle passes if it
@@ -112,9 +116,9 @@ class Crate:
         bin_dir = os.path.join(self.src_dir, "bin")
         if os.path.isdir(bin_dir):
             roots += [os.path.join("bin", f) for f in sorted(os.listdir(bin_dir)) if f.endswith(".rs")]
-        for r in roots:
-            # Each root is its own crate tree; prefix bin roots so their modules stay apart.
-            prefix = () if r in ("lib.rs", "main.rs") else ("<bin:%s>" % r,)
+        for i, r in enumerate(roots):
+            # Each root is its own crate tree; prefix all but the first so their modules stay apart.
+            prefix = () if i == 0 else ("<bin:%s>" % r,)
             self.parse_file(os.path.join(self.src_dir, r), prefix, os.path.dirname(os.path.join(self.src_dir, r)))
 
     def parse_file(self, file, modpath, child_dir):
@@ -227,7 +231,8 @@ class Crate:
         """The crate-absolute path of `segs` written in module `scope`, or None (another crate)."""
         first, rest = segs[0], segs[1:]
         if first in ("crate", "$crate"):
-            return rest
+            bin_root = scope[:1] if scope and scope[0].startswith("<bin:") else ()
+            return bin_root + rest
         if first == "self":
             return scope + rest
         if first == "super":
