@@ -1,7 +1,8 @@
 //! `nanou cv` on a tiny synthetic set (k = 2, two (T, α) points, one-epoch tiny models): the
 //! folds on disk are sequence-disjoint, a run killed mid-way resumes without touching finished
 //! results, a deleted result is the only job recomputed (to the same bytes), the ranking follows
-//! the persisted scores, `--plan` lists `nanou train` commands; and the transfer flags of
+//! the persisted scores, `--plan` lists `nanou train` commands and writes them as Slurm scripts
+//! that rerun as no-ops, `--rank-only` ranks without training; and the transfer flags of
 //! `nanou train student` (--init/--freeze) work and fail clearly.
 #![cfg(unix)]
 
@@ -163,6 +164,9 @@ fn cv_resumes_after_a_kill_recomputes_only_missing_results_and_ranks_by_them() {
     }
     assert!(keys[0].0 > keys[1].0 || (keys[0].0 == keys[1].0 && keys[0].1 >= keys[1].1), "not sorted by F0.5 then mIoU: {keys:?}");
 
+    check_result_paths(&out);
+    check_scheduler_plans(&args, &out, &ranking);
+
     // Decoder-only transfer through the CLI, and its errors.
     let fold1 = out.join("folds/fold1");
     let teacher = out.join("teachers/fold1/best.ckpt");
@@ -187,4 +191,61 @@ fn cv_resumes_after_a_kill_recomputes_only_missing_results_and_ranks_by_them() {
     // A rerun into the same folder with another schedule is refused, not mixed in.
     let err = fails(&[&args[..], &["--epochs", "3"]].concat());
     assert!(err.contains("another training schedule"), "{err}");
+}
+
+/// Result files name their fold and checkpoint from their own folder, so that a run folder
+/// elsewhere (a cluster's) writes the same bytes.
+fn check_result_paths(out: &Path) {
+    for (name, _) in results(out) {
+        let r = json(&out.join("results").join(&name));
+        let (point, fold) = name.trim_end_matches(".json").rsplit_once("_fold").unwrap();
+        assert_eq!(r["data"], format!("../folds/fold{fold}"), "{name}");
+        assert_eq!(r["checkpoint"], format!("../students/{point}/fold{fold}/best.ckpt"), "{name}");
+    }
+}
+
+/// `--plan --format slurm` writes one array per kind of job whose tasks are the JSON plan's
+/// commands; run by hand as Slurm would (task id in the environment), a finished job returns at
+/// once and changes nothing. `--rank-only` writes the same ranking, and fails naming a missing
+/// result instead of training it.
+fn check_scheduler_plans(args: &[&str], out: &Path, ranking: &serde_json::Value) {
+    let plan: serde_json::Value = serde_json::from_str(&ok(&[args, &["--plan"]].concat())).unwrap();
+    let err = fails(&[args, &["--plan", "--cpus-per-task", "2"]].concat());
+    assert!(err.contains("--cpus-per-task and --mem only apply to --plan --format slurm"), "{err}");
+    let said = ok(&[args, &["--plan", "--format", "slurm", "--cpus-per-task", "1", "--mem", "1G"]].concat());
+    assert!(said.contains("submit.sh"), "{said}");
+    assert!(out.join("logs").is_dir(), "Slurm needs the log folder to exist");
+    let slurm = out.join("slurm");
+    let mut files: Vec<String> = std::fs::read_dir(&slurm).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+    files.sort();
+    assert_eq!(files, ["rank.sbatch", "students-T2_a0.5.sbatch", "students-T4_a0.5.sbatch", "submit.sh", "teachers.sbatch"]);
+    for j in plan["jobs"].as_array().unwrap() {
+        let file = match j["kind"].as_str().unwrap() {
+            "teacher" => "teachers.sbatch".to_string(),
+            _ => format!("students-{}.sbatch", j["id"].as_str().unwrap().rsplit_once("_fold").unwrap().0),
+        };
+        let text = std::fs::read_to_string(slurm.join(&file)).unwrap();
+        let args = j["command"].as_str().unwrap().strip_prefix("nanou ").unwrap();
+        assert!(text.contains(&format!("{}) exec \"$nanou\" {args} ;;", j["fold"])), "{} missing from {file}:\n{text}", j["id"]);
+        assert!(text.contains("#SBATCH --cpus-per-task=1\n#SBATCH --mem=1G\n"), "{text}");
+    }
+    let before = results(out);
+    let task = Command::new("bash")
+        .arg(slurm.join("students-T4_a0.5.sbatch"))
+        .env("SLURM_ARRAY_TASK_ID", "1")
+        .env("NANOU", env!("CARGO_BIN_EXE_nanou"))
+        .output()
+        .unwrap();
+    let log = String::from_utf8_lossy(&task.stdout);
+    assert!(task.status.success() && log.contains("train student: done already"), "{log}{}", String::from_utf8_lossy(&task.stderr));
+    assert_eq!(results(out), before, "a finished job's rerun rewrote a result");
+    let rank = std::fs::read_to_string(slurm.join("rank.sbatch")).unwrap();
+    assert!(rank.contains(" --rank-only\n") && !rank.contains("gres"), "{rank}");
+    ok(&[args, &["--rank-only"]].concat());
+    assert_eq!(&json(&out.join("ranking.json")), ranking);
+    std::fs::rename(out.join("results/T2_a0.5_fold0.json"), out.join("aside.json")).unwrap();
+    let err = fails(&[args, &["--rank-only"]].concat());
+    assert!(err.contains("--rank-only") && err.contains("T2_a0.5_fold0"), "{err}");
+    assert_eq!(results(out).len(), 3, "--rank-only ran a job");
+    std::fs::rename(out.join("aside.json"), out.join("results/T2_a0.5_fold0.json")).unwrap();
 }

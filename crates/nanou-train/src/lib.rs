@@ -66,5 +66,5 @@ pub use nano_u::{INPUT_QPARAMS, NanoU, NanoUConfig};
 pub use observer::{MinMaxObserver, QuantMode, QuantState};
 pub use plateau::ReduceLrOnPlateau;
 pub use freeze::{Freeze, StudentInit};
-pub use run_folder::{RunContents, continue_flag, run_contents};
+pub use run_folder::{RunContents, continue_flag, job_done, run_contents};
 pub use trainer::{Event, RunSpec, TrainSummary, load_student, load_teacher, train_student, train_student_from, train_teacher};

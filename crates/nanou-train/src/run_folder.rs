@@ -4,6 +4,7 @@
 
 use std::path::{Path, PathBuf};
 
+use crate::checkpoint::Checkpoint;
 use crate::error::{Result, TrainError};
 
 /// Top-level names a run folder may hold: the trainer's, `nanou train`'s and the restarts'.
@@ -61,6 +62,17 @@ pub fn continue_flag(dir: &Path) -> Result<Option<&'static str>> {
         RunContents::Stranded(_) => Some("--force"),
         RunContents::Nothing | RunContents::Foreign(_) => None,
     })
+}
+
+/// Whether a job training into `dir` is done: its score file exists when it writes one (the
+/// score is its last step), else `dir` holds a run that ended (`last.ckpt` says finished) with
+/// a `best.ckpt`. What `nanou cv` skips and `nanou train --continue` exits on at once.
+pub fn job_done(dir: &Path, score_out: Option<&Path>) -> Result<bool> {
+    if let Some(score) = score_out {
+        return Ok(score.is_file());
+    }
+    let last = dir.join("last.ckpt");
+    Ok(last.is_file() && dir.join("best.ckpt").is_file() && Checkpoint::load(&last)?.state.finished)
 }
 
 /// A `.ckpt` file, or a folder with one anywhere inside (restart candidates).

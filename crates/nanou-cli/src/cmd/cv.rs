@@ -1,14 +1,16 @@
-//! `nanou cv --data DIR --out DIR --k 4 --temperatures 2 4 8 --alphas 0.3 0.5 0.7 [--jobs N] [--plan]`:
-//! grouped K-fold cross-validation of the distillation settings (T, α).
+//! `nanou cv --data DIR --out DIR --k 4 --temperatures 2 4 8 --alphas 0.3 0.5 0.7 [--jobs N]
+//! [--plan [--format json|slurm]] [--rank-only]`: grouped K-fold cross-validation of the
+//! distillation settings (T, α).
 //!
 //! The folds are made of whole sequences of the dataset's train and val splits (its test split
 //! is never read) and written once as fold datasets under `OUT/folds` (`nanou_data::folds`).
 //! One teacher is trained per fold and shared by every (T, α); each student job scores itself
 //! on its fold and writes `OUT/results/<T_a>_fold<i>.json` last, atomically. A rerun skips
 //! finished jobs and resumes unfinished training from `last.ckpt`, so killing `nanou cv` at any
-//! point loses at most the epoch in progress. Every job is one `nanou train` command, run here
-//! as a child process (`--jobs N` at a time) or, with `--plan`, printed as JSON for a cluster
-//! scheduler; rerunning `nanou cv` afterwards finds the results and ranks them.
+//! point loses at most the epoch in progress. Every job is one `nanou train … --continue`
+//! command, run here as a child process (`--jobs N` at a time) or, with `--plan`, printed as
+//! JSON for any scheduler or written as Slurm job arrays under `OUT/slurm` (`--format slurm`,
+//! whose last job ranks); `nanou cv … --rank-only` afterwards ranks the results.
 
 use std::collections::BTreeMap;
 use std::io::{BufRead, BufReader};
@@ -22,9 +24,9 @@ use anyhow::{Context, bail};
 use nanou_data::fold_layout::{list_frames, sequence_sizes, write_folds};
 use nanou_data::folds::{DEFAULT_EARLY_STOP_FRACTION, Fold, grouped_k_fold};
 use nanou_data::Split;
-use nanou_train::cv::{CvLayout, FoldResult, GridPoint, Job, RankedPoint, plan_jobs, rank, ranking_table};
+use nanou_train::cv::{CvLayout, FoldResult, GridPoint, Job, RankedPoint, SlurmResources, plan_jobs, rank, ranking_table, slurm_scripts};
 use nanou_io::{Role, RunLock, refuse_overlap, write_atomic};
-use nanou_train::{Checkpoint, continue_flag};
+use nanou_train::{continue_flag, job_done};
 
 use crate::cmd::train::DeviceArg;
 use crate::stop;
@@ -50,9 +52,23 @@ pub struct Args {
     /// Jobs to run at once (separate processes).
     #[arg(long, default_value_t = 1)]
     pub jobs: usize,
-    /// Print the job list as JSON (each job one `nanou train` command) instead of running it.
+    /// Write out the job list (each job one `nanou train` command) instead of running it.
     #[arg(long)]
     pub plan: bool,
+    /// With --plan: `json` prints the jobs; `slurm` writes sbatch job arrays and submit.sh
+    /// under OUT/slurm (logs go to OUT/logs), ending with a ranking job.
+    #[arg(long, value_enum, requires = "plan")]
+    pub format: Option<PlanFormat>,
+    /// With --format slurm: CPUs each training job asks for.
+    #[arg(long)]
+    pub cpus_per_task: Option<usize>,
+    /// With --format slurm: memory each training job asks for, in Slurm's syntax (4G, 500M).
+    #[arg(long)]
+    pub mem: Option<String>,
+    /// Rank the finished results without running any job (fails naming the missing ones):
+    /// the last step after the jobs ran on a scheduler.
+    #[arg(long, conflicts_with = "plan")]
+    pub rank_only: bool,
     /// Training preset TOML passed to every job.
     #[arg(long)]
     pub config: Option<PathBuf>,
@@ -65,6 +81,15 @@ pub struct Args {
     /// Compute device of every job.
     #[arg(long, value_enum, default_value = "cpu")]
     pub device: DeviceArg,
+}
+
+/// How `--plan` writes the job list.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum PlanFormat {
+    /// JSON on stdout.
+    Json,
+    /// Slurm batch scripts under OUT/slurm.
+    Slurm,
 }
 
 /// What `OUT/cv.json` records: a rerun must describe the same folds and training schedule,
@@ -86,6 +111,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if args.jobs == 0 {
         bail!("--jobs must be ≥ 1");
     }
+    let format = args.format.unwrap_or(PlanFormat::Json);
+    if format != PlanFormat::Slurm && (args.cpus_per_task.is_some() || args.mem.is_some()) {
+        bail!("--cpus-per-task and --mem only apply to --plan --format slurm");
+    }
     let grid = GridPoint::grid(&args.temperatures, &args.alphas)?;
     let mut inputs = vec![Role::new("--data", &args.data)];
     if let Some(c) = &args.config {
@@ -98,18 +127,24 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let layout = CvLayout::new(&out);
     let record = ensure_folds(&args, &layout)?;
     let jobs = plan_jobs(&layout, args.k, &grid, &train_args(&args)?);
-    if args.plan {
-        let program = "nanou";
-        let json = serde_json::json!({
-            "folds": record.folds,
-            "jobs": jobs.iter().map(|j| j.to_json(program)).collect::<Vec<_>>(),
-            "then": "rerun this `nanou cv` command without --plan: it finds the results and writes the ranking",
-        });
-        return outln!("{}", serde_json::to_string_pretty(&json)?);
+    match (args.plan, format) {
+        (true, PlanFormat::Json) => {
+            let json = serde_json::json!({
+                "folds": record.folds,
+                "jobs": jobs.iter().map(|j| j.to_json("nanou")).collect::<Vec<_>>(),
+                "then": "rerun this `nanou cv` command without --plan, with --rank-only: it ranks the results",
+            });
+            return outln!("{}", serde_json::to_string_pretty(&json)?);
+        }
+        (true, PlanFormat::Slurm) => return write_slurm(&args, &layout, &record, &jobs),
+        (false, _) => {}
     }
     let started = Instant::now();
-    run_jobs(&jobs, args.jobs)?;
-    let ranked = rank_results(&layout, &grid, args.k)?;
+    if !args.rank_only {
+        run_jobs(&jobs, args.jobs)?;
+    }
+    let ranked = rank_results(&layout, &grid, args.k)
+        .with_context(|| if args.rank_only { "--rank-only ranks finished jobs only" } else { "ranking" })?;
     let json = serde_json::to_vec_pretty(&serde_json::json!({ "k": args.k, "metric": "mean F0.5 over folds, tie-break mean mIoU", "ranking": ranked }))?;
     write_atomic(&layout.ranking(), &json)?;
     outln!("{}", ranking_table(&ranked).trim_end_matches('\n'))?;
@@ -139,6 +174,43 @@ fn train_args(args: &Args) -> anyhow::Result<Vec<String>> {
     if args.device == DeviceArg::Cuda {
         v.extend(["--device".to_string(), "cuda".to_string()]);
     }
+    Ok(v)
+}
+
+/// Writes the Slurm script set under `OUT/slurm` and makes `OUT/logs` (Slurm does not create
+/// the folder of a job's output file; the job fails without it).
+fn write_slurm(args: &Args, layout: &CvLayout, record: &RunRecord, jobs: &[Job]) -> anyhow::Result<()> {
+    let program = std::env::current_exe().context("locating the nanou executable")?;
+    let resources = SlurmResources { cpus_per_task: args.cpus_per_task, mem: args.mem.clone(), gpu: args.device == DeviceArg::Cuda };
+    let scripts = slurm_scripts(layout, jobs, &program, &resources, &rank_args(args, layout, record)?)?;
+    for dir in [layout.slurm(), layout.logs()] {
+        std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+    }
+    for s in &scripts {
+        write_atomic(&layout.slurm().join(&s.name), s.text.as_bytes())?;
+    }
+    let submit = layout.slurm().join("submit.sh");
+    outln!(
+        "wrote {} Slurm scripts for {} jobs to {}; submit with: bash {} (logs in {}; running it again reruns only unfinished jobs)",
+        scripts.len(),
+        jobs.len(),
+        layout.slurm().display(),
+        submit.display(),
+        layout.logs().display()
+    )
+}
+
+/// The `nanou cv` arguments of the ranking job: this run, named by canonical paths, with
+/// `--rank-only`.
+fn rank_args(args: &Args, layout: &CvLayout, record: &RunRecord) -> anyhow::Result<Vec<String>> {
+    let mut v: Vec<String> = vec!["cv".into(), "--data".into(), record.data.clone(), "--out".into(), layout.root.display().to_string()];
+    v.extend(["--k".into(), args.k.to_string(), "--early-stop-fraction".into(), args.early_stop_fraction.to_string()]);
+    v.push("--temperatures".into());
+    v.extend(args.temperatures.iter().map(f32::to_string));
+    v.push("--alphas".into());
+    v.extend(args.alphas.iter().map(f32::to_string));
+    v.extend(train_args(args)?);
+    v.push("--rank-only".into());
     Ok(v)
 }
 
@@ -192,13 +264,7 @@ fn ensure_folds(args: &Args, layout: &CvLayout) -> anyhow::Result<RunRecord> {
 
 /// Whether a job's output says it is complete.
 fn is_done(job: &Job) -> anyhow::Result<bool> {
-    match &job.result {
-        Some(r) => Ok(r.is_file()),
-        None => {
-            let last = job.out_dir.join("last.ckpt");
-            Ok(last.is_file() && job.out_dir.join("best.ckpt").is_file() && Checkpoint::load(&last)?.state.finished)
-        }
-    }
+    Ok(job_done(&job.out_dir, job.result.as_deref())?)
 }
 
 /// Jobs still to run: unfinished students, and teachers that an unfinished student needs.
@@ -236,10 +302,8 @@ fn relay(id: String, stream: impl std::io::Read + Send + 'static, stop: Arc<Atom
 
 fn spawn(job: &Job, stop: &Arc<AtomicBool>) -> anyhow::Result<(Child, Vec<std::thread::JoinHandle<()>>)> {
     let exe = std::env::current_exe().context("locating the nanou executable")?;
-    let mut args = job.args.clone();
-    args.extend(continue_flag(&job.out_dir)?.map(String::from));
     let mut child = Command::new(exe)
-        .args(&args)
+        .args(&job.args)
         .stdin(Stdio::null())
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())

@@ -3,7 +3,9 @@
 //!
 //! `--out` is owned: locked for the whole run (a second process is told the pid that holds
 //! it), and a folder that already holds a run is refused unless `--resume` continues it or
-//! `--force` moves it to `OUT.old-<time>`.
+//! `--force` moves it to `OUT.old-<time>`. `--continue` (what `nanou cv` jobs pass) carries on
+//! with whatever `--out` holds, and returns at once when the job is done, so a scheduler may
+//! run the same command again after a failure or a cancel.
 //!
 //! Decoder-only transfer: `nanou train student --init SRC/best.ckpt --freeze encoder --data NEW`
 //! starts from a trained student and keeps enc1..enc3 fixed (`nanou_train::freeze`). `--score-out FILE` scores the selected checkpoint on the data's
@@ -18,9 +20,12 @@ use burn::prelude::Device;
 use clap::ValueEnum;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use nanou_data::{Dataset, LoadOptions, Split};
-use nanou_train::cv::FoldResult;
+use nanou_train::cv::{FoldResult, path_from};
 use nanou_io::{Role, RunLock, refuse_overlap};
-use nanou_train::{Event, Freeze, RunContents, RunSpec, StudentInit, TrainConfig, TrainSummary, run_contents, train_student_from, train_teacher};
+use nanou_train::{
+    Event, Freeze, RunContents, RunSpec, StudentInit, TrainConfig, TrainSummary, continue_flag, job_done, run_contents, train_student_from,
+    train_teacher,
+};
 
 use crate::stop;
 
@@ -68,6 +73,11 @@ pub struct Args {
     /// never deleted).
     #[arg(long)]
     pub force: bool,
+    /// Carry on with whatever --out holds: return at once if the job is done (its --score-out
+    /// exists; without --score-out, a finished run), else resume a run, move stranded
+    /// checkpoints aside, or start. A finished run is not extended: use --resume for that.
+    #[arg(long = "continue", conflicts_with_all = ["resume", "force"])]
+    pub carry_on: bool,
     /// Override the number of epochs.
     #[arg(long)]
     pub epochs: Option<usize>,
@@ -109,9 +119,26 @@ fn device(arg: DeviceArg) -> anyhow::Result<Device> {
     match arg {
         DeviceArg::Cpu => Ok(Device::flex()),
         #[cfg(feature = "cuda")]
-        DeviceArg::Cuda => Ok(Device::cuda(0)),
+        DeviceArg::Cuda => cuda_device(),
         #[cfg(not(feature = "cuda"))]
         DeviceArg::Cuda => bail!("--device cuda needs a build with `--features cuda`"),
+    }
+}
+
+/// burn's CUDA runtime loads the driver on first use and panics when it is missing, so look
+/// for the driver and a GPU first and say which is missing.
+#[cfg(feature = "cuda")]
+fn cuda_device() -> anyhow::Result<Device> {
+    use cudarc::driver::{result, sys};
+    // SAFETY: only tries to load the driver library; nothing in it is called yet.
+    if !unsafe { sys::is_culib_present() } {
+        bail!("--device cuda: this machine has no CUDA driver (libcuda.so not found; LD_LIBRARY_PATH is searched); use --device cpu");
+    }
+    result::init().map_err(|e| anyhow::anyhow!("--device cuda: the CUDA driver failed to start ({e}); use --device cpu"))?;
+    match result::device::get_count() {
+        Ok(n) if n > 0 => Ok(Device::cuda(0)),
+        Ok(_) => bail!("--device cuda: the CUDA driver sees no GPU; use --device cpu"),
+        Err(e) => bail!("--device cuda: counting GPUs failed ({e}); use --device cpu"),
     }
 }
 
@@ -155,8 +182,17 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     let init = args.init.as_deref().map(|checkpoint| StudentInit { checkpoint, freeze: args.freeze.unwrap_or(Freeze::None) });
     refuse_overlaps(&args)?;
-    let _lock = claim(&args.out, args.resume, args.force)?;
-    check_transfer_record(&args.out, init.as_ref(), args.resume)?;
+    let lock = RunLock::acquire(&args.out)?;
+    if args.carry_on && job_done(&args.out, args.score_out.as_deref())? {
+        let what = args.score_out.as_ref().map_or(format!("{} holds a finished run", args.out.display()), |p| format!("{} exists", p.display()));
+        return outln!("train {}: done already ({what}); nothing to run", format!("{:?}", args.phase).to_lowercase());
+    }
+    let (resume, force) = match (args.carry_on, continue_flag(&args.out)?) {
+        (true, flag) => (flag == Some("--resume"), flag == Some("--force")),
+        (false, _) => (args.resume, args.force),
+    };
+    let _lock = claim(lock, &args.out, resume, force)?;
+    check_transfer_record(&args.out, init.as_ref(), resume)?;
     let teacher_ckpt = match (args.phase, &args.teacher) {
         (Phase::Student, None) => bail!("`nanou train student` needs --teacher CKPT (e.g. OUT_TEACHER/best.ckpt)"),
         (Phase::Student, Some(p)) => Some(p.clone()),
@@ -174,7 +210,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         val: val.samples(),
         out_dir: &args.out,
         device: device(args.device)?,
-        resume: args.resume,
+        resume,
         stop: stop.clone(),
         data_root: args.data.display().to_string(),
     };
@@ -234,10 +270,9 @@ fn refuse_overlaps(args: &Args) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// Locks `out` for this run and checks what it holds: a fresh start needs a folder with no
-/// run in it (or `--force`, which moves that run aside), `--resume` one with a run.
-fn claim(out: &Path, resume: bool, force: bool) -> anyhow::Result<RunLock> {
-    let lock = RunLock::acquire(out)?;
+/// Checks what the locked `--out` holds: a fresh start needs a folder with no run in it (or
+/// `--force`, which moves that run aside), `--resume` one with a run.
+fn claim(lock: RunLock, out: &Path, resume: bool, force: bool) -> anyhow::Result<RunLock> {
     let what = match (run_contents(out)?, resume) {
         (RunContents::Resumable(_), true) | (RunContents::Nothing, false) => return Ok(lock),
         (RunContents::Nothing, true) => bail!("--resume: {} holds no run to continue (start one without --resume)", out.display()),
@@ -298,14 +333,14 @@ fn score(data: &std::path::Path, config: &TrainConfig, summary: &TrainSummary, p
         point: point.id(),
         temperature: point.temperature,
         alpha: point.alpha,
-        data: data.display().to_string(),
+        data: path_from(path, data)?,
         images: o.images,
         f05: m.f05,
         miou: m.miou,
         metrics: m,
         best_epoch: summary.best_epoch,
         epochs: summary.epochs_done,
-        checkpoint: summary.best_checkpoint.display().to_string(),
+        checkpoint: path_from(path, &summary.best_checkpoint)?,
     };
     result.write(path)?;
     outln!("score on {}/test ({} images): F0.5 {:.4} mIoU {:.4} → {}", data.display(), o.images, m.f05, m.miou, path.display())

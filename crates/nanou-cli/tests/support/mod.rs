@@ -11,22 +11,9 @@ use std::time::{Duration, Instant};
 
 use sha2::{Digest, Sha256};
 
-/// A training preset small enough for one-second epochs (teacher 1 epoch, student 2).
-pub const CONFIG: &str = r#"
-name = "cv-test"
-teacher_width = 0.03125
-observer_momentum = 0.1
-[teacher]
-epochs = 1
-batch_size = 4
-lr = 5e-3
-[student]
-epochs = 2
-batch_size = 4
-lr = 5e-3
-[augment]
-rotate_deg = 0.0
-"#;
+/// A training preset small enough for one-second epochs (teacher 1 epoch, student 2), shared
+/// with the Slurm CI stage.
+pub const CONFIG: &str = include_str!("../../../../tests/fixtures/tiny-train.toml");
 
 pub fn nanou(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_nanou")).args(args).output().expect("start nanou")

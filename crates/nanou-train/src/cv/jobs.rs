@@ -2,8 +2,10 @@
 //!
 //! Teachers come first (one per fold); a student job depends on its fold's teacher and, with
 //! `--score-out`, writes its result file as its very last step, so "result exists" means
-//! "job done". The same list drives local parallel runs and `nanou cv --plan` (cluster
-//! schedulers), so both run exactly the same commands.
+//! "job done". Every command carries `--continue`, so running it again (a re-submitted
+//! cluster job) returns at once when done and resumes otherwise. The same list drives local
+//! parallel runs and `nanou cv --plan` (JSON, or Slurm scripts), so all run exactly the same
+//! commands.
 
 use std::path::{Path, PathBuf};
 
@@ -43,7 +45,7 @@ fn path_arg(p: &Path) -> String {
 }
 
 /// Quotes an argument for a POSIX shell when it needs it.
-fn shell_quote(s: &str) -> String {
+pub(crate) fn shell_quote(s: &str) -> String {
     let plain = !s.is_empty() && s.chars().all(|c| c.is_ascii_alphanumeric() || "-_./=:,+@%".contains(c));
     if plain { s.to_string() } else { format!("'{}'", s.replace('\'', "'\\''")) }
 }
@@ -51,7 +53,12 @@ fn shell_quote(s: &str) -> String {
 impl Job {
     /// The job as one shell command line, e.g. `nanou train teacher --data …`.
     pub fn command_line(&self, program: &str) -> String {
-        std::iter::once(program.to_string()).chain(self.args.iter().cloned()).map(|a| shell_quote(&a)).collect::<Vec<_>>().join(" ")
+        format!("{} {}", shell_quote(program), self.shell_args())
+    }
+
+    /// The arguments, quoted for a shell and joined: the command line after the program.
+    pub fn shell_args(&self) -> String {
+        self.args.iter().map(|a| shell_quote(a)).collect::<Vec<_>>().join(" ")
     }
 
     /// The job as JSON (for `--plan`).
@@ -83,7 +90,7 @@ pub fn plan_jobs(layout: &CvLayout, k: usize, grid: &[GridPoint], train_args: &[
         .map(|i| {
             let out = layout.teacher_dir(i);
             let mut args: Vec<String> = ["train", "teacher", "--data"].map(String::from).to_vec();
-            args.extend([path_arg(&layout.fold_data(i)), "--out".into(), path_arg(&out)]);
+            args.extend([path_arg(&layout.fold_data(i)), "--out".into(), path_arg(&out), "--continue".into()]);
             args.extend(train_args.iter().cloned());
             Job { id: teacher_id(i), kind: JobKind::Teacher, fold: i, depends_on: Vec::new(), out_dir: out, result: None, args }
         })
@@ -105,6 +112,7 @@ pub fn plan_jobs(layout: &CvLayout, k: usize, grid: &[GridPoint], train_args: &[
                 p.alpha.to_string(),
                 "--score-out".into(),
                 path_arg(&result),
+                "--continue".into(),
             ]);
             args.extend(train_args.iter().cloned());
             jobs.push(Job {
@@ -142,7 +150,8 @@ mod tests {
         let cmd = jobs[3].command_line("nanou");
         assert!(cmd.starts_with("nanou train student --data 'out dir/folds/fold1' "), "{cmd}");
         assert!(cmd.contains("--teacher 'out dir/teachers/fold1/best.ckpt'"), "{cmd}");
-        assert!(cmd.contains("--temperature 2 --alpha 0.5 --score-out 'out dir/results/T2_a0.5_fold1.json'"), "{cmd}");
+        assert!(cmd.contains("--temperature 2 --alpha 0.5 --score-out 'out dir/results/T2_a0.5_fold1.json' --continue"), "{cmd}");
         assert!(cmd.ends_with("--config c.toml"), "{cmd}");
+        assert_eq!(jobs[0].command_line("nanou"), "nanou train teacher --data 'out dir/folds/fold0' --out 'out dir/teachers/fold0' --continue --config c.toml");
     }
 }

@@ -7,6 +7,8 @@
 //! OUT/students/<T_a>/fold<i>/         one student per (T, α) and fold
 //! OUT/results/<T_a>_fold<i>.json      its score on the fold (written last, atomically)
 //! OUT/ranking.json                    the (T, α) points ranked by mean F0.5, then mIoU
+//! OUT/slurm/                          `--plan --format slurm`: sbatch scripts and submit.sh
+//! OUT/logs/<job id>.log               each Slurm job's output
 //! ```
 
 use std::path::{Path, PathBuf};
@@ -69,5 +71,15 @@ impl CvLayout {
     /// The ranking.
     pub fn ranking(&self) -> PathBuf {
         self.root.join("ranking.json")
+    }
+
+    /// The Slurm script set.
+    pub fn slurm(&self) -> PathBuf {
+        self.root.join("slurm")
+    }
+
+    /// Where Slurm jobs write their output.
+    pub fn logs(&self) -> PathBuf {
+        self.root.join("logs")
     }
 }

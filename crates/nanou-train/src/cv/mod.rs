@@ -6,6 +6,7 @@
 //! * [`layout`]: where everything lives under the CV output folder;
 //! * [`jobs`]: the job list — one teacher per fold, then one student per (point, fold) that
 //!   reuses its fold's teacher — each job one `nanou train` command line;
+//! * [`slurm`]: the job list as Slurm job arrays with their dependencies;
 //! * [`result`]: one persisted, atomically written score file per (point, fold);
 //! * [`ranking`]: mean F0.5 over folds, mIoU as the tie-break.
 
@@ -14,9 +15,11 @@ pub mod jobs;
 pub mod layout;
 pub mod ranking;
 pub mod result;
+pub mod slurm;
 
 pub use grid::GridPoint;
 pub use jobs::{Job, JobKind, plan_jobs};
 pub use layout::CvLayout;
 pub use ranking::{RankedPoint, rank, ranking_table};
-pub use result::FoldResult;
+pub use result::{FoldResult, path_from};
+pub use slurm::{Script, SlurmResources, slurm_scripts};

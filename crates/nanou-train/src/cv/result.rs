@@ -1,6 +1,6 @@
 //! The persisted score of one (T, α) point on one fold.
 
-use std::path::Path;
+use std::path::{Component, Path, PathBuf};
 
 use nanou_eval::Metrics;
 use serde::{Deserialize, Serialize};
@@ -8,8 +8,10 @@ use serde::{Deserialize, Serialize};
 use crate::atomic_write::write_atomic;
 use crate::error::{Result, TrainError};
 
-/// What a student job records about itself once scored. Holds no wall-clock time, so
-/// re-scoring the same checkpoint rewrites the same bytes.
+/// What a student job records about itself once scored. Holds no wall-clock time and no
+/// absolute path (paths are relative to the result's own folder, see [`path_from`]), so the
+/// same training gives the same bytes wherever the run folder is: a cluster run and a local
+/// one compare byte for byte.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct FoldResult {
     /// Grid point name (`T4_a0.5`).
@@ -18,7 +20,8 @@ pub struct FoldResult {
     pub temperature: f32,
     /// Distillation weight α.
     pub alpha: f32,
-    /// The scored dataset (a fold folder; its `test` split was scored).
+    /// The scored dataset (a fold folder; its `test` split was scored), relative to the
+    /// result's folder.
     pub data: String,
     /// Images of the scored fold.
     pub images: usize,
@@ -32,7 +35,7 @@ pub struct FoldResult {
     pub best_epoch: Option<usize>,
     /// Epochs trained.
     pub epochs: usize,
-    /// The scored checkpoint.
+    /// The scored checkpoint, relative to the result's folder.
     pub checkpoint: String,
 }
 
@@ -55,9 +58,53 @@ impl FoldResult {
     }
 }
 
+/// `target` as a path from the folder that will hold `result_file` (created if missing), both
+/// resolved through links first: `../folds/fold1` for a fold beside `results/`.
+pub fn path_from(result_file: &Path, target: &Path) -> Result<String> {
+    let dir = match result_file.parent().filter(|d| !d.as_os_str().is_empty()) {
+        Some(d) => d,
+        None => Path::new("."),
+    };
+    std::fs::create_dir_all(dir).map_err(|source| TrainError::Io { op: "create results folder", path: dir.into(), source })?;
+    let canonical = |p: &Path| std::fs::canonicalize(p).map_err(|source| TrainError::Io { op: "resolve", path: p.into(), source });
+    Ok(relative(&canonical(dir)?, &canonical(target)?).display().to_string())
+}
+
+/// The path from folder `from` to `to`, both absolute and free of `.`/`..`.
+fn relative(from: &Path, to: &Path) -> PathBuf {
+    let (a, b): (Vec<Component>, Vec<Component>) = (from.components().collect(), to.components().collect());
+    let shared = a.iter().zip(&b).take_while(|(x, y)| x == y).count();
+    let up = std::iter::repeat_n(Component::ParentDir, a.len() - shared);
+    let rel: PathBuf = up.chain(b[shared..].iter().copied()).collect();
+    if rel.as_os_str().is_empty() { PathBuf::from(".") } else { rel }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn paths_are_written_from_the_results_folder() {
+        assert_eq!(relative(Path::new("/r/results"), Path::new("/r/folds/fold1")), Path::new("../folds/fold1"));
+        assert_eq!(relative(Path::new("/r/results"), Path::new("/r/results")), Path::new("."));
+        assert_eq!(relative(Path::new("/a/b"), Path::new("/a/b/c.ckpt")), Path::new("c.ckpt"));
+        assert_eq!(relative(Path::new("/x/y"), Path::new("/z")), Path::new("../../z"));
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn paths_are_resolved_through_links_and_the_results_folder_is_made() {
+        let dir = tempfile::tempdir().unwrap();
+        let run = dir.path().join("run");
+        std::fs::create_dir_all(run.join("students/p/fold0")).unwrap();
+        std::fs::write(run.join("students/p/fold0/best.ckpt"), b"").unwrap();
+        std::os::unix::fs::symlink(&run, dir.path().join("link")).unwrap();
+        let via_link = dir.path().join("link/results/p_fold0.json");
+        assert_eq!(path_from(&via_link, &run.join("students/p/fold0/best.ckpt")).unwrap(), "../students/p/fold0/best.ckpt");
+        assert!(run.join("results").is_dir());
+        let err = path_from(&via_link, &run.join("missing")).unwrap_err().to_string();
+        assert!(err.contains("missing"), "{err}");
+    }
 
     #[test]
     fn round_trips_and_names_a_corrupt_file() {
