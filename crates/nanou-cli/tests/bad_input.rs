@@ -318,3 +318,18 @@ fn malformed_npy_headers_are_refused_by_run() {
     }
     assert_eq!(snapshots(&[dir.path(), &model]), before);
 }
+
+/// `--device cuda` in a build without CUDA is an error before anything is read or written; a
+/// CUDA build probes the driver there too (`train::cuda_device`), which needs a GPU machine.
+#[cfg(not(feature = "cuda"))]
+#[test]
+fn device_cuda_without_the_feature_is_refused_before_out_is_touched() {
+    let dir = tempfile::tempdir().unwrap();
+    let (data, out) = (dir.path().join("data"), dir.path().join("out"));
+    synth(&data, 1);
+    let before = snapshot(&data);
+    let err = fails(1, &["train", "teacher", "--data", s(&data), "--out", s(&out), "--device", "cuda"]);
+    assert!(err.contains("--device cuda needs a build with `--features cuda`"), "{err}");
+    assert!(!out.exists(), "--out was created");
+    assert_eq!(snapshot(&data), before);
+}

@@ -181,15 +181,19 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         bail!("--freeze needs --init CKPT (the student whose encoder is kept)");
     }
     let init = args.init.as_deref().map(|checkpoint| StudentInit { checkpoint, freeze: args.freeze.unwrap_or(Freeze::None) });
+    // Before --out is touched: a missing GPU must not cost a moved-aside run.
+    let device = device(args.device)?;
     refuse_overlaps(&args)?;
     let lock = RunLock::acquire(&args.out)?;
     if args.carry_on && job_done(&args.out, args.score_out.as_deref())? {
         let what = args.score_out.as_ref().map_or(format!("{} holds a finished run", args.out.display()), |p| format!("{} exists", p.display()));
         return outln!("train {}: done already ({what}); nothing to run", format!("{:?}", args.phase).to_lowercase());
     }
-    let (resume, force) = match (args.carry_on, continue_flag(&args.out)?) {
-        (true, flag) => (flag == Some("--resume"), flag == Some("--force")),
-        (false, _) => (args.resume, args.force),
+    let (resume, force) = if args.carry_on {
+        let flag = continue_flag(&args.out)?;
+        (flag == Some("--resume"), flag == Some("--force"))
+    } else {
+        (args.resume, args.force)
     };
     let _lock = claim(lock, &args.out, resume, force)?;
     check_transfer_record(&args.out, init.as_ref(), resume)?;
@@ -209,7 +213,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         train: train.samples(),
         val: val.samples(),
         out_dir: &args.out,
-        device: device(args.device)?,
+        device,
         resume,
         stop: stop.clone(),
         data_root: args.data.display().to_string(),

@@ -45,9 +45,7 @@ struct Array<'a> {
 /// order with their dependencies. `program` is the `nanou` executable the tasks run (the
 /// `NANOU` environment variable overrides it at submission).
 pub fn slurm_scripts(layout: &CvLayout, jobs: &[Job], program: &Path, resources: &SlurmResources, rank_args: &[String]) -> Result<Vec<Script>> {
-    for p in [&layout.root, program] {
-        check_path(p)?;
-    }
+    check_path("--out", &layout.root)?;
     if let Some(m) = &resources.mem {
         check_mem(m)?;
     }
@@ -155,15 +153,17 @@ fn submit_script(layout: &CvLayout, arrays: &[Array<'_>]) -> String {
         lines.push(format!("students+=(\"$(submit --dependency=aftercorr:\"$teachers\" \"$dir/{}\")\")", script_name(a, true)));
     }
     lines.push("rank=$(submit --dependency=afterok:\"$(IFS=:; echo \"${students[*]}\")\" \"$dir/rank.sbatch\")".into());
-    lines.push(format!("echo \"submitted: teachers $teachers, students ${{students[*]}}, ranking $rank; logs in {}\"", layout.logs().display()));
+    lines.push(format!("logs={}", shell_quote(&layout.logs().display().to_string())));
+    lines.push("echo \"submitted: teachers $teachers, students ${students[*]}, ranking $rank; logs in $logs\"".into());
     lines.join("\n") + "\n"
 }
 
 /// `#SBATCH --output="…"` takes no escapes, and `%` starts a Slurm file-name pattern.
-fn check_path(p: &Path) -> Result<()> {
+/// (The program path is only ever inside shell quotes.)
+fn check_path(field: &'static str, p: &Path) -> Result<()> {
     let s = p.display().to_string();
     match s.chars().find(|c| matches!(c, '"' | '%' | '\n' | '\r')) {
-        Some(c) => Err(TrainError::Config { field: "--out", reason: format!("{s} holds {c:?}, which Slurm batch scripts cannot name; use another path") }),
+        Some(c) => Err(TrainError::Config { field, reason: format!("{s} holds {c:?}, which Slurm batch scripts cannot name; use another path") }),
         None => Ok(()),
     }
 }
