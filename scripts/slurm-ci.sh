@@ -13,7 +13,8 @@ cluster=${NANOU_SLURM_DIR:-/tmp/nanou-slurm}
 trap 'bash "$root/scripts/slurm-local.sh" stop "$cluster"' EXIT
 fail() { echo "slurm-ci: FAIL: $*" >&2; exit 1; }
 
-eval "$(bash "$root/scripts/slurm-local.sh" start "$cluster")"
+env_line=$(bash "$root/scripts/slurm-local.sh" start "$cluster")
+eval "$env_line"
 
 "$nanou" synth --out "$work/data" --sequences 6 --frames 3 --seed 1 --no-jpeg >/dev/null
 search=(cv --data "$work/data" --k 2 --temperatures 2 4 --alphas 0.5 --config "$root/tests/fixtures/tiny-train.toml" --epochs 1)

@@ -48,7 +48,7 @@ write_conf() {
     mkdir -p "$dir/state" "$dir/spool"
     cat >"$conf.tmp" <<CONF
 ClusterName=nanou-local
-SlurmctldHost=$host
+SlurmctldHost=$host(127.0.0.1)
 SlurmUser=root
 SlurmdUser=root
 AuthType=auth/munge
