@@ -2,20 +2,23 @@
 # One-command GPU check of `nanou train --device cuda`, for a machine with an NVIDIA GPU:
 #   scripts/cuda-check.sh [NANOU_CUDA_BINARY]
 # Without an argument it builds `nanou` with `--features cuda` first (that build needs burn's
-# LLVM bundle, see the README). It trains a 2-epoch teacher and a 2-epoch student on the CPU
-# and on the GPU from the same data, config and seed, and fails unless every GPU epoch's
-# train loss, validation loss and validation mIoU are within tolerance of the CPU run's.
+# LLVM bundle, see the README). A teacher and then a student (distilling from that teacher)
+# each train one epoch on the CPU; each is then resumed for 2 more epochs twice, on the CPU and
+# on the GPU, and the check fails unless every GPU epoch's train loss, validation loss and
+# validation mIoU match the CPU run's within the tolerance below.
 #
-# The tolerance: the two runs cannot agree step by step, because burn draws the initial
-# weights with each backend's own generator (the CPU backend on the host, CubeCL on the GPU)
-# and GPU reductions add in another order. Training on the GPU is right when it lands as close
-# to the CPU run as a CPU run with another seed does: each value must be within twice the
-# seed-to-seed gap of that epoch, or 5 % of the CPU value (0.02 for mIoU) where two seeds
-# happen to agree. A wrong kernel (a sign, a missing gradient, NaN) misses that by far.
-# The student distils from the CPU teacher in every run, so its check is of the student alone.
+# Why resume from a shared epoch: burn draws initial weights with each backend's own generator
+# (host for the CPU, CubeCL on the GPU), so two fresh runs would not start from the same model.
+# Resuming one checkpoint gives both devices the same weights, optimizer state, batches and
+# augmentation, so what is left is float32 arithmetic in another order (GPU reductions, fused
+# kernels): about 1e-6 relative per operation, grown by two epochs of updates, and, in the
+# student, a last-bit difference at a fake-quantization rounding edge becomes a whole
+# quantization step on that value. Hence 2 % relative on the losses and 0.02 on mIoU: far above
+# that drift, far below what a wrong kernel does (a sign or a lost gradient stops the loss
+# falling; NaN stops the run).
 #
-# CUDA_CHECK_DEVICE=cpu runs the same comparison with the "GPU" run on the CPU (it must pass
-# exactly): a check of this script on a machine without a GPU.
+# CUDA_CHECK_DEVICE=cpu runs the "GPU" side on the CPU too; it must then match exactly: a check
+# of this script on a machine without a GPU.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 device=${CUDA_CHECK_DEVICE:-cuda}
@@ -27,48 +30,53 @@ else
 fi
 work=$(mktemp -d /tmp/nanou-cuda-check.XXXXXX)
 cfg="$root/tests/fixtures/tiny-train.toml"
-
 "$nanou" synth --out "$work/data" --sequences 8 --frames 6 --seed 1 --no-jpeg >/dev/null
-train() { # phase name seed device [extra...]
-    local phase=$1 name=$2 seed=$3 dev=$4
-    shift 4
-    "$nanou" train "$phase" --data "$work/data" --out "$work/$name" --config "$cfg" --epochs 2 --seed "$seed" --device "$dev" "$@" \
-        >"$work/$name.log" 2>&1 || { cat "$work/$name.log" >&2; echo "cuda-check: FAIL: $name did not train" >&2; exit 1; }
-}
-teacher="$work/teacher-cpu/best.ckpt"
-time_of() { local t0=$SECONDS; "$@"; echo $((SECONDS - t0)); }
-s_cpu=$(time_of train teacher teacher-cpu 1 cpu)
-train teacher teacher-cpu2 2 cpu
-s_gpu=$(time_of train teacher teacher-gpu 1 "$device")
-train student student-cpu 1 cpu --teacher "$teacher"
-train student student-cpu2 2 cpu --teacher "$teacher"
-train student student-gpu 1 "$device" --teacher "$teacher"
 
-# compare RUN: each epoch's train_loss, val_loss and val_miou of RUN-gpu against RUN-cpu.
+train() { # LOG ARGS...: one `nanou train`, its output kept in LOG
+    local log=$1
+    shift
+    "$nanou" train "$@" --data "$work/data" --config "$cfg" >"$log" 2>&1 \
+        || { cat "$log" >&2; echo "cuda-check: FAIL: nanou train $*" >&2; exit 1; }
+}
+# shared PHASE [ARGS...]: the common first epoch on the CPU, then 2 epochs on each device.
+shared() {
+    local phase=$1 t0
+    shift
+    train "$work/$phase-epoch0.log" "$phase" --out "$work/$phase-epoch0" --epochs 1 "$@"
+    for side in cpu device; do
+        local dev=cpu
+        [[ $side == device ]] && dev=$device
+        cp -r "$work/$phase-epoch0" "$work/$phase-$side"
+        t0=$SECONDS
+        train "$work/$phase-$side.log" "$phase" --out "$work/$phase-$side" --resume --epochs 3 --device "$dev" "$@"
+        echo "cuda-check: $phase, 2 epochs on $dev: $((SECONDS - t0)) s"
+    done
+}
+# compare PHASE: epochs 1 and 2 of the device run against the CPU run.
 compare() {
-    paste -d, "$work/$1-cpu/metrics.csv" "$work/$1-cpu2/metrics.csv" "$work/$1-gpu/metrics.csv" | awk -F, -v run="$1" '
-        NR == 1 { next }
+    paste -d, "$work/$1-cpu/metrics.csv" "$work/$1-device/metrics.csv" | awk -F, -v run="$1" '
+        NR <= 2 { next } # the header, and the shared epoch 0
         {
             for (c = 2; c <= 4; c++) {
-                ref = $c; other = $(c + 6); gpu = $(c + 12); name = (c == 2 ? "train_loss" : c == 3 ? "val_loss" : "val_miou")
-                floor = (c == 4 ? 0.02 : 0.05 * (ref < 0 ? -ref : ref))
-                gap = other - ref; if (gap < 0) gap = -gap
-                tol = 2 * gap; if (tol < floor) tol = floor
-                d = gpu - ref; if (d < 0) d = -d
-                ok = (d <= tol)
-                printf "%-8s epoch %d %-10s cpu %.5f  gpu %.5f  |diff| %.5f  tol %.5f  %s\n", run, $1, name, ref, gpu, d, tol, ok ? "ok" : "FAIL"
-                if (!ok) bad = 1
+                cpu = $c; dev = $(c + 6); name = (c == 2 ? "train_loss" : c == 3 ? "val_loss" : "val_miou")
+                tol = (c == 4 ? 0.02 : 0.02 * (cpu < 0 ? -cpu : cpu))
+                d = dev - cpu; if (d < 0) d = -d
+                printf "%-8s epoch %d %-10s cpu %.6f  device %.6f  |diff| %.6f  tol %.6f  %s\n", run, $1, name, cpu, dev, d, tol, d <= tol ? "ok" : "FAIL"
+                if (d > tol) bad = 1
             }
+            rows++
         }
-        END { exit bad }'
+        END { if (rows != 2) { print run ": expected 2 compared epochs, got " rows; bad = 1 } exit bad }'
 }
+
+shared teacher
+shared student --teacher "$work/teacher-cpu/best.ckpt"
 status=0
 compare teacher || status=1
 compare student || status=1
-echo "cuda-check: device $device; 2-epoch teacher took ${s_cpu} s on the CPU, ${s_gpu} s on $device"
 if ((status)); then
     echo "cuda-check: FAIL (runs kept in $work)" >&2
     exit 1
 fi
-echo "cuda-check: ok"
+echo "cuda-check: ok (device $device)"
 rm -rf "$work"
