@@ -4,7 +4,8 @@
 //! loops that dominate a training step are compiled a second time with AVX2 and FMA enabled and
 //! picked per call when the CPU has them (`std` caches the detection). Rust never fuses a
 //! multiply and an add on its own and vectorizes only in the order the code sums, so both
-//! builds compute the same bits: results do not depend on the machine.
+//! builds compute the same bits: these kernels' results do not depend on the machine. (The `gemm`
+//! crate's GEMM picks its own microkernels per CPU, AVX-512 included, and is not covered by this.)
 
 /// Whether this CPU runs the AVX2+FMA builds.
 #[inline]
