@@ -42,7 +42,7 @@ enum Command {
 fn main() -> std::process::ExitCode {
     let cli = Cli::parse();
     // Before any worker thread starts: training frees and reallocates large tensors constantly.
-    nanou_train::allocator::keep_freed_memory();
+    nanou_flex_ops::allocator::keep_freed_memory();
     let result: anyhow::Result<()> = match cli.command {
         Command::Synth(a) => cmd::synth::run(a),
         Command::Prepare(a) => cmd::prepare::run(a),

@@ -16,7 +16,7 @@ fn main() {
     let mut args = std::env::args().skip(1);
     let width: f64 = args.next().and_then(|s| s.parse().ok()).unwrap_or(1.0);
     let steps: usize = args.next().and_then(|s| s.parse().ok()).unwrap_or(5);
-    nanou_train::allocator::keep_freed_memory();
+    nanou_flex_ops::allocator::keep_freed_memory();
     let plain = Device::flex();
     let device = plain.clone().autodiff();
     device.seed(1);

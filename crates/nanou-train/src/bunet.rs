@@ -3,7 +3,7 @@
 use burn::prelude::*;
 use burn::tensor::ops::PadMode;
 
-use crate::{conv, resample};
+use nanou_flex_ops::{conv, resample};
 use crate::error::{Result as TrainResult, TrainError};
 use crate::teacher_dwsep::{TeacherDwSep, TeacherDwSepConfig};
 

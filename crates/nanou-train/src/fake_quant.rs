@@ -8,7 +8,7 @@ use burn::prelude::*;
 use burn::tensor::TensorData;
 use nanou_kernels::quant::QuantParams;
 
-use crate::simd::wide_fn;
+use nanou_flex_ops::wide_fn;
 use rayon::prelude::*;
 
 /// Lowest int8 value used by activations.
@@ -134,7 +134,7 @@ fn requant_one(x: f32, scale: f32, (lo, hi): (f32, f32), f: f32) -> f32 {
 /// backend, where the dozen tensor operations of the emulation would each be a pass of their
 /// own; `None` on other backends. The result carries no gradient.
 fn map_channels_on_cpu(x: &Tensor<4>, f: impl Fn(usize, f32) -> f32 + Sync) -> Option<Tensor<4>> {
-    if !crate::nchw::on_cpu(&x.device()) {
+    if !nanou_flex_ops::nchw::on_cpu(&x.device()) {
         return None;
     }
     let autodiff = x.device().is_autodiff();

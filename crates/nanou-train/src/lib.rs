@@ -12,19 +12,15 @@
 //! * Best of several student starts: [`restarts`] (`[restarts]` in a preset).
 //! * Transfer: [`train_student_from`] with a [`StudentInit`] (init checkpoint + [`Freeze`]).
 //! * Cross-validation: [`cv`] (grid points, job list, persisted fold results, ranking).
-//! * CPU speed (the `flex` backend; other backends keep burn's ops): [`conv`] (depthwise and
-//!   pointwise convolutions, forward and gradients), [`batch_norm`] (training batch norm + ReLU,
-//!   fused), [`resample`] (max-pool, upsample + concat), on [`nchw`] slices, with [`simd`]
-//!   (AVX2 builds picked at run time) and [`allocator`].
+//!
+//! The CPU speed of both networks comes from the `nanou-flex-ops` crate (burn backend
+//! extensions for the convolutions, batch norm and resampling).
 
-pub mod allocator;
 pub mod atomic_write;
 pub mod batch;
-pub mod batch_norm;
 pub mod bunet;
 pub mod checkpoint;
 pub mod config;
-pub mod conv;
 pub mod cv;
 pub mod dwsep;
 pub mod early_stop;
@@ -32,24 +28,20 @@ pub mod error;
 pub mod export;
 pub mod fake_quant;
 pub mod init;
-pub mod lanes;
 pub mod freeze;
 pub mod loss;
 pub mod lossless_float;
 pub mod manifest;
 pub mod metrics_csv;
 pub mod nano_u;
-pub mod nchw;
 pub mod observer;
 pub mod plateau;
 pub mod qconv_bn;
 pub mod qconv_head;
 pub mod quant_point;
-pub mod resample;
 pub mod restarts;
 pub mod run_folder;
 pub mod schedule;
-pub mod simd;
 pub mod teacher_dwsep;
 pub mod trainer;
 

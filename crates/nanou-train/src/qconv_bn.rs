@@ -5,7 +5,7 @@ use burn::nn::Initializer;
 use burn::prelude::*;
 use nanou_kernels::quant::QuantParams;
 
-use crate::conv;
+use nanou_flex_ops::conv;
 use crate::error::Result as TrainResult;
 use crate::observer::QuantState;
 use crate::quant_point::{quantize_activation, quantized_conv_parameters};

@@ -4,8 +4,8 @@ use burn::nn::conv::{Conv2d, Conv2dConfig};
 use burn::nn::{BatchNorm, BatchNormConfig, PaddingConfig2d};
 use burn::prelude::*;
 
-use crate::batch_norm::batch_norm;
-use crate::conv;
+use nanou_flex_ops::batch_norm::batch_norm;
+use nanou_flex_ops::conv;
 
 /// Configuration of a [`TeacherDwSep`].
 #[derive(Config, Debug)]

@@ -64,7 +64,7 @@ pub(crate) fn flex_tensor(values: Vec<f32>, shape: Vec<usize>) -> FloatTensor<Fl
 }
 
 /// Whether `device` is the CPU (flex) backend, with or without autodiff: where the kernels run.
-pub(crate) fn on_cpu(device: &Device) -> bool {
+pub fn on_cpu(device: &Device) -> bool {
     matches!(device.as_dispatch().clone().inner(), DispatchDevice::Flex(_))
 }
 

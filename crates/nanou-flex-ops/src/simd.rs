@@ -22,6 +22,7 @@ pub fn wide() -> bool {
 
 /// Defines a function whose body is compiled twice, for the baseline and for AVX2+FMA, and
 /// runs the wide one where [`wide`] says the CPU has it.
+#[macro_export]
 macro_rules! wide_fn {
     ($(#[$meta:meta])* $vis:vis fn $name:ident($($arg:ident: $ty:ty),* $(,)?) $(-> $ret:ty)? $body:block) => {
         $(#[$meta])*
@@ -44,7 +45,7 @@ macro_rules! wide_fn {
     };
 }
 
-pub(crate) use wide_fn;
+pub use crate::wide_fn;
 
 #[cfg(test)]
 mod tests {
