@@ -10,7 +10,11 @@ use rand::Rng;
 use crate::error::DataError;
 
 /// Augmentation settings. Images are the normalized floats of [`crate::Sample::image`].
-#[derive(Clone, Copy, Debug, PartialEq)]
+///
+/// Serialized as the `[augment]` table of a training preset: unknown fields are an error, and
+/// missing ones may be left out (a preset fills them from its own recipe).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct Augment {
     /// Probability of a horizontal flip.
     pub hflip: f32,

@@ -2,7 +2,7 @@
 
 use burn::prelude::*;
 use nanou_data::Sample;
-use nanou_train::batch::make_batch;
+use nanou_train::run::batch::make_batch;
 use nanou_train::{NanoU, QuantMode, QuantState};
 
 use crate::error::{ExportError, Result};

@@ -1,12 +1,10 @@
-//! Reading a student checkpoint for export, with or without QAT observers.
+//! Reading a student checkpoint for export (through nanou-train's one loader), with or without
+//! QAT observers.
 
 use std::path::Path;
 
-use burn::module::Module;
 use burn::prelude::*;
-use burn::store::ModuleRecord;
-use burn::tensor::Bytes;
-use nanou_train::{Checkpoint, ModelKind, NanoU, NanoUConfig, QuantState, RunManifest};
+use nanou_train::{Checkpoint, ModelKind, NanoU, NanoUConfig, QuantState, RunManifest, TrainError};
 
 use crate::error::{ExportError, Result};
 
@@ -34,10 +32,12 @@ pub fn load_student_checkpoint(path: &Path, device: &Device) -> Result<LoadedStu
     }
     let config = NanoUConfig::new();
     let mismatch = |reason: String| ExportError::ConfigMismatch { path: path.into(), reason };
-    let record = ModuleRecord::from_bytes(Bytes::from_bytes_vec(ckpt.model)).map_err(|e| mismatch(e.to_string()))?;
-    let model = config.init(device).try_load_record(record).map_err(|e| mismatch(e.to_string()))?;
+    let stored = ckpt.into_student(path, &config, device).map_err(|e| match e {
+        TrainError::Record { reason, .. } => mismatch(reason),
+        source => ExportError::Checkpoint { path: path.into(), source },
+    })?;
     let points = config.quant_points();
-    let (observers, observers_missing) = match ckpt.state.observers {
+    let (observers, observers_missing) = match stored.observers {
         None => (None, Some("the checkpoint stores no observers (float training)".to_string())),
         Some(q) if q.observers.len() != points => {
             return Err(mismatch(format!("{} activation observers, the Nano-U graph has {points}", q.observers.len())));
@@ -47,5 +47,5 @@ pub fn load_student_checkpoint(path: &Path, device: &Device) -> Result<LoadedStu
             None => (Some(q), None),
         },
     };
-    Ok(LoadedStudent { model, observers, observers_missing, manifest: ckpt.state.manifest })
+    Ok(LoadedStudent { model: stored.model, observers, observers_missing, manifest: stored.manifest })
 }

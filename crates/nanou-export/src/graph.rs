@@ -7,7 +7,7 @@ use nanou_tflite::{
     Pool2DOptions, Quantization, ResizeNearestOptions, Tensor,
 };
 use nanou_train::export::{ExportOp, StudentExport, quantize_bias, quantize_weights};
-use nanou_train::qconv_bn::FoldedConv;
+use nanou_train::quant::qconv_bn::FoldedConv;
 
 use crate::error::{ExportError, Result};
 use crate::layout::{depthwise_to_1hwc, oihw_to_ohwi};

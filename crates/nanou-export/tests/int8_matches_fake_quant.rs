@@ -111,7 +111,7 @@ fn every_fake_quant_layer_equals_the_int8_kernel_on_the_same_input() {
     let qs = observe(&model, &mut rng, &device);
     let student = export_student(&model, &qs).expect("describe");
     let test = images(&mut rng, 2);
-    let mut layers: Vec<&nanou_train::qconv_bn::QConvBn> =
+    let mut layers: Vec<&nanou_train::quant::qconv_bn::QConvBn> =
         model.stages.iter().flat_map(|s| s.blocks.iter()).flat_map(|b| [&b.depthwise, &b.pointwise]).collect();
     let mut conv = 0;
     for (j, op) in student.ops.iter().enumerate() {

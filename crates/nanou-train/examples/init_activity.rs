@@ -11,7 +11,7 @@ use burn::prelude::*;
 use nanou_data::{Dataset, LoadOptions, Split};
 use nanou_train::NanoUConfig;
 use nanou_train::QuantMode;
-use nanou_train::batch::make_batch;
+use nanou_train::run::batch::make_batch;
 
 fn list<T: std::str::FromStr>(arg: Option<String>, default: &str) -> Vec<T> {
     arg.unwrap_or_else(|| default.into()).split(',').filter_map(|s| s.parse().ok()).collect()

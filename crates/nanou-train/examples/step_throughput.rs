@@ -9,7 +9,7 @@ use std::time::Instant;
 use burn::optim::{AdamWConfig, GradientsParams};
 use burn::prelude::*;
 use burn::tensor::Distribution;
-use nanou_train::loss::{DistillLoss, bce_with_logits};
+use nanou_train::run::loss::{DistillLoss, bce_with_logits};
 use nanou_train::{BuNetConfig, NanoUConfig, QuantMode};
 
 fn main() {

@@ -2,12 +2,15 @@
 
 use std::path::Path;
 
+use nanou_data::Augment;
 use serde::{Deserialize, Serialize};
 
-use crate::early_stop::Goal;
+use crate::run::early_stop::Goal;
 use crate::error::{Result, TrainError};
-use crate::loss::DistillLoss;
-use crate::schedule::ScheduleConfig;
+use crate::models::bunet::BuNetConfig;
+use crate::models::nano_u::NanoUConfig;
+use crate::run::loss::DistillLoss;
+use crate::run::schedule::ScheduleConfig;
 
 /// Hyper-parameters of one phase (teacher or student).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -65,47 +68,7 @@ impl Default for PlateauConfig {
     }
 }
 
-/// Augmentation settings (see `nanou_data::Augment`).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct AugmentConfig {
-    /// Horizontal flip probability.
-    pub hflip: f32,
-    /// ± rotation in degrees.
-    pub rotate_deg: f32,
-    /// ± brightness shift.
-    pub brightness: f32,
-    /// Contrast factor range 1 ± contrast.
-    pub contrast: f32,
-    /// Saturation factor range 1 ± saturation.
-    pub saturation: f32,
-    /// ± hue shift in turns.
-    pub hue: f32,
-}
-
-impl Default for AugmentConfig {
-    /// The default recipe: the reference's flip and colour jitter without its ±20° rotation
-    /// (which did no better in short probes and costs a resampling per image).
-    fn default() -> Self {
-        Self { hflip: 0.5, rotate_deg: 0.0, brightness: 0.2, contrast: 0.2, saturation: 0.2, hue: 0.05 }
-    }
-}
-
-impl AugmentConfig {
-    /// The data crate's augmenter.
-    pub fn augment(&self) -> nanou_data::Augment {
-        nanou_data::Augment {
-            hflip: self.hflip,
-            rotate_deg: self.rotate_deg,
-            brightness: self.brightness,
-            contrast: self.contrast,
-            saturation: self.saturation,
-            hue: self.hue,
-        }
-    }
-}
-
-/// Best of several starts for a fresh student (see [`crate::restarts`]).
+/// Best of several starts for a fresh student (see [`crate::run::restarts`]).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct RestartConfig {
@@ -179,8 +142,8 @@ pub struct TrainConfig {
     pub schedule: ScheduleConfig,
     /// ReduceLROnPlateau settings (`schedule.kind = "plateau"`).
     pub plateau: PlateauConfig,
-    /// Augmentation.
-    pub augment: AugmentConfig,
+    /// Augmentation (the `[augment]` table holds the data crate's settings as they are).
+    pub augment: Augment,
     /// Best-epoch selection.
     pub select_by: SelectBy,
     /// EMA momentum of the activation observers.
@@ -212,7 +175,9 @@ impl Default for TrainConfig {
             distill: DistillLoss { temperature: 4.0, alpha: 0.5 },
             schedule: ScheduleConfig::default(),
             plateau: PlateauConfig::default(),
-            augment: AugmentConfig::default(),
+            // The reference's flip and colour jitter without its ±20° rotation (which did no
+            // better in short probes and costs a resampling per image).
+            augment: Augment { rotate_deg: 0.0, ..Augment::default() },
             select_by: SelectBy::ValMiou,
             observer_momentum: 0.05,
             bn_momentum: 0.1,
@@ -242,6 +207,17 @@ impl TrainConfig {
         let mut merged = toml::Table::try_from(Self::default()).map_err(|e| e.to_string())?;
         overlay(&mut merged, given);
         merged.try_into().map_err(|e: toml::de::Error| e.to_string())
+    }
+
+    /// The teacher architecture of this configuration.
+    pub fn teacher_architecture(&self) -> BuNetConfig {
+        BuNetConfig::new().with_width_multiplier(self.teacher_width).with_bn_momentum(self.bn_momentum)
+    }
+
+    /// The student architecture of this configuration (only BN momentum and the initial BN
+    /// shift are configurable).
+    pub fn student_architecture(&self) -> NanoUConfig {
+        NanoUConfig::new().with_momentum(self.bn_momentum).with_beta_init(self.student_beta_init)
     }
 
     /// Range checks with the offending field named: every value of a preset, so that a typo
@@ -305,7 +281,7 @@ impl TrainConfig {
         if self.restarts.count > 1 && !(1..=MAX_EPOCHS).contains(&self.restarts.epochs) {
             return bad("restarts.epochs", format!("{} is outside 1..={MAX_EPOCHS} (with restarts.count > 1)", self.restarts.epochs));
         }
-        self.augment.augment().validate().map_err(|e| match e {
+        self.augment.validate().map_err(|e| match e {
             nanou_data::DataError::InvalidParameter { field, reason } => TrainError::Config { field, reason },
             other => TrainError::Config { field: "augment", reason: other.to_string() },
         })
@@ -362,7 +338,7 @@ mod tests {
         let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../presets");
         for file in ["botanic-garden.toml", "tinyagri.toml"] {
             let c = TrainConfig::from_toml_file(&dir.join(file)).unwrap();
-            assert_eq!(c.schedule.kind, crate::schedule::ScheduleKind::Plateau, "{file}");
+            assert_eq!(c.schedule.kind, crate::run::schedule::ScheduleKind::Plateau, "{file}");
             assert_eq!((c.plateau.factor, c.plateau.patience, c.teacher_width, c.bn_momentum), (0.2, 10, 1.0, 0.01), "{file}");
             assert_eq!((c.augment.rotate_deg, c.student.epochs, c.student_beta_init), (20.0, 200, 1.0), "{file}");
         }
@@ -379,7 +355,7 @@ mod tests {
         assert_eq!(SelectBy::ValLoss.to_minimize(0.3, 0.8), 0.3);
         let epochs = [(0.30, 0.70), (0.35, 0.75), (0.40, 0.80)]; // loss worsens, mIoU improves
         let lr_after = |monitor: SelectBy| {
-            let mut s = crate::plateau::ReduceLrOnPlateau::new(1.0, c.plateau.factor, c.plateau.patience, 0.0);
+            let mut s = crate::run::plateau::ReduceLrOnPlateau::new(1.0, c.plateau.factor, c.plateau.patience, 0.0);
             epochs.iter().fold(1.0, |_, &(loss, miou)| s.step(monitor.to_minimize(loss, miou)))
         };
         assert_eq!(lr_after(SelectBy::ValMiou), 1.0);
@@ -395,8 +371,8 @@ mod tests {
         assert_eq!(c.teacher, PhaseConfig { epochs: 3, ..PhaseConfig::teacher() });
         assert_ne!(PhaseConfig::teacher().lr, PhaseConfig::student().lr, "the case must tell the two apart");
         assert_eq!(c.schedule, ScheduleConfig { warmup_epochs: 2, ..d.schedule.clone() });
-        assert_eq!(c.augment, AugmentConfig { hflip: 0.0, ..d.augment.clone() });
-        assert_eq!(TrainConfig { teacher: d.teacher.clone(), schedule: d.schedule.clone(), augment: d.augment.clone(), ..c }, d);
+        assert_eq!(c.augment, Augment { hflip: 0.0, ..d.augment });
+        assert_eq!(TrainConfig { teacher: d.teacher.clone(), schedule: d.schedule.clone(), augment: d.augment, ..c }, d);
         let err = TrainConfig::from_toml_str("[teacher]\nlr = \"fast\"").unwrap_err();
         assert!(err.contains("line 2") && err.contains("lr"), "{err}");
     }

@@ -62,6 +62,14 @@ pub enum TrainError {
         /// Decoder message.
         reason: String,
     },
+    /// A stored model record that does not decode or does not fit the network built for it.
+    #[error("corrupt model record `{path}`: {reason}")]
+    Record {
+        /// The file.
+        path: PathBuf,
+        /// What does not fit.
+        reason: String,
+    },
     /// An output could not be written safely (see nanou-io).
     #[error(transparent)]
     Output(#[from] nanou_io::Error),

@@ -5,10 +5,10 @@ use burn::prelude::*;
 use nanou_kernels::quant::QuantParams;
 
 use crate::error::{Result, TrainError};
-use crate::fake_quant::{round_half_away, weight_scales};
-use crate::nano_u::{INPUT_QPARAMS, NanoU};
-use crate::observer::QuantState;
-use crate::qconv_bn::FoldedConv;
+use crate::quant::fake_quant::{round_half_away, weight_scales};
+use crate::models::nano_u::{INPUT_QPARAMS, NanoU};
+use crate::quant::observer::QuantState;
+use crate::quant::qconv_bn::FoldedConv;
 
 /// One op of the exported graph, in execution order.
 #[derive(Clone, Debug, PartialEq)]
@@ -97,8 +97,8 @@ pub fn quantize_bias(bias: &[f32], input_scale: f32, weight_scales: &[f32]) -> V
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::nano_u::NanoUConfig;
-    use crate::observer::QuantMode;
+    use crate::models::nano_u::NanoUConfig;
+    use crate::quant::observer::QuantMode;
 
     #[test]
     fn export_lists_the_35_op_reference_topology() {

@@ -9,8 +9,8 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use burn::prelude::*;
-use nanou_train::config::{AugmentConfig, PhaseConfig, RestartConfig};
-use nanou_train::schedule::{ScheduleConfig, ScheduleKind};
+use nanou_train::config::{PhaseConfig, RestartConfig};
+use nanou_train::run::schedule::{ScheduleConfig, ScheduleKind};
 use nanou_train::{Checkpoint, Event, RunSpec, TrainConfig, train_student, train_teacher};
 
 fn config(student_epochs: usize) -> TrainConfig {
@@ -19,7 +19,7 @@ fn config(student_epochs: usize) -> TrainConfig {
         teacher_width: 1.0 / 32.0,
         teacher: PhaseConfig { epochs: 1, ..phase.clone() },
         student: phase,
-        augment: AugmentConfig::default(),
+        augment: TrainConfig::default().augment,
         observer_momentum: 0.1,
         ..Default::default()
     }

@@ -7,7 +7,8 @@ use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
 use burn::prelude::*;
-use nanou_train::config::{AugmentConfig, PhaseConfig};
+use nanou_data::Augment;
+use nanou_train::config::PhaseConfig;
 use nanou_train::export::export_student;
 use nanou_train::{Checkpoint, ModelKind, RunSpec, TrainConfig, load_student, train_student, train_teacher};
 
@@ -18,7 +19,7 @@ fn quick_config() -> TrainConfig {
         teacher_width: 1.0 / 32.0,
         teacher: phase.clone(),
         student: phase,
-        augment: AugmentConfig { rotate_deg: 0.0, ..Default::default() },
+        augment: Augment { rotate_deg: 0.0, ..Augment::default() },
         observer_momentum: 0.1,
         ..Default::default()
     }

@@ -5,8 +5,9 @@
 mod synthetic;
 
 use burn::prelude::*;
-use nanou_train::config::{AugmentConfig, PhaseConfig};
-use nanou_train::qconv_bn::QConvBn;
+use nanou_data::Augment;
+use nanou_train::config::PhaseConfig;
+use nanou_train::quant::qconv_bn::QConvBn;
 use nanou_train::{Freeze, NanoU, StudentInit, TrainConfig, load_student, train_student, train_student_from, train_teacher};
 
 fn config(epochs: usize) -> TrainConfig {
@@ -16,7 +17,7 @@ fn config(epochs: usize) -> TrainConfig {
         teacher_width: 1.0 / 32.0,
         teacher: phase.clone(),
         student: phase,
-        augment: AugmentConfig { rotate_deg: 0.0, ..Default::default() },
+        augment: Augment { rotate_deg: 0.0, ..Augment::default() },
         observer_momentum: 0.1,
         ..Default::default()
     }

@@ -14,7 +14,7 @@ use nanou_eval::threshold::logit_of;
 use nanou_eval::{Agreement, EvalSummary, Evaluator, Int8Threshold, OutputDomain};
 use nanou_export::{LOGISTIC_OUTPUT, load_student_checkpoint, read_manifest};
 use nanou_kernels::quant::{QuantParams, quantize_f32};
-use nanou_train::batch::make_batch;
+use nanou_train::run::batch::make_batch;
 use nanou_train::{Checkpoint, ModelKind, QuantMode, load_teacher};
 
 /// Arguments of `nanou eval`.

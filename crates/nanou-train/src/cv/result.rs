@@ -5,7 +5,7 @@ use std::path::{Component, Path, PathBuf};
 use nanou_eval::Metrics;
 use serde::{Deserialize, Serialize};
 
-use crate::atomic_write::write_atomic;
+use crate::store::atomic_write::write_atomic;
 use crate::error::{Result, TrainError};
 
 /// What a student job records about itself once scored. Holds no wall-clock time and no

@@ -7,9 +7,9 @@ use nanou_kernels::quant::QuantParams;
 
 use nanou_flex_ops::conv;
 use crate::error::Result as TrainResult;
-use crate::observer::QuantState;
-use crate::qconv_bn::FoldedConv;
-use crate::quant_point::{quantize_activation, quantized_conv_parameters};
+use crate::quant::observer::QuantState;
+use crate::quant::qconv_bn::FoldedConv;
+use crate::quant::quant_point::{quantize_activation, quantized_conv_parameters};
 
 /// Configuration of a [`QConvHead`].
 #[derive(Config, Debug)]

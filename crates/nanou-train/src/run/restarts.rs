@@ -15,11 +15,12 @@ use std::path::Path;
 
 use serde::Serialize;
 
-use crate::atomic_write::write_atomic;
-use crate::config::{SelectBy, TrainConfig};
+use crate::store::atomic_write::write_atomic;
+use crate::config::{PhaseConfig, SelectBy, TrainConfig};
 use crate::error::{Result, TrainError};
-use crate::schedule::ScheduleConfig;
-use crate::trainer::{train_one_student, Event, RunSpec, TrainSummary};
+use crate::run::schedule::ScheduleConfig;
+use crate::run::spec::{Event, RunSpec, TrainSummary};
+use crate::run::trainer::train_one_student;
 
 /// One candidate's outcome, as `OUT/restarts.json` records it.
 #[derive(Clone, Debug, Serialize)]
@@ -55,7 +56,7 @@ pub fn train_best_of(spec: &RunSpec<'_>, teacher_ckpt: &Path, events: &mut dyn F
         let dir = candidate_dir(spec.out_dir, seed);
         let probe = TrainConfig {
             seed,
-            student: crate::config::PhaseConfig { epochs: config.restarts.epochs, ..config.student.clone() },
+            student: PhaseConfig { epochs: config.restarts.epochs, ..config.student.clone() },
             schedule: pinned_schedule(config),
             ..config.clone()
         };

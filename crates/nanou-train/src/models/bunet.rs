@@ -5,7 +5,7 @@ use burn::tensor::ops::PadMode;
 
 use nanou_flex_ops::{conv, resample};
 use crate::error::{Result as TrainResult, TrainError};
-use crate::teacher_dwsep::{TeacherDwSep, TeacherDwSepConfig};
+use crate::models::teacher_dwsep::{TeacherDwSep, TeacherDwSepConfig};
 
 /// Configuration of [`BuNet`].
 #[derive(Config, Debug)]

@@ -29,7 +29,7 @@ pub struct EarlyStopping {
     /// Direction of improvement.
     pub goal: Goal,
     /// Best value so far.
-    #[serde(with = "crate::lossless_float::option")]
+    #[serde(with = "crate::store::lossless_float::option")]
     pub best: Option<f64>,
     /// Epoch (0-based) of the best value.
     pub best_epoch: Option<usize>,

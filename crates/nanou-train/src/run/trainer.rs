@@ -7,113 +7,37 @@
 //! in the middle of an epoch.
 
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::Ordering;
 use std::time::Instant;
 
 use burn::module::Module;
 use burn::optim::{AdamWConfig, GradientsParams, ModuleOptimizer};
 use burn::prelude::*;
-use burn::store::ModuleRecord;
 use burn::tensor::Bytes;
 use nanou_data::Sample;
 use nanou_eval::{Confusion, Metrics};
 
-use crate::batch::{batch_rng, epoch_order, make_batch, Batch};
-use crate::bunet::{BuNet, BuNetConfig};
-use crate::checkpoint::{Checkpoint, CheckpointState, EpochRecord, EpochSums, ModelKind, Position};
-use crate::config::{PhaseConfig, TrainConfig};
-use crate::early_stop::{EarlyStopping, Verdict};
-use crate::init::seeded_init;
+use crate::config::PhaseConfig;
 use crate::error::{Result, TrainError};
-use crate::loss::{bce_with_logits, DistillLoss};
-use crate::manifest::{dataset_hash, RunManifest};
-use crate::metrics_csv::write_metrics_csv;
-use crate::nano_u::{NanoU, NanoUConfig};
-use crate::observer::{QuantMode, QuantState};
-use crate::plateau::ReduceLrOnPlateau;
+use crate::models::bunet::BuNet;
+use crate::models::init::seeded_init;
+use crate::models::nano_u::NanoU;
+use crate::quant::observer::{QuantMode, QuantState};
+use crate::run::batch::{Batch, batch_rng, epoch_order, make_batch};
+use crate::run::early_stop::{EarlyStopping, Verdict};
+use crate::run::freeze::{StudentInit, forward_frozen_prefix, load_init};
+use crate::run::loss::{DistillLoss, bce_with_logits};
+use crate::run::plateau::ReduceLrOnPlateau;
+use crate::run::schedule::Step;
+use crate::run::spec::{Event, RunSpec, TrainSummary};
+use crate::store::atomic_write::write_atomic;
+use crate::store::checkpoint::{Checkpoint, CheckpointState, EpochRecord, EpochSums, ModelKind, Position};
+use crate::store::manifest::{RunManifest, dataset_hash};
+use crate::store::metrics_csv::write_metrics_csv;
+use crate::store::model_record::{load_model, load_teacher, model_bytes};
 
 /// Validation batch size (no gradients, so larger than training batches).
 const VAL_BATCH: usize = 32;
-
-/// Something the loop reports while it runs.
-#[derive(Clone, Debug)]
-pub enum Event {
-    /// A training batch finished.
-    Batch {
-        /// Epoch (0-based).
-        epoch: usize,
-        /// Batch index.
-        batch: usize,
-        /// Batches per epoch.
-        batches: usize,
-        /// This batch's loss.
-        loss: f32,
-    },
-    /// An epoch finished (after validation).
-    Epoch(EpochRecord),
-    /// A restart candidate starts (or resumes) training (see [`crate::restarts`]).
-    Candidate {
-        /// Its seed.
-        seed: u64,
-        /// 0-based index among the candidates.
-        index: usize,
-        /// Number of candidates.
-        count: usize,
-        /// Epochs it trains.
-        epochs: usize,
-    },
-    /// The candidate that goes on was chosen.
-    Chosen {
-        /// Its seed.
-        seed: u64,
-        /// Its best value of the selection metric.
-        metric: f64,
-        /// Epochs the continued run trains in all.
-        epochs: usize,
-    },
-}
-
-/// Inputs shared by both loops.
-pub struct RunSpec<'a> {
-    /// Configuration (preset).
-    pub config: &'a TrainConfig,
-    /// Training samples.
-    pub train: &'a [Sample],
-    /// Validation samples (early stopping, LR schedule, best-epoch selection).
-    pub val: &'a [Sample],
-    /// Output directory for checkpoints, metrics and manifest.
-    pub out_dir: &'a Path,
-    /// Training device (autodiff is enabled on it by the loop).
-    pub device: Device,
-    /// Continue from `out_dir/last.ckpt`.
-    pub resume: bool,
-    /// Set (e.g. by a Ctrl-C handler) to checkpoint at the next batch boundary and return.
-    pub stop: Arc<AtomicBool>,
-    /// Where the data came from (for the manifest).
-    pub data_root: String,
-}
-
-/// How a run ended.
-#[derive(Clone, Debug, PartialEq)]
-pub struct TrainSummary {
-    /// Epochs completed in total (including earlier runs when resumed).
-    pub epochs_done: usize,
-    /// Best epoch and its metric value.
-    pub best_epoch: Option<usize>,
-    /// Value of the selection metric at the best epoch.
-    pub best_metric: Option<f64>,
-    /// Validation mIoU of the best epoch.
-    pub best_val_miou: Option<f64>,
-    /// Stopped by early stopping.
-    pub early_stopped: bool,
-    /// Stopped by the stop flag (checkpoint saved, resumable).
-    pub interrupted: bool,
-    /// The resumable checkpoint.
-    pub last_checkpoint: PathBuf,
-    /// The selected model.
-    pub best_checkpoint: PathBuf,
-}
 
 /// What differs between teacher and student training.
 trait Task {
@@ -149,7 +73,7 @@ struct StudentTask {
     teacher: BuNet,
     loss: DistillLoss,
     quant: QuantState,
-    /// Leading stages kept fixed (decoder-only transfer, [`crate::freeze`]); 0 = none.
+    /// Leading stages kept fixed (decoder-only transfer, [`crate::run::freeze`]); 0 = none.
     frozen_stages: usize,
 }
 
@@ -162,7 +86,7 @@ impl Task for StudentTask {
         self.quant.begin(QuantMode::Observe);
         let student_logits = match self.frozen_stages {
             0 => model.forward(batch.images.clone(), &mut self.quant)?,
-            n => crate::freeze::forward_frozen_prefix(model, batch.images.clone(), &mut self.quant, n)?,
+            n => forward_frozen_prefix(model, batch.images.clone(), &mut self.quant, n)?,
         };
         Ok(self.loss.forward(student_logits, teacher_logits.detach(), batch.labels.clone(), batch.valid.clone()))
     }
@@ -183,113 +107,32 @@ impl Task for StudentTask {
 pub fn train_teacher(spec: &RunSpec<'_>, events: &mut dyn FnMut(&Event)) -> Result<TrainSummary> {
     spec.config.validate()?;
     let device = spec.device.clone().autodiff();
-    let model = seeded_init(&device, spec.config.seed, || teacher_config(spec.config).init(&device))?;
+    let model = seeded_init(&device, spec.config.seed, || spec.config.teacher_architecture().init(&device))?;
     run(spec, ModelKind::Teacher, &spec.config.teacher, model, &mut TeacherTask, events)
-}
-
-/// Trains the Nano-U student by QAD from a trained teacher (loaded from `teacher_ckpt`).
-pub fn train_student(spec: &RunSpec<'_>, teacher_ckpt: &Path, events: &mut dyn FnMut(&Event)) -> Result<TrainSummary> {
-    train_student_from(spec, teacher_ckpt, None, events)
-}
-
-/// [`train_student`], starting from `init` (a trained student's weights and observers, with
-/// its leading stages frozen as `init.freeze` says) instead of a fresh model. On `resume` the
-/// weights come from `last.ckpt`; pass the same `init` so the same stages stay frozen.
-/// A fresh student (`init` = `None`) with `restarts.count > 1` is the best of several starts
-/// ([`crate::restarts`]).
-pub fn train_student_from(
-    spec: &RunSpec<'_>,
-    teacher_ckpt: &Path,
-    init: Option<&crate::freeze::StudentInit<'_>>,
-    events: &mut dyn FnMut(&Event),
-) -> Result<TrainSummary> {
-    spec.config.validate()?;
-    if init.is_none() && spec.config.restarts.count > 1 {
-        return crate::restarts::train_best_of(spec, teacher_ckpt, events);
-    }
-    train_one_student(spec, teacher_ckpt, init, events)
 }
 
 /// One student run with `spec.config.seed` (no restarts).
 pub(crate) fn train_one_student(
     spec: &RunSpec<'_>,
     teacher_ckpt: &Path,
-    init: Option<&crate::freeze::StudentInit<'_>>,
+    init: Option<&StudentInit<'_>>,
     events: &mut dyn FnMut(&Event),
 ) -> Result<TrainSummary> {
     let device = spec.device.clone().autodiff();
     let teacher = load_teacher(teacher_ckpt, &spec.device)?;
     let (model, quant, frozen_stages) = match init {
         None => {
-            let model = seeded_init(&device, spec.config.seed, || Ok::<_, TrainError>(student_config(spec.config).init(&device)))?;
+            let model = seeded_init(&device, spec.config.seed, || Ok::<_, TrainError>(spec.config.student_architecture().init(&device)))?;
             let quant = model.new_quant_state(spec.config.observer_momentum);
             (model, quant, 0)
         }
         Some(i) => {
-            let (model, quant) = crate::freeze::load_init(i.checkpoint, &device, spec.config)?;
+            let (model, quant) = load_init(i.checkpoint, &device, spec.config)?;
             (model, quant, i.freeze.frozen_stages())
         }
     };
     let mut task = StudentTask { teacher, loss: spec.config.distill, quant, frozen_stages };
     run(spec, ModelKind::Student, &spec.config.student, model, &mut task, events)
-}
-
-/// The teacher architecture of a configuration.
-pub fn teacher_config(config: &TrainConfig) -> BuNetConfig {
-    BuNetConfig::new().with_width_multiplier(config.teacher_width).with_bn_momentum(config.bn_momentum)
-}
-
-/// The student architecture of a configuration (only BN momentum is configurable).
-pub fn student_config(config: &TrainConfig) -> NanoUConfig {
-    NanoUConfig::new().with_momentum(config.bn_momentum).with_beta_init(config.student_beta_init)
-}
-
-/// Loads a trained teacher checkpoint in inference mode on `device`.
-pub fn load_teacher(path: &Path, device: &Device) -> Result<BuNet> {
-    teacher_from(Checkpoint::load(path)?, path, device)
-}
-
-/// The teacher of a decoded checkpoint (read from `path`, named in errors).
-pub fn teacher_from(ckpt: Checkpoint, path: &Path, device: &Device) -> Result<BuNet> {
-    if ckpt.state.kind != ModelKind::Teacher {
-        return Err(TrainError::Corrupt { what: "teacher checkpoint", path: path.into(), reason: "holds a student".into() });
-    }
-    let config: TrainConfig = serde_json::from_value(ckpt.state.manifest.config.clone())
-        .map_err(|e| TrainError::Corrupt { what: "teacher checkpoint config", path: path.into(), reason: e.to_string() })?;
-    // The width sizes the network: an out-of-range value must not reach the allocator.
-    config.validate().map_err(|e| TrainError::Corrupt { what: "teacher checkpoint config", path: path.into(), reason: e.to_string() })?;
-    let model = teacher_config(&config).init(device)?;
-    Ok(load_model(model, ckpt.model, path)?.valid())
-}
-
-/// Loads a trained student checkpoint and its observers.
-pub fn load_student(path: &Path, device: &Device) -> Result<(NanoU, QuantState)> {
-    student_from(Checkpoint::load(path)?, path, device)
-}
-
-/// The student and observers of a decoded checkpoint (read from `path`, named in errors).
-pub fn student_from(ckpt: Checkpoint, path: &Path, device: &Device) -> Result<(NanoU, QuantState)> {
-    let quant = match (ckpt.state.kind, ckpt.state.observers) {
-        (ModelKind::Student, Some(q)) => q,
-        _ => return Err(TrainError::Corrupt { what: "student checkpoint", path: path.into(), reason: "no student observers".into() }),
-    };
-    let model = load_model(NanoUConfig::new().init(device), ckpt.model, path)?;
-    Ok((model.valid(), quant))
-}
-
-pub(crate) fn load_model<M: Module>(model: M, bytes: Vec<u8>, path: &Path) -> Result<M> {
-    let corrupt = |e: burn::store::RecordError| TrainError::Corrupt { what: "model record", path: path.into(), reason: e.to_string() };
-    let record = ModuleRecord::from_bytes(Bytes::from_bytes_vec(bytes)).map_err(corrupt)?;
-    model.try_load_record(record).map_err(corrupt)
-}
-
-fn model_bytes<M: Module + Clone>(model: &M, path: &Path) -> Result<Vec<u8>> {
-    let bytes = model.clone().into_record().into_bytes().map_err(|e| TrainError::Corrupt {
-        what: "model record",
-        path: path.into(),
-        reason: e.to_string(),
-    })?;
-    Ok(bytes.to_vec())
 }
 
 fn optimizer_for(phase: &PhaseConfig) -> ModuleOptimizer {
@@ -373,7 +216,7 @@ fn run<T: Task>(
     } else {
         fresh_state(spec, kind, phase, task.observers())?
     };
-    let augment = spec.config.augment.augment();
+    let augment = spec.config.augment;
     let batches = train.len().div_ceil(phase.batch_size);
     let device = model.devices().first().cloned().unwrap_or_else(|| spec.device.clone().autodiff());
     let mut interrupted = false;
@@ -389,7 +232,7 @@ fn run<T: Task>(
                 .iter()
                 .map(|&i| train[i])
                 .collect();
-            let step = crate::schedule::Step { epoch, batch: b, batches, epochs: spec.config.schedule.horizon(phase.epochs) };
+            let step = Step { epoch, batch: b, batches, epochs: spec.config.schedule.horizon(phase.epochs) };
             lr = spec.config.schedule.cosine_lr(phase.lr, step).unwrap_or(plateau_lr);
             let mut rng = batch_rng(state.seed, epoch, b);
             let batch = make_batch(&picked, Some((&augment, &mut rng)), &device)?;
@@ -491,7 +334,7 @@ fn write_manifest(out_dir: &Path, manifest: &RunManifest) -> Result<()> {
     let path = out_dir.join("manifest.json");
     let json = serde_json::to_vec_pretty(manifest)
         .map_err(|e| TrainError::Corrupt { what: "manifest", path: path.clone(), reason: e.to_string() })?;
-    crate::atomic_write::write_atomic(&path, &json)
+    write_atomic(&path, &json)
 }
 
 /// Validation loss (hard-label BCE, comparable across teacher and student) and mIoU at p > 0.5.
@@ -522,7 +365,11 @@ fn validate<T: Task>(task: &mut T, model: &T::Model, val: &[Sample]) -> Result<(
 
 #[cfg(test)]
 mod tests {
+    use std::sync::Arc;
+    use std::sync::atomic::AtomicBool;
+
     use super::*;
+    use crate::config::TrainConfig;
     use nanou_data::{INPUT_H, INPUT_W};
 
     /// `n` samples whose lower half is traversable and greener.
@@ -584,7 +431,7 @@ mod tests {
             data_root: "mem".into(),
         };
         let device = spec.device.clone().autodiff();
-        let model = seeded_init(&device, config.seed, || teacher_config(&config).init(&device))?;
+        let model = seeded_init(&device, config.seed, || config.teacher_architecture().init(&device))?;
         run(&spec, ModelKind::Teacher, &config.teacher, model, task, &mut |_| {})
     }
 

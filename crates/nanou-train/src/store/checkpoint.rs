@@ -4,19 +4,19 @@
 //! Layout: `NANOUCK2`, then three length-prefixed (u64 LE) sections: the JSON header
 //! ([`CheckpointState`]), the model's burnpack bytes, the optimizer's burnpack bytes (may be
 //! empty); then the sha256 of all bytes before it, which loading verifies first. Float fields
-//! that may be non-finite use [`crate::lossless_float`]. `NANOUCK1` files (no checksum) load too.
+//! that may be non-finite use [`crate::store::lossless_float`]. `NANOUCK1` files (no checksum) load too.
 
 use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 
-use crate::atomic_write::write_atomic;
-use crate::early_stop::EarlyStopping;
+use crate::store::atomic_write::write_atomic;
+use crate::run::early_stop::EarlyStopping;
 use crate::error::{Result, TrainError};
-use crate::manifest::RunManifest;
-use crate::observer::QuantState;
-use crate::plateau::ReduceLrOnPlateau;
+use crate::store::manifest::RunManifest;
+use crate::quant::observer::QuantState;
+use crate::run::plateau::ReduceLrOnPlateau;
 
 /// Magic of the current format (with checksum).
 const MAGIC: &[u8; 8] = b"NANOUCK2";
@@ -48,7 +48,7 @@ pub struct Position {
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct EpochSums {
     /// Sum of batch losses × batch sizes.
-    #[serde(with = "crate::lossless_float")]
+    #[serde(with = "crate::store::lossless_float")]
     pub loss_sum: f64,
     /// Samples seen.
     pub samples: usize,
@@ -60,19 +60,19 @@ pub struct EpochRecord {
     /// Epoch (0-based).
     pub epoch: usize,
     /// Mean training loss.
-    #[serde(with = "crate::lossless_float")]
+    #[serde(with = "crate::store::lossless_float")]
     pub train_loss: f64,
     /// Validation loss.
-    #[serde(with = "crate::lossless_float")]
+    #[serde(with = "crate::store::lossless_float")]
     pub val_loss: f64,
     /// Validation mIoU at p > 0.5.
-    #[serde(with = "crate::lossless_float")]
+    #[serde(with = "crate::store::lossless_float")]
     pub val_miou: f64,
     /// Learning rate used in the epoch.
-    #[serde(with = "crate::lossless_float")]
+    #[serde(with = "crate::store::lossless_float")]
     pub lr: f64,
     /// Seconds spent in the epoch.
-    #[serde(with = "crate::lossless_float")]
+    #[serde(with = "crate::store::lossless_float")]
     pub seconds: f64,
 }
 
@@ -187,11 +187,11 @@ impl Checkpoint {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::early_stop::Goal;
+    use crate::run::early_stop::Goal;
 
     fn state() -> CheckpointState {
-        let mut observers = QuantState::new(2, 0.1, crate::observer::QuantMode::Observe);
-        observers.observers[0] = crate::observer::MinMaxObserver { min: f32::NAN, max: f32::INFINITY, batches: 3 };
+        let mut observers = QuantState::new(2, 0.1, crate::quant::observer::QuantMode::Observe);
+        observers.observers[0] = crate::quant::observer::MinMaxObserver { min: f32::NAN, max: f32::INFINITY, batches: 3 };
         let mut scheduler = ReduceLrOnPlateau::new(1e-3, 0.2, 3, 1e-6);
         scheduler.best = Some(f64::NEG_INFINITY);
         let mut early_stopping = EarlyStopping::new(4, Goal::Maximize);

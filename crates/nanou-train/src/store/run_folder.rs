@@ -4,7 +4,7 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::checkpoint::Checkpoint;
+use crate::store::checkpoint::Checkpoint;
 use crate::error::{Result, TrainError};
 
 /// Top-level names a run folder may hold: the trainer's, `nanou train`'s and the restarts'.

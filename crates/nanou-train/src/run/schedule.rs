@@ -1,6 +1,6 @@
 //! The learning rate of each training step.
 //!
-//! Two schedules: the paper's ReduceLROnPlateau ([`crate::plateau`], driven by validation), and
+//! Two schedules: the paper's ReduceLROnPlateau ([`crate::run::plateau`], driven by validation), and
 //! a linear warm-up followed by a cosine decay over the phase's epochs, which is a pure function
 //! of the step and so cannot be steered by a noisy validation epoch.
 

@@ -7,21 +7,21 @@ use serde::{Deserialize, Serialize};
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ReduceLrOnPlateau {
     /// Multiplicative factor (SPEC: 0.2).
-    #[serde(with = "crate::lossless_float")]
+    #[serde(with = "crate::store::lossless_float")]
     pub factor: f64,
     /// Epochs without improvement before a reduction (SPEC: 10).
     pub patience: usize,
     /// Floor of the learning rate (SPEC: 1e-6).
-    #[serde(with = "crate::lossless_float")]
+    #[serde(with = "crate::store::lossless_float")]
     pub min_lr: f64,
     /// Absolute improvement that counts (Keras default 1e-4).
-    #[serde(with = "crate::lossless_float")]
+    #[serde(with = "crate::store::lossless_float")]
     pub min_delta: f64,
     /// Current learning rate.
-    #[serde(with = "crate::lossless_float")]
+    #[serde(with = "crate::store::lossless_float")]
     pub lr: f64,
     /// Best value seen.
-    #[serde(with = "crate::lossless_float::option")]
+    #[serde(with = "crate::store::lossless_float::option")]
     pub best: Option<f64>,
     /// Epochs since the last improvement or reduction.
     pub wait: usize,

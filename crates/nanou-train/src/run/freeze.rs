@@ -19,12 +19,12 @@ use burn::module::Module;
 use burn::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::checkpoint::{Checkpoint, ModelKind};
+use crate::store::checkpoint::{Checkpoint, ModelKind};
 use crate::config::TrainConfig;
 use crate::error::{Result, TrainError};
-use crate::fake_quant::fake_quant;
-use crate::nano_u::{INPUT_QPARAMS, NanoU};
-use crate::observer::{QuantMode, QuantState};
+use crate::quant::fake_quant::fake_quant;
+use crate::models::nano_u::{INPUT_QPARAMS, NanoU};
+use crate::quant::observer::{QuantMode, QuantState};
 
 /// Which leading stages of the student stay fixed.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -88,14 +88,14 @@ pub fn load_init(path: &Path, device: &Device, config: &TrainConfig) -> Result<(
             reason: format!("holds a {:?}; --init needs a Nano-U student checkpoint (e.g. runs/student/best.ckpt)", ckpt.state.kind).to_lowercase(),
         });
     }
-    let mut quant = ckpt.state.observers.ok_or_else(|| TrainError::Corrupt {
+    let stored = ckpt.into_student(path, &config.student_architecture(), device)?;
+    let mut quant = stored.observers.ok_or_else(|| TrainError::Corrupt {
         what: "--init checkpoint",
         path: path.into(),
         reason: "the student has no activation observers".into(),
     })?;
     quant.momentum = config.observer_momentum;
-    let model = crate::trainer::load_model(crate::trainer::student_config(config).init(device), ckpt.model, path)?;
-    Ok((model, quant))
+    Ok((stored.model, quant))
 }
 
 /// The student's training forward with its first `frozen` stages run as at inference (see the
@@ -129,7 +129,7 @@ mod tests {
     use super::*;
     use burn::tensor::Distribution;
 
-    use crate::nano_u::NanoUConfig;
+    use crate::models::nano_u::NanoUConfig;
 
     #[test]
     fn freeze_values_parse_and_unknown_ones_are_named() {

@@ -7,8 +7,8 @@ use nanou_kernels::quant::QuantParams;
 
 use nanou_flex_ops::conv;
 use crate::error::Result as TrainResult;
-use crate::observer::QuantState;
-use crate::quant_point::{quantize_activation, quantized_conv_parameters};
+use crate::quant::observer::QuantState;
+use crate::quant::quant_point::{quantize_activation, quantized_conv_parameters};
 
 /// Configuration of a [`QConvBn`].
 #[derive(Config, Debug)]
@@ -164,7 +164,7 @@ impl QConvBn {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::observer::QuantMode;
+    use crate::quant::observer::QuantMode;
     use burn::tensor::Distribution;
     use burn::tensor::module::{batch_norm, batch_norm_train, conv2d};
     use burn::tensor::ops::ConvOptions;

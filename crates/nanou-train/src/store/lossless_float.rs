@@ -4,8 +4,8 @@
 //! strings `"NaN"`, `"inf"` and `"-inf"`. `null` reads back as NaN, so checkpoints written
 //! before this rule still load.
 //!
-//! Use with `#[serde(with = "crate::lossless_float")]` on `f32`/`f64` fields and
-//! `#[serde(with = "crate::lossless_float::option")]` on `Option<f64>` ones.
+//! Use with `#[serde(with = "crate::store::lossless_float")]` on `f32`/`f64` fields and
+//! `#[serde(with = "crate::store::lossless_float::option")]` on `Option<f64>` ones.
 
 use std::fmt;
 

@@ -4,8 +4,8 @@ use burn::prelude::*;
 use nanou_kernels::quant::QuantParams;
 
 use crate::error::{Result, TrainError};
-use crate::fake_quant::{fake_quant, fake_quant_bias, fake_quant_weight, fake_requant_value, requant_factors, straight_through};
-use crate::observer::{QuantMode, QuantState};
+use crate::quant::fake_quant::{fake_quant, fake_quant_bias, fake_quant_weight, fake_requant_value, requant_factors, straight_through};
+use crate::quant::observer::{QuantMode, QuantState};
 
 /// The quantized conv that produced an activation: what the INT8 kernel's requantization
 /// multiplier `s_in · s_w[c] / s_out` is made of.

@@ -4,8 +4,8 @@ use burn::prelude::*;
 use nanou_kernels::quant::QuantParams;
 
 use crate::error::Result as TrainResult;
-use crate::observer::QuantState;
-use crate::qconv_bn::{QConvBn, QConvBnConfig};
+use crate::quant::observer::QuantState;
+use crate::quant::qconv_bn::{QConvBn, QConvBnConfig};
 
 /// Configuration of a [`DwSep`] block.
 #[derive(Config, Debug)]

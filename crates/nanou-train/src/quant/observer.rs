@@ -3,17 +3,17 @@
 use nanou_kernels::quant::QuantParams;
 use serde::{Deserialize, Serialize};
 
-use crate::fake_quant::activation_qparams;
+use crate::quant::fake_quant::activation_qparams;
 
 /// EMA min/max observer of one activation tensor, as tfmot's `MovingAverageQuantizer`:
 /// the first batch sets the range, later batches move it by `momentum`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct MinMaxObserver {
     /// Smoothed minimum.
-    #[serde(with = "crate::lossless_float")]
+    #[serde(with = "crate::store::lossless_float")]
     pub min: f32,
     /// Smoothed maximum.
-    #[serde(with = "crate::lossless_float")]
+    #[serde(with = "crate::store::lossless_float")]
     pub max: f32,
     /// Number of batches observed.
     pub batches: u64,
@@ -57,7 +57,7 @@ pub struct QuantState {
     /// One observer per quantization point, in forward order.
     pub observers: Vec<MinMaxObserver>,
     /// EMA momentum of the observers.
-    #[serde(with = "crate::lossless_float")]
+    #[serde(with = "crate::store::lossless_float")]
     pub momentum: f32,
     /// Behaviour of the next forward pass.
     pub mode: QuantMode,

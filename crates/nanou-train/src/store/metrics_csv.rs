@@ -3,8 +3,8 @@
 
 use std::path::Path;
 
-use crate::atomic_write::write_atomic;
-use crate::checkpoint::EpochRecord;
+use crate::store::atomic_write::write_atomic;
+use crate::store::checkpoint::EpochRecord;
 use crate::error::Result;
 
 /// Writes `epoch,train_loss,val_loss,val_miou,lr,seconds` rows.

@@ -5,11 +5,11 @@ use burn::tensor::module::{interpolate, max_pool2d};
 use burn::tensor::ops::{InterpolateMode, InterpolateOptions, MaxPoolOptions};
 use nanou_kernels::quant::QuantParams;
 
-use crate::dwsep::{DwSep, DwSepConfig};
+use crate::models::dwsep::{DwSep, DwSepConfig};
 use crate::error::Result as TrainResult;
-use crate::fake_quant::fake_quant;
-use crate::observer::{QuantMode, QuantState};
-use crate::qconv_head::{QConvHead, QConvHeadConfig};
+use crate::quant::fake_quant::fake_quant;
+use crate::quant::observer::{QuantMode, QuantState};
+use crate::quant::qconv_head::{QConvHead, QConvHeadConfig};
 
 /// Quantization of the network input: `x = (rgb/255 − 0.5)/0.5` stored with scale 1/127.5 and
 /// zero point 0 (SPEC §1), as the reference models.
