@@ -10,6 +10,7 @@ use std::path::Path;
 use burn::prelude::*;
 use nanou_data::{Dataset, LoadOptions, Split};
 use nanou_train::NanoUConfig;
+use nanou_train::quant::qconv_bn::BnConfig;
 use nanou_train::QuantMode;
 use nanou_train::run::batch::make_batch;
 
@@ -30,7 +31,7 @@ fn main() {
     for &beta in &betas {
         for &seed in &seeds {
             device.seed(seed);
-            let model = NanoUConfig::new().with_momentum(0.1).with_beta_init(beta).init(&device);
+            let model = NanoUConfig::new().with_bn(BnConfig::new().with_momentum(0.1).with_beta_init(beta)).init(&device);
             let mut qs = model.new_quant_state(0.05);
             qs.begin(QuantMode::Float);
             let (mut zero, mut dead) = (Vec::new(), Vec::new());

@@ -9,6 +9,7 @@ use crate::run::early_stop::Goal;
 use crate::error::{Result, TrainError};
 use crate::models::bunet::BuNetConfig;
 use crate::models::nano_u::NanoUConfig;
+use crate::quant::qconv_bn::BnConfig;
 use crate::run::loss::DistillLoss;
 use crate::run::schedule::ScheduleConfig;
 
@@ -217,7 +218,7 @@ impl TrainConfig {
     /// The student architecture of this configuration (only BN momentum and the initial BN
     /// shift are configurable).
     pub fn student_architecture(&self) -> NanoUConfig {
-        NanoUConfig::new().with_momentum(self.bn_momentum).with_beta_init(self.student_beta_init)
+        NanoUConfig::new().with_bn(BnConfig::new().with_momentum(self.bn_momentum).with_beta_init(self.student_beta_init))
     }
 
     /// Range checks with the offending field named: every value of a preset, so that a typo

@@ -19,7 +19,6 @@ fn config(student_epochs: usize) -> TrainConfig {
         teacher_width: 1.0 / 32.0,
         teacher: PhaseConfig { epochs: 1, ..phase.clone() },
         student: phase,
-        augment: TrainConfig::default().augment,
         observer_momentum: 0.1,
         ..Default::default()
     }

@@ -6,8 +6,25 @@ use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
 use burn::prelude::Device;
-use nanou_data::{INPUT_H, INPUT_W, Sample};
+use nanou_data::{Augment, INPUT_H, INPUT_W, Sample};
+use nanou_train::config::PhaseConfig;
 use nanou_train::{RunSpec, TrainConfig};
+
+/// A quick configuration named `name`: a 1/32-width teacher and the student both train
+/// `epochs` epochs of batch `batch_size`, without rotation, with fast-moving observers.
+#[allow(dead_code)] // not every test binary that includes this module trains
+pub fn quick_config(name: &str, epochs: usize, batch_size: usize) -> TrainConfig {
+    let phase = PhaseConfig { epochs, batch_size, lr: 5e-3, weight_decay: 1e-4, early_stop_patience: 10 };
+    TrainConfig {
+        name: name.into(),
+        teacher_width: 1.0 / 32.0,
+        teacher: phase.clone(),
+        student: phase,
+        augment: Augment { rotate_deg: 0.0, ..Augment::default() },
+        observer_momentum: 0.1,
+        ..Default::default()
+    }
+}
 
 /// A fresh run (not resuming, never stopped) of `config` on the flex device, writing to `out`.
 #[allow(dead_code)] // not every test binary that includes this module builds its own runs

@@ -7,22 +7,12 @@ use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
 use burn::prelude::*;
-use nanou_data::Augment;
 use nanou_train::config::PhaseConfig;
 use nanou_train::export::export_student;
 use nanou_train::{Checkpoint, ModelKind, RunSpec, TrainConfig, load_student, train_student, train_teacher};
 
 fn quick_config() -> TrainConfig {
-    let phase = PhaseConfig { epochs: 3, batch_size: 8, lr: 5e-3, weight_decay: 1e-4, early_stop_patience: 10 };
-    TrainConfig {
-        name: "test".into(),
-        teacher_width: 1.0 / 32.0,
-        teacher: phase.clone(),
-        student: phase,
-        augment: Augment { rotate_deg: 0.0, ..Augment::default() },
-        observer_momentum: 0.1,
-        ..Default::default()
-    }
+    synthetic::quick_config("test", 3, 8)
 }
 
 #[test]

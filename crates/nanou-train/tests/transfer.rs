@@ -5,22 +5,11 @@
 mod synthetic;
 
 use burn::prelude::*;
-use nanou_data::Augment;
-use nanou_train::config::PhaseConfig;
 use nanou_train::quant::qconv_bn::QConvBn;
 use nanou_train::{Freeze, NanoU, StudentInit, TrainConfig, load_student, train_student, train_student_from, train_teacher};
 
 fn config(epochs: usize) -> TrainConfig {
-    let phase = PhaseConfig { epochs, batch_size: 4, lr: 5e-3, weight_decay: 1e-4, early_stop_patience: 10 };
-    TrainConfig {
-        name: "transfer-test".into(),
-        teacher_width: 1.0 / 32.0,
-        teacher: phase.clone(),
-        student: phase,
-        augment: Augment { rotate_deg: 0.0, ..Augment::default() },
-        observer_momentum: 0.1,
-        ..Default::default()
-    }
+    synthetic::quick_config("transfer-test", epochs, 4)
 }
 
 fn bits<const D: usize>(t: Tensor<D>) -> Vec<u32> {

@@ -5,7 +5,7 @@ use nanou_kernels::quant::QuantParams;
 
 use crate::error::Result as TrainResult;
 use crate::quant::observer::QuantState;
-use crate::quant::qconv_bn::{QConvBn, QConvBnConfig};
+use crate::quant::qconv_bn::{BnConfig, QConvBn, QConvBnConfig};
 
 /// Configuration of a [`DwSep`] block.
 #[derive(Config, Debug)]
@@ -14,15 +14,9 @@ pub struct DwSepConfig {
     pub channels_in: usize,
     /// Output channels of the pointwise conv.
     pub channels_out: usize,
-    /// Batch-norm epsilon.
-    #[config(default = 1e-3)]
-    pub epsilon: f64,
-    /// Batch-norm momentum.
-    #[config(default = 0.01)]
-    pub momentum: f64,
-    /// Initial BN shift β of both stages.
-    #[config(default = 0.0)]
-    pub beta_init: f64,
+    /// Batch-norm settings of both stages.
+    #[config(default = "BnConfig::new()")]
+    pub bn: BnConfig,
 }
 
 /// `DWSep(c)`: depthwise 3×3 (SAME, no bias) → BN → ReLU → pointwise 1×1 (no bias) → BN → ReLU,
@@ -43,15 +37,9 @@ impl DwSepConfig {
             depthwise: QConvBnConfig::new(c, c)
                 .with_kernel_size(3)
                 .with_depthwise(true)
-                .with_epsilon(self.epsilon)
-                .with_momentum(self.momentum)
-                .with_beta_init(self.beta_init)
+                .with_bn(self.bn.clone())
                 .init(device),
-            pointwise: QConvBnConfig::new(c, self.channels_out)
-                .with_epsilon(self.epsilon)
-                .with_momentum(self.momentum)
-                .with_beta_init(self.beta_init)
-                .init(device),
+            pointwise: QConvBnConfig::new(c, self.channels_out).with_bn(self.bn.clone()).init(device),
         }
     }
 }

@@ -9,6 +9,7 @@ use crate::models::dwsep::{DwSep, DwSepConfig};
 use crate::error::Result as TrainResult;
 use crate::quant::fake_quant::fake_quant;
 use crate::quant::observer::{QuantMode, QuantState};
+use crate::quant::qconv_bn::BnConfig;
 use crate::quant::qconv_head::{QConvHead, QConvHeadConfig};
 
 /// Quantization of the network input: `x = (rgb/255 − 0.5)/0.5` stored with scale 1/127.5 and
@@ -24,15 +25,9 @@ pub struct NanoUConfig {
     /// Input channels (RGB).
     #[config(default = 3)]
     pub channels_in: usize,
-    /// Batch-norm epsilon.
-    #[config(default = 1e-3)]
-    pub epsilon: f64,
-    /// Batch-norm momentum.
-    #[config(default = 0.01)]
-    pub momentum: f64,
-    /// Initial BN shift β of every block.
-    #[config(default = 0.0)]
-    pub beta_init: f64,
+    /// Batch-norm settings of every block.
+    #[config(default = "BnConfig::new()")]
+    pub bn: BnConfig,
 }
 
 /// One stage: optional nearest upsample, two [`DwSep`] blocks, optional max-pool.
@@ -75,11 +70,7 @@ impl NanoUConfig {
             let width = self.base_width * mult;
             let blocks = (0..2)
                 .map(|i| {
-                    DwSepConfig::new(if i == 0 { c } else { width }, width)
-                        .with_epsilon(self.epsilon)
-                        .with_momentum(self.momentum)
-                        .with_beta_init(self.beta_init)
-                        .init(device)
+                    DwSepConfig::new(if i == 0 { c } else { width }, width).with_bn(self.bn.clone()).init(device)
                 })
                 .collect();
             c = width;

@@ -10,6 +10,20 @@ use crate::error::Result as TrainResult;
 use crate::quant::observer::QuantState;
 use crate::quant::quant_point::{quantize_activation, quantized_conv_parameters};
 
+/// Batch-norm settings of a [`QConvBn`], and of the blocks and networks built from it.
+#[derive(Config, Debug)]
+pub struct BnConfig {
+    /// Epsilon (Keras' default, as the reference models).
+    #[config(default = 1e-3)]
+    pub epsilon: f64,
+    /// Running-statistics momentum (Keras momentum 0.99).
+    #[config(default = 0.01)]
+    pub momentum: f64,
+    /// Initial shift β (Keras: 0).
+    #[config(default = 0.0)]
+    pub beta_init: f64,
+}
+
 /// Configuration of a [`QConvBn`].
 #[derive(Config, Debug)]
 pub struct QConvBnConfig {
@@ -23,15 +37,9 @@ pub struct QConvBnConfig {
     /// Depthwise (one filter per input channel) instead of a full convolution.
     #[config(default = false)]
     pub depthwise: bool,
-    /// Batch-norm epsilon (Keras' default, as the reference models).
-    #[config(default = 1e-3)]
-    pub epsilon: f64,
-    /// Batch-norm running-statistics momentum (Keras momentum 0.99).
-    #[config(default = 0.01)]
-    pub momentum: f64,
-    /// Initial BN shift β (Keras: 0).
-    #[config(default = 0.0)]
-    pub beta_init: f64,
+    /// Batch-norm settings.
+    #[config(default = "BnConfig::new()")]
+    pub bn: BnConfig,
 }
 
 /// `ReLU(BN(conv(x)))` trained as the exporter will run it: the BN is folded into the conv
@@ -92,13 +100,13 @@ impl QConvBnConfig {
         QConvBn {
             weight,
             gamma: Initializer::Ones.init([c], device),
-            beta: Initializer::Constant { value: self.beta_init }.init([c], device),
+            beta: Initializer::Constant { value: self.bn.beta_init }.init([c], device),
             running_mean: RunningState::new(Tensor::zeros([c], device)),
             running_var: RunningState::new(Tensor::ones([c], device)),
             groups,
             padding: k / 2,
-            epsilon: self.epsilon,
-            momentum: self.momentum,
+            epsilon: self.bn.epsilon,
+            momentum: self.bn.momentum,
         }
     }
 }
