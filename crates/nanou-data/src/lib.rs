@@ -34,6 +34,7 @@ pub mod fold_layout;
 pub mod formats;
 pub mod ignore_value;
 pub mod image_file;
+pub mod input_size;
 pub mod layout;
 pub mod limits;
 pub mod manifest;
@@ -47,11 +48,7 @@ pub use augment::Augment;
 pub use dataset::{Dataset, LoadOptions, Sample};
 pub use error::DataError;
 pub use flat::split_flat_folder;
+pub use input_size::{INPUT_H, INPUT_W};
 pub use manifest::{ManifestEntry, SplitManifest, assign_files};
 pub use mask::IGNORE;
 pub use split::{DEFAULT_RATIOS, Split, assign_sequences};
-
-/// Network input height in pixels.
-pub const INPUT_H: usize = 60;
-/// Network input width in pixels.
-pub const INPUT_W: usize = 80;

@@ -3,6 +3,7 @@
 //! planus verifies every access lazily, so each accessor result is propagated with a context
 //! string; nothing here indexes unchecked, so malformed input gives an error, never a panic.
 
+mod buffers;
 mod operator;
 mod tensor;
 
@@ -10,8 +11,10 @@ use std::path::Path;
 
 use planus::ReadAsRoot;
 
+use buffers::Buffers;
+
 use crate::error::ReadError;
-use crate::schema::{BufferRef, ModelRef, SubGraphRef};
+use crate::schema::{ModelRef, SubGraphRef};
 use crate::{Graph, Metadata};
 
 /// TFLite schema version this reader understands (`TFLITE_SCHEMA_VERSION`).
@@ -95,51 +98,6 @@ fn single_subgraph<'a>(model: &ModelRef<'a>) -> Result<SubGraphRef<'a>, ReadErro
         .get(0)
         .ok_or(ReadError::SubgraphCount { count: 0 })?
         .map_err(|e| ReadError::flatbuffer("subgraph 0", e))
-}
-
-/// The model's buffer table, with checked access to each buffer's bytes.
-pub(crate) struct Buffers<'a> {
-    table: Option<planus::Vector<'a, planus::Result<BufferRef<'a>>>>,
-}
-
-impl<'a> Buffers<'a> {
-    fn new(model: &ModelRef<'a>) -> Result<Self, ReadError> {
-        let table = model
-            .buffers()
-            .map_err(|e| ReadError::flatbuffer("Model.buffers", e))?;
-        Ok(Self { table })
-    }
-
-    /// Number of buffers.
-    pub(crate) fn len(&self) -> usize {
-        self.table.map_or(0, |t| t.len())
-    }
-
-    /// Bytes of buffer `index` (empty when the buffer has no data), or `None` when out of range.
-    pub(crate) fn data(&self, index: u32) -> Result<Option<&'a [u8]>, ReadError> {
-        let Some(table) = self.table else {
-            return Ok(None);
-        };
-        let Some(buffer) = table.get(index as usize) else {
-            return Ok(None);
-        };
-        let context = || format!("buffer {index}");
-        let buffer = buffer.map_err(|e| ReadError::flatbuffer(context(), e))?;
-        // Buffers over 2 GiB live outside the flatbuffer (offset/size); offset 1 is TFLite's
-        // "not set" marker.
-        let offset = buffer
-            .offset()
-            .map_err(|e| ReadError::flatbuffer(context(), e))?;
-        if offset > 1 {
-            return Err(ReadError::Missing {
-                what: format!("buffer {index} data (external offset/size data is unsupported)"),
-            });
-        }
-        let data = buffer
-            .data()
-            .map_err(|e| ReadError::flatbuffer(context(), e))?;
-        Ok(Some(data.unwrap_or(&[])))
-    }
 }
 
 fn read_metadata(model: &ModelRef<'_>, buffers: &Buffers<'_>) -> Result<Vec<Metadata>, ReadError> {

@@ -1,6 +1,6 @@
 //! Tensors, their constant data and quantization; graph input/output lists.
 
-use super::Buffers;
+use super::buffers::Buffers;
 use crate::error::ReadError;
 use crate::schema::{QuantizationParametersRef, SubGraphRef, TensorRef, TensorType};
 use crate::{DType, Quantization, Tensor};

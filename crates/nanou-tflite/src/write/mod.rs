@@ -3,20 +3,18 @@
 //! The graph is encoded faithfully, without semantic checks (call [`crate::validate`] first
 //! when the result must run): this is what lets tests build malformed files with it.
 
+mod checked;
+mod opcodes;
 mod options;
-
-use std::collections::HashMap;
 
 use planus::Builder;
 
+use checked::{fits_i32, tensor_ref};
+use opcodes::OpCodes;
+
 use crate::error::WriteError;
-use crate::opcode::{builtin_code, int8_version};
 use crate::schema;
 use crate::{DType, Graph, Tensor};
-
-/// TFLite's `BuiltinOperator_PLACEHOLDER_FOR_GREATER_OP_CODES`: what `deprecated_builtin_code`
-/// holds for codes that do not fit its signed byte.
-const PLACEHOLDER_FOR_GREATER_OP_CODES: i32 = 127;
 
 /// A flatbuffer addresses at most 2 GiB with its 32-bit offsets.
 const FLATBUFFER_LIMIT: usize = i32::MAX as usize;
@@ -178,55 +176,4 @@ fn io_list(list: &[usize], what: &str, count: usize) -> Result<Vec<i32>, WriteEr
         .enumerate()
         .map(|(i, &t)| tensor_ref(t, count, || format!("{what} {i}")))
         .collect()
-}
-
-/// A tensor index, checked against the tensor table.
-pub(crate) fn tensor_ref(
-    index: usize,
-    count: usize,
-    context: impl FnOnce() -> String,
-) -> Result<i32, WriteError> {
-    if index >= count {
-        return Err(WriteError::TensorIndex {
-            context: context(),
-            index,
-            count,
-        });
-    }
-    fits_i32(index, context)
-}
-
-fn fits_i32(value: usize, what: impl FnOnce() -> String) -> Result<i32, WriteError> {
-    i32::try_from(value).map_err(|_| WriteError::OutOfRange {
-        what: what(),
-        value: value.to_string(),
-    })
-}
-
-/// The operator-code table, one entry per distinct (builtin, version).
-#[derive(Default)]
-pub(crate) struct OpCodes {
-    table: Vec<schema::OperatorCode>,
-    index: HashMap<(i32, i32), u32>,
-}
-
-impl OpCodes {
-    /// Index of the code of `op`, adding it on first use.
-    pub(crate) fn index_of(&mut self, op: &crate::Operator) -> u32 {
-        let code = builtin_code(&op.kind);
-        let version = int8_version(op);
-        *self.index.entry((code, version)).or_insert_with(|| {
-            let builtin = schema::BuiltinOperator::try_from(code)
-                .expect("every OpKind code is in the committed schema");
-            self.table.push(schema::OperatorCode {
-                // Both fields are set so that runtimes from before and after the extended
-                // `builtin_code` field read the same op.
-                deprecated_builtin_code: code.min(PLACEHOLDER_FOR_GREATER_OP_CODES) as i8,
-                custom_code: None,
-                version,
-                builtin_code: builtin,
-            });
-            (self.table.len() - 1) as u32
-        })
-    }
 }

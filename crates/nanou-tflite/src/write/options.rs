@@ -1,6 +1,7 @@
 //! Operators and their builtin options, IR → schema.
 
-use super::{OpCodes, tensor_ref};
+use super::checked::tensor_ref;
+use super::opcodes::OpCodes;
 use crate::error::WriteError;
 use crate::schema::{self, BuiltinOptions};
 use crate::{Activation, OpKind, Operator, Padding};
