@@ -1,7 +1,8 @@
-//! Puts `memory.x` on the linker path and bakes the inference count into the binary.
+//! The build script of both QEMU board crates (each names it as `build` in its Cargo.toml):
+//! puts the crate's `memory.x` on the linker path and bakes the default inference count in.
 //!
-//! `NANOU_INFERENCES` is read at build time (not at run time) so that the N and 2N builds that
-//! `scripts/mcu-measure.sh` compares differ in one constant only.
+//! `NANOU_INFERENCES` (default 1) is the count a run without a semihosting `inferences=N`
+//! argument makes; `scripts/mcu-measure.sh` passes the argument and runs one ELF twice.
 use std::{env, fs, path::PathBuf};
 
 fn main() {
