@@ -1,5 +1,6 @@
-//! The semihosting command line, read the same way on Arm and RISC-V: only the trap
-//! instruction differs, so the board passes its `syscall1`.
+//! Semihosting boards (QEMU): the command line, read the same way on Arm and RISC-V (only the
+//! trap instruction differs, so the board passes its `syscall1`), and [`semihosting_board!`],
+//! the whole [`Board`](crate::board::Board) of such a host.
 
 /// `SYS_GET_CMDLINE`, the same operation number in the Arm and RISC-V semihosting specs.
 const SYS_GET_CMDLINE: usize = 0x15;
@@ -31,6 +32,49 @@ pub unsafe fn cmdline(buf: &mut [u8], syscall1: impl FnOnce(usize, usize) -> usi
     }
     let len = block.len.min(buf.len());
     &buf[..len]
+}
+
+/// Defines `$board`, the [`Board`](crate::board::Board) of a semihosting host (QEMU): console
+/// and exit through the semihosting crate `$sh` (`cortex_m_semihosting` and `riscv_semihosting`
+/// have the same API), the command line through [`cmdline`], idling with `$wait`, and the stack
+/// between the linker symbols `$bottom` (lowest address) and `$top`.
+///
+/// `unsafe` in the call: the caller vouches that the two symbols bound the painted stack.
+#[macro_export]
+macro_rules! semihosting_board {
+    (unsafe $board:ident, $sh:ident, $wait:path, stack = $bottom:ident..$top:ident) => {
+        struct $board;
+
+        unsafe extern "C" {
+            static $bottom: u32;
+            static $top: u32;
+        }
+
+        // SAFETY: the `unsafe` caller names the symbols that bound the painted stack.
+        unsafe impl $crate::board::Board for $board {
+            fn print_line(&mut self, line: ::core::fmt::Arguments<'_>) {
+                $sh::hprintln!("{}", line);
+            }
+            fn exit(&mut self, success: bool) -> ! {
+                let status = if success {
+                    $sh::debug::EXIT_SUCCESS
+                } else {
+                    $sh::debug::EXIT_FAILURE
+                };
+                $sh::debug::exit(status);
+                loop {
+                    $wait();
+                }
+            }
+            fn cmdline<'a>(&mut self, buf: &'a mut [u8]) -> &'a [u8] {
+                // SAFETY: this is the board's semihosting call.
+                unsafe { $crate::semihosting::cmdline(buf, |op, arg| $sh::syscall1(op, arg)) }
+            }
+            fn stack_bounds(&self) -> (*const u32, *const u32) {
+                (::core::ptr::addr_of!($bottom), ::core::ptr::addr_of!($top))
+            }
+        }
+    };
 }
 
 #[cfg(test)]

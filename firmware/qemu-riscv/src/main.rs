@@ -5,44 +5,16 @@
 #![no_std]
 #![no_main]
 
-use nanou_fw::{board::Board, measure::measure, semihosting, stack};
-use riscv_semihosting::{debug, hprintln};
+use nanou_fw::{board::Board, measure::measure, stack};
 
 // Default inference count (build-time `NANOU_INFERENCES`); a semihosting `inferences=N`
 // argument overrides it at run time.
 include!(concat!(env!("OUT_DIR"), "/inferences.rs"));
 
-struct Virt;
-
-unsafe extern "C" {
-    // riscv-rt: lowest (`__estack`) and highest (`__sstack` = `_stack_start`) stack addresses.
-    static __estack: u32;
-    static __sstack: u32;
-}
-
-// SAFETY: both symbols come from riscv-rt's linker script and bound the stack `main` paints.
-unsafe impl Board for Virt {
-    fn print_line(&mut self, line: core::fmt::Arguments<'_>) {
-        hprintln!("{}", line);
-    }
-    fn exit(&mut self, success: bool) -> ! {
-        debug::exit(if success {
-            debug::EXIT_SUCCESS
-        } else {
-            debug::EXIT_FAILURE
-        });
-        loop {
-            riscv::asm::wfi();
-        }
-    }
-    fn cmdline<'a>(&mut self, buf: &'a mut [u8]) -> &'a [u8] {
-        // SAFETY: this is the board's semihosting call.
-        unsafe { semihosting::cmdline(buf, |op, arg| riscv_semihosting::syscall1(op, arg)) }
-    }
-    fn stack_bounds(&self) -> (*const u32, *const u32) {
-        (core::ptr::addr_of!(__estack), core::ptr::addr_of!(__sstack))
-    }
-}
+// riscv-rt: lowest (`__estack`) and highest (`__sstack` = `_stack_start`) stack addresses.
+nanou_fw::semihosting_board!(
+    unsafe Virt, riscv_semihosting, riscv::asm::wfi, stack = __estack..__sstack
+);
 
 #[riscv_rt::entry]
 fn main() -> ! {
