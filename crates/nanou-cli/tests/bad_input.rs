@@ -52,7 +52,7 @@ fn jpeg_bytes(w: u32, h: u32) -> Vec<u8> {
 
 /// The reference model: 1×60×80×3 int8 in, 1×60×80×1 int8 out.
 fn model() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/fixtures/models/TinyAgri.tflite")
+    nanou_testkit::model_path("TinyAgri")
 }
 
 /// Case 1: `lr = 1e6` and `lr = 1e30` (the issue's) diverge in epoch 0. Where a run diverges is

@@ -1,7 +1,6 @@
 //! End-to-end smoke test of the `nanou` binary: a tiny synthetic set, one epoch per phase,
 //! export, eval against LiteRT, predict, resume, and the errors users meet first.
 
-use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 fn nanou(args: &[&str]) -> Output {
@@ -26,18 +25,10 @@ fn fails(args: &[&str]) -> String {
     String::from_utf8_lossy(&out.stderr).into_owned()
 }
 
+/// Whether the LiteRT checks run (see `nanou_testkit::oracle_python`: missing fails unless
+/// `NANOU_SKIP_ORACLE=1`).
 fn oracle_present() -> bool {
-    let py = std::env::var_os("NANOU_ORACLE_PYTHON")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../../.venv/bin/python"));
-    if py.exists() {
-        return true;
-    }
-    if std::env::var("NANOU_SKIP_ORACLE").as_deref() == Ok("1") {
-        eprintln!("note: LiteRT checks skipped (NANOU_SKIP_ORACLE=1, no oracle at {})", py.display());
-        return false;
-    }
-    panic!("oracle interpreter {} not found: run scripts/oracle-venv.sh (or NANOU_SKIP_ORACLE=1)", py.display());
+    nanou_testkit::oracle_python("the LiteRT checks").is_some()
 }
 
 #[test]

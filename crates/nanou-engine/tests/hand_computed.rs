@@ -2,36 +2,22 @@
 //! graphs must give.
 
 use nanou_engine::{EngineError, Model, lower};
+use nanou_tflite::build::{int8_activation, int8_const, int32_const};
 use nanou_tflite::{
-    Activation, Conv2DOptions, DType, DepthwiseConv2DOptions, Graph, OpKind, Operator, Padding,
+    Activation, Conv2DOptions, DepthwiseConv2DOptions, Graph, OpKind, Operator, Padding,
     Pool2DOptions, Quantization, ResizeNearestOptions, Tensor,
 };
 
 fn act(shape: &[usize], scale: f32, zp: i64) -> Tensor {
-    Tensor {
-        name: String::new(),
-        shape: shape.to_vec(),
-        dtype: DType::Int8,
-        quant: Some(Quantization::per_tensor(scale, zp)),
-        data: None,
-    }
+    int8_activation("", shape, scale, zp)
 }
 
 fn weights(shape: &[usize], v: &[i8], scale: f32) -> Tensor {
-    Tensor {
-        data: Some(v.iter().map(|&x| x as u8).collect()),
-        ..act(shape, scale, 0)
-    }
+    int8_const("", shape, v, Quantization::per_tensor(scale, 0))
 }
 
 fn i32s(shape: &[usize], v: &[i32]) -> Tensor {
-    Tensor {
-        name: String::new(),
-        shape: shape.to_vec(),
-        dtype: DType::Int32,
-        quant: None,
-        data: Some(v.iter().flat_map(|x| x.to_le_bytes()).collect()),
-    }
+    int32_const("", shape, v, None)
 }
 
 fn graph(
@@ -66,14 +52,7 @@ fn run(g: &Graph, x: &[i8]) -> Vec<i8> {
 #[test]
 fn pointwise_conv_with_unit_scales_is_the_integer_matmul_plus_bias() {
     // x: 2 pixels × 2 ch; W = [[1, 1], [2, -1]]; b = [0, 10]; all scales 1 → multiplier 1.
-    let opts = Conv2DOptions {
-        padding: Padding::Valid,
-        stride_h: 1,
-        stride_w: 1,
-        dilation_h: 1,
-        dilation_w: 1,
-        activation: Activation::None,
-    };
+    let opts = Conv2DOptions::unit_stride(Padding::Valid, Activation::None);
     let g = graph(
         vec![
             act(&[1, 1, 2, 2], 1.0, 0),
@@ -97,15 +76,7 @@ fn pointwise_conv_with_unit_scales_is_the_integer_matmul_plus_bias() {
 fn depthwise_same_padding_treats_outside_as_real_zero() {
     // 3×3 ones filter over 1..9 with input zero point 5: padding is real 0, i.e. q = 5.
     // Output scale 1, zp 0: out = Σ over in-bounds neighbours of (q - 5).
-    let opts = DepthwiseConv2DOptions {
-        padding: Padding::Same,
-        stride_h: 1,
-        stride_w: 1,
-        dilation_h: 1,
-        dilation_w: 1,
-        depth_multiplier: 1,
-        activation: Activation::None,
-    };
+    let opts = DepthwiseConv2DOptions::unit_stride(Padding::Same, Activation::None);
     let g = graph(
         vec![
             act(&[1, 3, 3, 1], 1.0, 5),
@@ -129,14 +100,7 @@ fn depthwise_same_padding_treats_outside_as_real_zero() {
 #[test]
 fn max_pool_and_relu6_clamp_in_the_quantized_domain() {
     // scale 0.5, zp 0: Relu6 caps at q = 12 (real 6).
-    let opts = Pool2DOptions {
-        padding: Padding::Valid,
-        stride_h: 2,
-        stride_w: 2,
-        filter_h: 2,
-        filter_w: 2,
-        activation: Activation::Relu6,
-    };
+    let opts = Pool2DOptions::tiling(2, 2, Activation::Relu6);
     let g = graph(
         vec![act(&[1, 2, 4, 1], 0.5, 0), act(&[1, 1, 2, 1], 0.5, 0)],
         vec![(OpKind::MaxPool2D(opts), vec![Some(0)], vec![1])],
@@ -182,10 +146,7 @@ fn resize_nearest_half_pixel_doubles_each_pixel() {
             act(&[1, 4, 4, 1], 1.0, 0),
         ],
         vec![(
-            OpKind::ResizeNearestNeighbor(ResizeNearestOptions {
-                align_corners: false,
-                half_pixel_centers: true,
-            }),
+            OpKind::ResizeNearestNeighbor(ResizeNearestOptions::HALF_PIXEL),
             vec![Some(0), Some(1)],
             vec![2],
         )],
@@ -263,14 +224,7 @@ fn unsupported_op_error_names_the_op_and_its_index() {
 
 #[test]
 fn mismatched_filter_error_names_op_and_tensor() {
-    let opts = Conv2DOptions {
-        padding: Padding::Same,
-        stride_h: 1,
-        stride_w: 1,
-        dilation_h: 1,
-        dilation_w: 1,
-        activation: Activation::None,
-    };
+    let opts = Conv2DOptions::unit_stride(Padding::Same, Activation::None);
     let mut w = weights(&[1, 1, 1, 3], &[1, 1, 1], 1.0);
     w.name = "bad_w".into();
     let g = graph(
@@ -335,11 +289,7 @@ fn wrong_input_size_is_an_error_not_a_panic() {
 
 #[test]
 fn reference_model_plan_fits_well_below_the_papers_stack_peak() {
-    let path = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../tests/fixtures/models/TinyAgri.tflite"
-    );
-    let m = Model::load(path).unwrap();
+    let m = Model::load(nanou_testkit::model_path("TinyAgri")).unwrap();
     let p = m.plan();
     // The 60×80×8 upsampled dec3 input (38,400 B) is live together with the 60×80×8 output of
     // the depthwise conv that reads it, so no plan can be smaller than 76,800 B; the paper's

@@ -5,7 +5,7 @@ mod oracle_harness;
 
 use nanou_engine::Model;
 use nanou_engine::npy::NpyArray;
-use oracle_harness::{Job, Rng, diff, oracle_python, run_oracle, scratch_dir, workspace_root};
+use oracle_harness::{Job, Rng, diff, oracle_python, run_oracle, scratch_dir};
 
 const MODELS: [&str; 2] = ["TinyAgri", "BotanicGarden"];
 
@@ -47,7 +47,7 @@ fn reference_models_match_litert_and_tflm_bit_exactly() {
     let mut jobs = Vec::new();
     let mut ours = Vec::new();
     for name in MODELS {
-        let path = workspace_root().join(format!("tests/fixtures/models/{name}.tflite"));
+        let path = nanou_testkit::model_path(name);
         let mut model = Model::load(&path).unwrap_or_else(|e| panic!("{e}"));
         let s = model.input().shape.clone();
         let xs = inputs(s[1], s[2], s[3]);

@@ -2,41 +2,17 @@
 //! (`BUILTIN_REF`) produces int8 outputs; numpy scores the dequantized probabilities; nanou-eval
 //! scores the int8 values in the quantized domain. Counts must match exactly, scores to 1e-12.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
 
 use nanou_eval::{Evaluator, Metrics, OutputDomain};
 use nanou_kernels::quant::QuantParams;
+use nanou_testkit::{model_path, oracle_python};
 use serde_json::Value;
-
-fn workspace_root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
-
-/// The oracle interpreter, or `None` (skip) when it is missing and `NANOU_SKIP_ORACLE=1`.
-fn oracle_python() -> Option<PathBuf> {
-    if let Some(p) = std::env::var_os("NANOU_ORACLE_PYTHON") {
-        return Some(PathBuf::from(p));
-    }
-    let venv = workspace_root().join(".venv/bin/python");
-    if venv.exists() {
-        return Some(venv);
-    }
-    if std::env::var("NANOU_SKIP_ORACLE").as_deref() == Ok("1") {
-        eprintln!(
-            "note: oracle venv missing and NANOU_SKIP_ORACLE=1: skipping the numpy/LiteRT metrics check"
-        );
-        return None;
-    }
-    panic!(
-        "oracle Python not found at {} (set NANOU_ORACLE_PYTHON, run scripts/oracle-venv.sh, or set NANOU_SKIP_ORACLE=1 to skip)",
-        venv.display()
-    );
-}
 
 fn run_oracle(python: &Path, model: &str) -> Value {
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/oracle/metrics_oracle.py");
-    let model = workspace_root().join(format!("tests/fixtures/models/{model}.tflite"));
+    let model = model_path(model);
     let out = Command::new(python)
         .arg(&script)
         .arg(&model)
@@ -81,7 +57,7 @@ fn assert_metrics(what: &str, ours: &Metrics, oracle: &Value, tol: f64) {
 }
 
 fn int8_scores_match_numpy(model: &str) {
-    let Some(python) = oracle_python() else {
+    let Some(python) = oracle_python(&format!("the numpy/LiteRT metrics check on {model}")) else {
         return;
     };
     let o = run_oracle(&python, model);

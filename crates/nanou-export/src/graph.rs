@@ -2,9 +2,10 @@
 
 use nanou_data::{INPUT_H, INPUT_W};
 use nanou_kernels::quant::QuantParams;
+use nanou_tflite::build::{int8_activation, int8_const, int32_const};
 use nanou_tflite::{
-    Activation, Conv2DOptions, DType, DepthwiseConv2DOptions, Graph, Metadata, OpKind, Operator, Padding,
-    Pool2DOptions, Quantization, ResizeNearestOptions, Tensor,
+    Activation, Conv2DOptions, DepthwiseConv2DOptions, Graph, Metadata, OpKind, Padding, Pool2DOptions,
+    Quantization, ResizeNearestOptions, Tensor,
 };
 use nanou_train::export::{ExportOp, StudentExport, quantize_bias, quantize_weights};
 use nanou_train::qconv_bn::FoldedConv;
@@ -40,7 +41,7 @@ pub fn build_graph(student: &StudentExport, opts: &GraphOptions) -> Result<Graph
     let mut g = Graph { description: opts.description.clone(), metadata: opts.metadata.clone(), ..Graph::default() };
     let input = student.input;
     let mut flow = Flow { tensor: 0, hwc: [INPUT_H, INPUT_W, 3], q: input };
-    flow.tensor = push(&mut g, activation("input", flow.hwc, input));
+    flow.tensor = g.push_tensor(activation("input", flow.hwc, input));
     g.inputs = vec![flow.tensor];
     for (i, op) in student.ops.iter().enumerate() {
         flow = match op {
@@ -50,8 +51,8 @@ pub fn build_graph(student: &StudentExport, opts: &GraphOptions) -> Result<Graph
         };
     }
     if opts.sigmoid {
-        let out = push(&mut g, activation("probability", flow.hwc, LOGISTIC_OUTPUT));
-        g.operators.push(Operator { kind: OpKind::Logistic, inputs: vec![Some(flow.tensor)], outputs: vec![out] });
+        let out = g.push_tensor(activation("probability", flow.hwc, LOGISTIC_OUTPUT));
+        g.push_op(OpKind::Logistic, vec![Some(flow.tensor)], vec![out]);
         flow.tensor = out;
     }
     g.outputs = vec![flow.tensor];
@@ -59,19 +60,9 @@ pub fn build_graph(student: &StudentExport, opts: &GraphOptions) -> Result<Graph
     Ok(g)
 }
 
-fn push(g: &mut Graph, t: Tensor) -> usize {
-    g.tensors.push(t);
-    g.tensors.len() - 1
-}
-
+/// A batch-1 NHWC int8 activation.
 fn activation(name: &str, [h, w, c]: [usize; 3], q: QuantParams) -> Tensor {
-    Tensor {
-        name: name.to_string(),
-        shape: vec![1, h, w, c],
-        dtype: DType::Int8,
-        quant: Some(Quantization::per_tensor(q.scale, i64::from(q.zero_point))),
-        data: None,
-    }
+    int8_activation(name, &[1, h, w, c], q.scale, i64::from(q.zero_point))
 }
 
 /// Checks a folded layer against the incoming activation; returns (out channels, depthwise).
@@ -110,17 +101,8 @@ fn bias_tensor(name: &str, folded: &FoldedConv, s_in: f32, scales: &[f32]) -> Re
         }
     }
     let n = q.len();
-    Ok(Tensor {
-        name: format!("{name}/bias"),
-        shape: vec![n],
-        dtype: DType::Int32,
-        quant: Some(Quantization {
-            scale: scales.iter().map(|&s| s_in * s).collect(),
-            zero_point: vec![0; n],
-            axis: 0,
-        }),
-        data: Some(q.iter().flat_map(|v| v.to_le_bytes()).collect()),
-    })
+    let quant = Quantization { scale: scales.iter().map(|&s| s_in * s).collect(), zero_point: vec![0; n], axis: 0 };
+    Ok(int32_const(&format!("{name}/bias"), &[n], &q, Some(quant)))
 }
 
 fn conv(g: &mut Graph, x: Flow, name: &str, folded: &FoldedConv, relu: bool, out_q: QuantParams) -> Result<Flow> {
@@ -136,31 +118,18 @@ fn conv(g: &mut Graph, x: Flow, name: &str, folded: &FoldedConv, relu: bool, out
     } else {
         (oihw_to_ohwi(&q, folded.weight_shape), vec![c_out, kh, kw, c_in], 0)
     };
-    let weight = push(g, Tensor {
-        name: format!("{name}/weight"),
-        shape,
-        dtype: DType::Int8,
-        quant: Some(Quantization { scale: scales.clone(), zero_point: vec![0; c_out], axis }),
-        data: Some(data.iter().map(|&v| v as u8).collect()),
-    });
+    let quant = Quantization { scale: scales.clone(), zero_point: vec![0; c_out], axis };
+    let weight = g.push_tensor(int8_const(&format!("{name}/weight"), &shape, &data, quant));
     let bias_t = bias_tensor(name, folded, x.q.scale, &scales)?;
-    let bias = push(g, bias_t);
-    let out = push(g, activation(name, [h, w, c_out], out_q));
+    let bias = g.push_tensor(bias_t);
+    let out = g.push_tensor(activation(name, [h, w, c_out], out_q));
     let activation = if relu { Activation::Relu } else { Activation::None };
     let kind = if depthwise {
-        OpKind::DepthwiseConv2D(DepthwiseConv2DOptions {
-            padding: Padding::Same,
-            stride_h: 1,
-            stride_w: 1,
-            dilation_h: 1,
-            dilation_w: 1,
-            depth_multiplier: 1,
-            activation,
-        })
+        OpKind::DepthwiseConv2D(DepthwiseConv2DOptions::unit_stride(Padding::Same, activation))
     } else {
-        OpKind::Conv2D(Conv2DOptions { padding: Padding::Same, stride_h: 1, stride_w: 1, dilation_h: 1, dilation_w: 1, activation })
+        OpKind::Conv2D(Conv2DOptions::unit_stride(Padding::Same, activation))
     };
-    g.operators.push(Operator { kind, inputs: vec![Some(x.tensor), Some(weight), Some(bias)], outputs: vec![out] });
+    g.push_op(kind, vec![Some(x.tensor), Some(weight), Some(bias)], vec![out]);
     Ok(Flow { tensor: out, hwc: [h, w, c_out], q: out_q })
 }
 
@@ -174,33 +143,20 @@ fn max_pool(g: &mut Graph, x: Flow, index: usize, [kh, kw]: [usize; 2]) -> Resul
     }
     let hwc = [h / kh, w / kw, c];
     // MAX_POOL keeps its input's quantization.
-    let out = push(g, activation(&format!("pool{index}"), hwc, x.q));
-    let kind = OpKind::MaxPool2D(Pool2DOptions {
-        padding: Padding::Valid,
-        stride_h: kh,
-        stride_w: kw,
-        filter_h: kh,
-        filter_w: kw,
-        activation: Activation::None,
-    });
-    g.operators.push(Operator { kind, inputs: vec![Some(x.tensor)], outputs: vec![out] });
+    let out = g.push_tensor(activation(&format!("pool{index}"), hwc, x.q));
+    let kind = OpKind::MaxPool2D(Pool2DOptions::tiling(kh, kw, Activation::None));
+    g.push_op(kind, vec![Some(x.tensor)], vec![out]);
     Ok(Flow { tensor: out, hwc, q: x.q })
 }
 
 fn upsample(g: &mut Graph, x: Flow, index: usize, [fh, fw]: [usize; 2]) -> Flow {
     let [h, w, c] = x.hwc;
     let hwc = [h * fh, w * fw, c];
-    let size = push(g, Tensor {
-        name: format!("resize{index}/size"),
-        shape: vec![2],
-        dtype: DType::Int32,
-        quant: None,
-        data: Some([hwc[0] as i32, hwc[1] as i32].iter().flat_map(|v| v.to_le_bytes()).collect()),
-    });
-    let out = push(g, activation(&format!("resize{index}"), hwc, x.q));
+    let size = g.push_tensor(int32_const(&format!("resize{index}/size"), &[2], &[hwc[0] as i32, hwc[1] as i32], None));
+    let out = g.push_tensor(activation(&format!("resize{index}"), hwc, x.q));
     // Integer factors: half-pixel nearest picks source dst / factor, as burn's nearest did
     // in training; RESIZE keeps its input's quantization.
-    let kind = OpKind::ResizeNearestNeighbor(ResizeNearestOptions { align_corners: false, half_pixel_centers: true });
-    g.operators.push(Operator { kind, inputs: vec![Some(x.tensor), Some(size)], outputs: vec![out] });
+    let kind = OpKind::ResizeNearestNeighbor(ResizeNearestOptions::HALF_PIXEL);
+    g.push_op(kind, vec![Some(x.tensor), Some(size)], vec![out]);
     Flow { tensor: out, hwc, q: x.q }
 }

@@ -25,26 +25,8 @@ use nanou_kernels::quantize::{RequantizeParams, quantize, requantize};
 use nanou_kernels::resize_nearest::{ResizeNearestParams, resize_nearest};
 use nanou_kernels::softmax::{SoftmaxParams, softmax};
 use nanou_kernels::{Padding, Shape4, WindowSpec};
+use nanou_testkit::{model_path, oracle_python};
 use serde_json::Value;
-
-fn workspace_root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
-
-/// The oracle interpreter, or `None` when skipping is allowed and it is missing.
-fn oracle_python() -> Option<PathBuf> {
-    let python = std::env::var_os("NANOU_ORACLE_PYTHON")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| workspace_root().join(".venv/bin/python"));
-    if python.exists() {
-        return Some(python);
-    }
-    if std::env::var("NANOU_SKIP_ORACLE").as_deref() == Ok("1") {
-        eprintln!("note: skipping oracle test, {} not found (NANOU_SKIP_ORACLE=1)", python.display());
-        return None;
-    }
-    panic!("oracle interpreter {} not found: run scripts/oracle-venv.sh (or set NANOU_SKIP_ORACLE=1)", python.display());
-}
 
 /// The one-op oracle cases, generated once per test binary (the tests run in parallel).
 fn cases() -> Option<&'static [Value]> {
@@ -54,7 +36,7 @@ fn cases() -> Option<&'static [Value]> {
 
 /// Runs `tests/oracle/<script> OUT.json <args>` with the oracle interpreter.
 fn generate_cases(script: &str, args: &[PathBuf]) -> Option<Vec<Value>> {
-    let python = oracle_python()?;
+    let python = oracle_python(&format!("the {script} oracle cases"))?;
     let out = std::env::temp_dir().join(format!("nanou-kernel-{script}-{}.json", std::process::id()));
     let script = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/oracle").join(script);
     let status = Command::new(&python).arg(&script).arg(&out).args(args).status().expect("failed to start the oracle interpreter");
@@ -267,7 +249,7 @@ fn logistic_table_matches_litert_too() {
 
 #[test]
 fn kernels_match_litert_on_every_op_of_the_reference_models() {
-    let models = ["TinyAgri.tflite", "BotanicGarden.tflite"].map(|m| workspace_root().join("tests/fixtures/models").join(m));
+    let models = ["TinyAgri", "BotanicGarden"].map(model_path);
     let Some(cases) = generate_cases("model_ops.py", &models) else { return };
     // 35 ops per model (SPEC §5).
     assert_eq!(cases.len(), 70, "unexpected op count in the reference models");

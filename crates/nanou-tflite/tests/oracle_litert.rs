@@ -2,22 +2,17 @@
 //! same outputs as the original converter-written files, on random inputs.
 //! Oracle: `tests/oracle/compare_models.py` in the project venv.
 
-use std::path::{Path, PathBuf};
 use std::process::Command;
 
 mod support;
 
 use nanou_tflite::{read_file, validate, write};
 
-fn workspace_root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
-
 fn rewrite_matches_original(name: &str) {
-    let Some(python) = support::oracle_python() else {
+    let Some(python) = support::oracle_python(&format!("rewritten {name} vs LiteRT/TFLM")) else {
         return;
     };
-    let original = workspace_root().join(format!("tests/fixtures/models/{name}.tflite"));
+    let original = support::model_path(name);
     let graph = read_file(&original).unwrap();
     // One folder per test: tests run in parallel and each removes its own.
     let dir =
@@ -60,7 +55,7 @@ fn rewritten_botanic_garden_matches_original_in_litert_and_tflm() {
 fn hand_built_graph_written_from_scratch_runs_alike_in_litert_and_tflm() {
     // No converter-written original and no min_runtime_version metadata: both runtimes must
     // still accept the file and agree bit for bit.
-    let Some(python) = support::oracle_python() else {
+    let Some(python) = support::oracle_python("hand-built graph in LiteRT/TFLM") else {
         return;
     };
     let graph = support::small_graph();

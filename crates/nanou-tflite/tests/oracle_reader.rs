@@ -42,7 +42,7 @@ fn line(index: usize, t: &Tensor) -> String {
 }
 
 fn check(name: &str) {
-    let Some(python) = support::oracle_python() else {
+    let Some(python) = support::oracle_python(&format!("reader vs LiteRT on {name}")) else {
         return;
     };
     let path = support::model_path(name);

@@ -1,15 +1,8 @@
 //! The two reference models read and validate, and match facts known from the paper's export
 //! (SPEC §5) and from LiteRT's `get_input_details`/`get_output_details` on the same files.
 
-use std::path::PathBuf;
-
+use nanou_testkit::model_path;
 use nanou_tflite::{DType, Graph, OpKind, Padding, read_file, validate};
-
-fn model_path(name: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../../tests/fixtures/models")
-        .join(format!("{name}.tflite"))
-}
 
 fn model(name: &str) -> Graph {
     read_file(model_path(name)).unwrap_or_else(|e| panic!("{e}"))

@@ -5,7 +5,8 @@ mod support;
 use nanou_tflite::{
     Activation, Graph, OpKind, Operator, Padding, Pool2DOptions, read, read_file, validate, write,
 };
-use support::{activation, model_path, small_graph};
+use nanou_tflite::build::int8_activation;
+use support::{model_path, small_graph};
 
 fn round_trip(graph: &Graph) -> Graph {
     let bytes = write(graph).unwrap_or_else(|e| panic!("write: {e}"));
@@ -91,8 +92,8 @@ fn every_op_kind_round_trips_with_its_options() {
     ];
     let graph = Graph {
         tensors: vec![
-            activation("x", &[1, 2, 2, 1], 1.0, 0),
-            activation("y", &[1, 2, 2, 1], 1.0, 0),
+            int8_activation("x", &[1, 2, 2, 1], 1.0, 0),
+            int8_activation("y", &[1, 2, 2, 1], 1.0, 0),
         ],
         operators: kinds
             .into_iter()

@@ -8,7 +8,8 @@ use nanou_tflite::{
     Activation, Conv2DOptions, DType, Graph, OpKind, Operator, Padding, Quantization, Rules,
     Tensor, ValidateError, read, validate, validate_with, write,
 };
-use support::{activation, small_graph};
+use nanou_tflite::build::{int32_const, int8_activation};
+use support::small_graph;
 
 // Tensor and operator indexes of `small_graph`.
 const INPUT: usize = 0;
@@ -232,7 +233,7 @@ fn a_tensor_is_produced_once() {
 #[test]
 fn graph_outputs_must_be_produced() {
     let err = error_of(|g| {
-        g.tensors.push(activation("orphan", &[1], 1.0, 0));
+        g.tensors.push(int8_activation("orphan", &[1], 1.0, 0));
         g.outputs = vec![g.tensors.len() - 1];
     });
     assert_mentions(&err, &["graph", "'orphan'", "never produced"]);
@@ -253,14 +254,8 @@ fn operator_arity_is_checked() {
 #[test]
 fn logistic_output_must_use_the_fixed_quantization() {
     let mut g = small_graph();
-    g.tensors
-        .push(activation("sig", &[1, 4, 4, 2], 1.0 / 255.0, -128));
-    let sig = g.tensors.len() - 1;
-    g.operators.push(Operator {
-        kind: OpKind::Logistic,
-        inputs: vec![Some(8)],
-        outputs: vec![sig],
-    });
+    let sig = g.push_tensor(int8_activation("sig", &[1, 4, 4, 2], 1.0 / 255.0, -128));
+    g.push_op(OpKind::Logistic, vec![Some(8)], vec![sig]);
     g.outputs = vec![sig];
     let err = validate(&g).unwrap_err();
     assert_mentions(&err, &["operator 4 (LOGISTIC)", "'sig'", "1/256"]);
@@ -271,17 +266,13 @@ fn logistic_output_must_use_the_fixed_quantization() {
 #[test]
 fn add_operands_must_broadcast() {
     let mut g = small_graph();
-    g.tensors.push(activation("other", &[1, 3, 4, 2], 0.2, 0));
-    g.tensors.push(activation("sum", &[1, 4, 4, 2], 0.2, 0));
-    let (other, sum) = (g.tensors.len() - 2, g.tensors.len() - 1);
+    let other = g.push_tensor(int8_activation("other", &[1, 3, 4, 2], 0.2, 0));
+    let sum = g.push_tensor(int8_activation("sum", &[1, 4, 4, 2], 0.2, 0));
     g.inputs.push(other);
-    g.operators.push(Operator {
-        kind: OpKind::Add {
-            activation: Activation::None,
-        },
-        inputs: vec![Some(8), Some(other)],
-        outputs: vec![sum],
-    });
+    let add = OpKind::Add {
+        activation: Activation::None,
+    };
+    g.push_op(add, vec![Some(8), Some(other)], vec![sum]);
     g.outputs = vec![sum];
     let err = validate(&g).unwrap_err();
     assert_mentions(&err, &["operator 4 (ADD)", "do not broadcast"]);
@@ -292,16 +283,12 @@ fn add_operands_must_broadcast() {
 #[test]
 fn concatenation_shapes_must_agree_off_axis() {
     let mut g = small_graph();
-    g.tensors.push(activation("cat", &[1, 4, 4, 5], 0.2, -128));
-    let cat = g.tensors.len() - 1;
-    g.operators.push(Operator {
-        kind: OpKind::Concatenation {
-            axis: -1,
-            activation: Activation::None,
-        },
-        inputs: vec![Some(8), Some(0)],
-        outputs: vec![cat],
-    });
+    let cat = g.push_tensor(int8_activation("cat", &[1, 4, 4, 5], 0.2, -128));
+    let concat = OpKind::Concatenation {
+        axis: -1,
+        activation: Activation::None,
+    };
+    g.push_op(concat, vec![Some(8), Some(0)], vec![cat]);
     g.outputs = vec![cat];
     validate(&g).unwrap();
     g.tensors[cat].shape = vec![1, 4, 4, 6];
@@ -330,24 +317,11 @@ fn single_conv_model(dtype: DType) -> Graph {
         tensors: vec![
             t("x", &[1, 2, 2, 1], None),
             t("w", &[1, 1, 1, 1], Some(vec![0; elem])),
-            Tensor {
-                name: "b".into(),
-                shape: vec![1],
-                dtype: DType::Int32,
-                quant: None,
-                data: Some(vec![0; 4]),
-            },
+            int32_const("b", &[1], &[0], None),
             t("y", &[1, 2, 2, 1], None),
         ],
         operators: vec![Operator {
-            kind: OpKind::Conv2D(Conv2DOptions {
-                padding: Padding::Valid,
-                stride_h: 1,
-                stride_w: 1,
-                dilation_h: 1,
-                dilation_w: 1,
-                activation: Activation::None,
-            }),
+            kind: OpKind::Conv2D(Conv2DOptions::unit_stride(Padding::Valid, Activation::None)),
             inputs: vec![Some(0), Some(1), Some(2)],
             outputs: vec![3],
         }],

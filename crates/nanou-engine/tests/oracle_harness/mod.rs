@@ -1,42 +1,14 @@
-//! Shared test harness: locate the Python oracle venv, run `tests/oracle/oracle.py` on a job
-//! list in ONE process, compare byte outputs, and a small seeded RNG.
-#![allow(dead_code)] // each test binary uses a different subset
+//! Shared test harness: run `tests/oracle/oracle.py` on a job list in ONE process and compare
+//! byte outputs (the oracle lookup and the seeded RNG come from `nanou_testkit`).
+#![allow(dead_code, unused_imports)] // each test binary uses a different subset
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use nanou_engine::npy::NpyArray;
 
-/// Workspace root (two levels above this crate).
-pub fn workspace_root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../..")
-        .canonicalize()
-        .expect("workspace root")
-}
-
-/// The oracle interpreter, or `None` when the caller asked to skip (`NANOU_SKIP_ORACLE=1`).
-/// Missing otherwise is a failure: a differential test that silently passes proves nothing.
-pub fn oracle_python(test: &str) -> Option<PathBuf> {
-    let py = std::env::var_os("NANOU_ORACLE_PYTHON")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| workspace_root().join(".venv/bin/python"));
-    if py.exists() {
-        return Some(py);
-    }
-    if std::env::var("NANOU_SKIP_ORACLE").as_deref() == Ok("1") {
-        eprintln!(
-            "note: {test} skipped: NANOU_SKIP_ORACLE=1 and no oracle at {}",
-            py.display()
-        );
-        return None;
-    }
-    panic!(
-        "{test}: oracle interpreter {} not found; run scripts/oracle-venv.sh \
-         (or set NANOU_ORACLE_PYTHON, or NANOU_SKIP_ORACLE=1 to skip)",
-        py.display()
-    );
-}
+// Where the oracle and the fixtures are, and the seeded generator: shared with other crates.
+pub use nanou_testkit::{Rng, oracle_python, workspace_root};
 
 /// A fresh scratch directory for one test.
 pub fn scratch_dir(test: &str) -> PathBuf {
@@ -123,43 +95,4 @@ pub fn diff(ours: &[u8], theirs: &[u8]) -> (usize, i32) {
         .fold((0, 0), |(n, m), (&a, &b)| {
             (n + 1, m.max(((a as i8) as i32 - (b as i8) as i32).abs()))
         })
-}
-
-/// SplitMix64: a tiny, seedable, dependency-free generator for test data.
-pub struct Rng(pub u64);
-
-impl Rng {
-    /// Next 64 random bits.
-    pub fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-
-    /// Uniform in `lo..=hi`.
-    pub fn range(&mut self, lo: i64, hi: i64) -> i64 {
-        lo + (self.next_u64() % (hi - lo + 1) as u64) as i64
-    }
-
-    /// Uniform in [0, 1).
-    pub fn unit(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
-    }
-
-    /// Log-uniform in [lo, hi].
-    pub fn log_uniform(&mut self, lo: f64, hi: f64) -> f64 {
-        (lo.ln() + self.unit() * (hi.ln() - lo.ln())).exp()
-    }
-
-    /// Picks one element.
-    pub fn pick<T: Copy>(&mut self, xs: &[T]) -> T {
-        xs[self.range(0, xs.len() as i64 - 1) as usize]
-    }
-
-    /// Random int8 values.
-    pub fn i8s(&mut self, n: usize) -> Vec<i8> {
-        (0..n).map(|_| self.range(-128, 127) as i8).collect()
-    }
 }
