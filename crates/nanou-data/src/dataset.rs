@@ -15,7 +15,7 @@ use crate::mask::binarize;
 use crate::naming::{frame_order, sequence_from_name};
 use crate::preprocess::{normalize, resize_mask, resize_rgb};
 use crate::split::Split;
-use crate::{INPUT_H, INPUT_W};
+use nanou_tflite::contract::{INPUT_H, INPUT_W};
 
 /// One preprocessed image/mask pair at `INPUT_H`×`INPUT_W`.
 #[derive(Clone, Debug, PartialEq)]

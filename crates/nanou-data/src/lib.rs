@@ -6,7 +6,7 @@
 //!   0/1/255), [`Dataset::open`]`(root, split, &LoadOptions)`, [`LoadOptions`] (`strict`, …).
 //! * [`preprocess`]: the ONE resize + normalize + quantize path (area average when shrinking,
 //!   bilinear when enlarging, all-integer; masks by majority vote / nearest;
-//!   `x = (rgb/255 − 0.5)/0.5`; INT8 via `nanou_kernels::quant::quantize_f32`).
+//!   `x = (rgb/255 − 0.5)/0.5`; INT8 via `nanou_kernels::input::quantize_rgb8`).
 //! * [`Augment`]: flip and ±20° rotation jointly on image and mask, photometric jitter.
 //! * [`split_flat_folder`], [`assign_files`], [`SplitManifest`]: sequence-aware 70/20/10
 //!   splits recorded in `split.json` with sha256 of every file.
@@ -51,7 +51,5 @@ pub use manifest::{ManifestEntry, SplitManifest, assign_files};
 pub use mask::IGNORE;
 pub use split::{DEFAULT_RATIOS, Split, assign_sequences};
 
-/// Network input height in pixels.
-pub const INPUT_H: usize = 60;
-/// Network input width in pixels.
-pub const INPUT_W: usize = 80;
+/// The network input size, from the model contract.
+pub use nanou_tflite::contract::{INPUT_H, INPUT_W};

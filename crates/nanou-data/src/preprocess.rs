@@ -16,11 +16,12 @@
 //! by nearest neighbour (half-pixel centres) when enlarging; ties go to the lowest label value,
 //! i.e. to "not traversable" (0) before "traversable" (1) before "ignore" (255): conservative.
 //!
-//! **Normalize.** `x = (rgb/255 − 0.5)/0.5` in f32, in exactly that order of operations.
+//! **Normalize.** `x = (rgb/255 − 0.5)/0.5` in f32: [`nanou_kernels::input::normalize_rgb8`].
 //!
-//! **Quantize.** `nanou_kernels::quant::quantize_f32(normalize(rgb), q)`.
+//! **Quantize.** [`nanou_kernels::input::quantize_rgb8`], the function the generated code calls.
 
-use nanou_kernels::quant::{QuantParams, quantize_f32};
+use nanou_kernels::input::quantize_rgb8;
+use nanou_kernels::quant::QuantParams;
 
 /// Integer resampling weights for one output index along one axis.
 #[derive(Clone, Debug)]
@@ -184,22 +185,19 @@ pub fn resize_mask(mask: &[u8], w: usize, h: usize, out_w: usize, out_h: usize) 
     out
 }
 
-/// Normalizes one channel value: `(v/255 − 0.5)/0.5`, in f32, in that order.
-#[inline]
-pub fn normalize_value(v: u8) -> f32 {
-    (v as f32 / 255.0 - 0.5) / 0.5
-}
+/// Normalizes one channel value: the model contract's one normalisation.
+pub use nanou_kernels::input::normalize_rgb8 as normalize_value;
 
 /// Normalizes RGB8 bytes to the network's float input, `x = (rgb/255 − 0.5)/0.5` ∈ [−1, 1].
 pub fn normalize(rgb: &[u8]) -> Vec<f32> {
     rgb.iter().map(|&v| normalize_value(v)).collect()
 }
 
-/// Quantizes RGB8 bytes for an INT8 model input with parameters `q`:
-/// `quantize_f32(normalize(rgb), q)`, so the INT8 input equals the float input, quantized.
+/// Quantizes RGB8 bytes for an INT8 model input with parameters `q`
+/// ([`nanou_kernels::input::quantize_rgb8`]), so the INT8 input equals the float input, quantized.
 pub fn quantize_input(rgb: &[u8], q: QuantParams) -> Vec<i8> {
-    // Only 256 distinct inputs: a table computed with the same two functions is the same path.
-    let table: Vec<i8> = (0..=255u8).map(|v| quantize_f32(normalize_value(v), q)).collect();
+    // Only 256 distinct inputs: a table of the same function is the same path.
+    let table: Vec<i8> = (0..=255u8).map(|v| quantize_rgb8(v, q)).collect();
     rgb.iter().map(|&v| table[v as usize]).collect()
 }
 

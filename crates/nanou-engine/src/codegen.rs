@@ -341,12 +341,12 @@ fn predict(s: &mut String, program: &Program, plan: &ArenaPlan, input: usize, ou
          \x20   Ok(&arena.0[{o0}..{o1}])\n\
          }}\n\
          /// Runs one inference on an RGB8 image (HWC, the model's input size): each byte is\n\
-         /// normalised as `(v/255 - 0.5)/0.5` and quantized with `nanou_kernels::quant::quantize_f32`\n\
-         /// and [`INPUT_QUANT`], the same rule the host preprocessing uses.\n\
+         /// quantized by `nanou_kernels::input::quantize_rgb8` with [`INPUT_QUANT`], the model's one\n\
+         /// input rule, which the host preprocessing also calls.\n\
          pub fn predict_rgb8(arena: &mut Arena, rgb: &[u8; INPUT_LEN], output: &mut [i8; OUTPUT_LEN]) \
          -> ::core::result::Result<(), ::nanou_kernels::KernelError> {{\n\
          \x20   for (q, &v) in arena.0[{i0}..{i1}].iter_mut().zip(rgb.iter()) {{\n\
-         \x20       *q = ::nanou_kernels::quant::quantize_f32((v as f32 / 255.0 - 0.5) / 0.5, INPUT_QUANT);\n\
+         \x20       *q = ::nanou_kernels::input::quantize_rgb8(v, INPUT_QUANT);\n\
          \x20   }}\n\
          \x20   run(&mut arena.0)?;\n\
          \x20   output.copy_from_slice(&arena.0[{o0}..{o1}]);\n\
@@ -378,8 +378,8 @@ fn entry_points_streamed(s: &mut String) {
          \x20   run_rows(&mut arena.0, Source::I8(input), sink)\n\
          }\n\
          /// Runs one inference on an RGB8 image (HWC, the model's input size): each byte is\n\
-         /// normalised as `(v/255 - 0.5)/0.5` and quantized with `nanou_kernels::quant::quantize_f32`\n\
-         /// and [`INPUT_QUANT`], the same rule the host preprocessing uses (row by row here).\n\
+         /// quantized by `nanou_kernels::input::quantize_rgb8` with [`INPUT_QUANT`], the model's one\n\
+         /// input rule, which the host preprocessing also calls (row by row here).\n\
          pub fn predict_rgb8(arena: &mut Arena, rgb: &[u8; INPUT_LEN], output: &mut [i8; OUTPUT_LEN]) \
          -> ::core::result::Result<(), ::nanou_kernels::KernelError> {\n\
          \x20   run_rows(&mut arena.0, Source::Rgb8(rgb), |r, row| {\n\

@@ -32,14 +32,8 @@ pub fn sweep_thresholds() -> Vec<f32> {
     (1..=19).map(|k| k as f32 / 20.0).collect()
 }
 
-/// What an int8 output tensor holds.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-pub enum OutputDomain {
-    /// Logits (Nano-U's final 1×1 conv is linear): p = sigmoid(dequantized value).
-    Logit,
-    /// Probabilities (a LOGISTIC op at the end, usually scale 1/256, zero point −128).
-    Probability,
-}
+/// What an int8 output tensor holds (part of the model contract).
+pub use nanou_tflite::contract::OutputDomain;
 
 /// A threshold folded into the int8 domain: a pixel is positive iff `q >= min_positive`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]

@@ -12,8 +12,7 @@ use nanou_train::qconv_bn::FoldedConv;
 use crate::error::{ExportError, Result};
 use crate::layout::{depthwise_to_1hwc, oihw_to_ohwi};
 
-/// TFLite's fixed LOGISTIC int8 output quantization.
-pub const LOGISTIC_OUTPUT: QuantParams = QuantParams { scale: 1.0 / 256.0, zero_point: -128 };
+pub use nanou_tflite::contract::LOGISTIC_OUTPUT;
 
 /// Choices of the emitted graph.
 #[derive(Clone, Debug, Default)]

@@ -24,5 +24,6 @@ pub use calibrate::calibrate;
 pub use checkpoint::{LoadedStudent, load_student_checkpoint};
 pub use error::{ExportError, Result};
 pub use graph::{GraphOptions, LOGISTIC_OUTPUT, build_graph};
-pub use metadata::{Calibration, MANIFEST_KEY, read_manifest};
+pub use metadata::{Calibration, read_manifest};
+pub use nanou_tflite::contract::MANIFEST_KEY;
 pub use student::{ExportRequest, Exported, encode, export_checkpoint, logit_params, write_model};

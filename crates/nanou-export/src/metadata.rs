@@ -1,27 +1,15 @@
-//! The `nanou_manifest` metadata entry: provenance, input normalization, output meaning and
-//! threshold, so a `.tflite` says how to feed it and how to read it (SPEC §9.1, §9.7).
+//! The `nanou_manifest` metadata entry of an exported model, filled in from the export
+//! (the typed contract, [`ModelManifest`], lives in `nanou_tflite::contract`).
 
 use nanou_kernels::quant::QuantParams;
 use nanou_tflite::Metadata;
+use nanou_tflite::contract::{
+    INPUT_SHAPE, InputSpec, MANIFEST_FORMAT, MANIFEST_KEY, ModelManifest, NORMALIZATION, OutputDomain, OutputSpec, RESIZE,
+    THRESHOLD_RULE, ThresholdSpec,
+};
 use nanou_train::RunManifest;
-use serde_json::{Value, json};
 
-/// Name of the metadata entry holding [`manifest_json`].
-pub const MANIFEST_KEY: &str = "nanou_manifest";
-
-/// How activation ranges were obtained.
-#[derive(Clone, Debug, PartialEq)]
-pub enum Calibration {
-    /// EMA observers of quantization-aware training.
-    QatObservers,
-    /// Post-training calibration over `images` images of the val split of `data`.
-    ValSplit {
-        /// Dataset root.
-        data: String,
-        /// Images seen.
-        images: usize,
-    },
-}
+pub use nanou_tflite::contract::Calibration;
 
 /// What the manifest records besides the training run.
 pub struct ManifestInputs<'a> {
@@ -41,48 +29,84 @@ pub struct ManifestInputs<'a> {
     pub calibration: &'a Calibration,
 }
 
-/// The manifest as JSON.
-pub fn manifest_json(m: &ManifestInputs<'_>) -> Value {
-    let calibration = match m.calibration {
-        Calibration::QatObservers => json!({ "source": "qat_observers" }),
-        Calibration::ValSplit { data, images } => json!({ "source": "ptq_val_split", "data": data, "images": images }),
-    };
-    json!({
-        "format": "nanou-int8/1",
-        "exporter": format!("nanou-export {}", env!("CARGO_PKG_VERSION")),
-        "checkpoint": m.checkpoint,
-        "run": m.run,
-        "input": {
-            "shape_nhwc": [1, nanou_data::INPUT_H, nanou_data::INPUT_W, 3],
-            "normalization": "x = (rgb/255 - 0.5)/0.5",
-            "resize": "nanou_data::preprocess (area down / bilinear up)",
-            "scale": m.input.scale,
-            "zero_point": m.input.zero_point,
+/// The manifest of an export.
+pub fn manifest(m: &ManifestInputs<'_>) -> ModelManifest {
+    ModelManifest {
+        format: MANIFEST_FORMAT.into(),
+        exporter: format!("nanou-export {}", env!("CARGO_PKG_VERSION")),
+        checkpoint: m.checkpoint.into(),
+        // A struct of plain fields: serializing it cannot fail.
+        run: serde_json::to_value(m.run).expect("RunManifest serializes"),
+        input: InputSpec {
+            shape_nhwc: INPUT_SHAPE,
+            normalization: NORMALIZATION.into(),
+            resize: RESIZE.into(),
+            scale: m.input.scale,
+            zero_point: m.input.zero_point,
         },
-        "output": {
-            "domain": if m.sigmoid { "probability" } else { "logit" },
-            "scale": m.output.scale,
-            "zero_point": m.output.zero_point,
+        output: OutputSpec {
+            domain: if m.sigmoid { OutputDomain::Probability } else { OutputDomain::Logit },
+            scale: m.output.scale,
+            zero_point: m.output.zero_point,
         },
-        "threshold": {
-            "probability": 0.5,
-            "rule": "traversable iff int8 output >= min_positive (p > 0.5)",
-            "min_positive": m.min_positive,
-        },
-        "calibration": calibration,
-    })
+        threshold: ThresholdSpec { probability: 0.5, rule: THRESHOLD_RULE.into(), min_positive: m.min_positive },
+        calibration: m.calibration.clone(),
+    }
 }
 
 /// The metadata entry.
 pub fn manifest_entry(m: &ManifestInputs<'_>) -> Metadata {
-    Metadata { name: MANIFEST_KEY.to_string(), data: manifest_json(m).to_string().into_bytes() }
+    Metadata { name: MANIFEST_KEY.to_string(), data: manifest(m).to_json_bytes() }
 }
 
-/// Reads the manifest back from a graph's metadata, if present and valid JSON.
-pub fn read_manifest(graph: &nanou_tflite::Graph) -> Option<Value> {
-    graph
-        .metadata
-        .iter()
-        .find(|m| m.name == MANIFEST_KEY)
-        .and_then(|m| serde_json::from_slice(&m.data).ok())
+/// Reads the manifest back from a graph's metadata, if present and valid.
+pub fn read_manifest(graph: &nanou_tflite::Graph) -> Option<ModelManifest> {
+    ModelManifest::read(graph)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn run() -> RunManifest {
+        RunManifest {
+            git_sha: "abc".into(),
+            config: serde_json::json!({ "seed": 7 }),
+            seed: 7,
+            crate_versions: vec![("burn".into(), "0.22.1".into())],
+            dataset_hash: "d1".into(),
+            data_root: "data".into(),
+            created_unix: 5,
+        }
+    }
+
+    const QAT: &str = r#"{"calibration":{"source":"qat_observers"},"checkpoint":"ck.mpk","exporter":"nanou-export VERSION","format":"nanou-int8/1","input":{"normalization":"x = (rgb/255 - 0.5)/0.5","resize":"nanou_data::preprocess (area down / bilinear up)","scale":0.007843137718737125,"shape_nhwc":[1,60,80,3],"zero_point":0},"output":{"domain":"logit","scale":0.00390625,"zero_point":-128},"run":{"config":{"seed":7},"crate_versions":[["burn","0.22.1"]],"created_unix":5,"data_root":"data","dataset_hash":"d1","git_sha":"abc","seed":7},"threshold":{"min_positive":1,"probability":0.5,"rule":"traversable iff int8 output >= min_positive (p > 0.5)"}}"#;
+    const PTQ: &str = r#"{"calibration":{"data":"d","images":3,"source":"ptq_val_split"},"checkpoint":"ck.mpk","exporter":"nanou-export VERSION","format":"nanou-int8/1","input":{"normalization":"x = (rgb/255 - 0.5)/0.5","resize":"nanou_data::preprocess (area down / bilinear up)","scale":0.007843137718737125,"shape_nhwc":[1,60,80,3],"zero_point":0},"output":{"domain":"probability","scale":0.00390625,"zero_point":-128},"run":{"config":{"seed":7},"crate_versions":[["burn","0.22.1"]],"created_unix":5,"data_root":"data","dataset_hash":"d1","git_sha":"abc","seed":7},"threshold":{"min_positive":1,"probability":0.5,"rule":"traversable iff int8 output >= min_positive (p > 0.5)"}}"#;
+
+    /// The entry's exact bytes, so a change of the metadata every exported `.tflite` carries
+    /// shows here. (Expected text: the output of the exporter before the typed contract, whose
+    /// `json!` value sorts keys; scales are f32 widened to f64, 1/127.5 and 1/256.)
+    #[test]
+    fn manifest_entry_bytes_are_pinned() {
+        let run = run();
+        let ptq = Calibration::ValSplit { data: "d".into(), images: 3 };
+        for (calibration, sigmoid, want) in [(Calibration::QatObservers, false, QAT), (ptq, true, PTQ)] {
+            let m = ManifestInputs {
+                run: &run,
+                checkpoint: "ck.mpk",
+                input: QuantParams { scale: 1.0 / 127.5, zero_point: 0 },
+                output: QuantParams { scale: 1.0 / 256.0, zero_point: -128 },
+                sigmoid,
+                min_positive: 1,
+                calibration: &calibration,
+            };
+            let entry = manifest_entry(&m);
+            assert_eq!(entry.name, "nanou_manifest");
+            let want = want.replace("VERSION", env!("CARGO_PKG_VERSION"));
+            assert_eq!(String::from_utf8(entry.data).unwrap(), want);
+            // And the typed reader gets back what was written.
+            let graph = nanou_tflite::Graph { metadata: vec![manifest_entry(&m)], ..Default::default() };
+            assert_eq!(read_manifest(&graph), Some(manifest(&m)));
+        }
+    }
 }

@@ -95,7 +95,7 @@ fn int8_export_matches_fake_quant_twin_and_litert_and_tflm() {
     let (graph, bytes) = encode_student(&student);
     assert_eq!(graph.operators.len(), 35);
     let manifest = read_manifest(&nanou_tflite::read(&bytes).expect("re-read")).expect("manifest");
-    assert_eq!(manifest["output"]["domain"], "logit");
+    assert_eq!(manifest.output.domain, nanou_tflite::contract::OutputDomain::Logit);
     let test = images(&mut rng, 8);
     twin_check(&model, &mut qs, &student, &bytes, &test, &device);
     oracle_check("int8_export_matches_fake_quant_twin_and_litert_and_tflm", &bytes, &test);

@@ -26,6 +26,7 @@
 //! | [`pad`] | PAD, PADV2 | [`pad::pad`] |
 //! | [`quantize`] | QUANTIZE (f32 → int8, int8 → int8) | [`quantize::quantize`], [`quantize::requantize`] |
 //! | [`dequantize`] | DEQUANTIZE | [`dequantize::dequantize`] |
+//! | [`input`] | the model's RGB8 → int8 input rule | [`input::quantize_rgb8`] |
 //!
 //! Performance: 1×1 convs, 3×3 stride-1 depthwise convs and max pooling take const-generic fast paths
 //! (channel counts 1, 2, 3, 4, 8, 16, 32). On x86-64 they also have an AVX2 build chosen
@@ -76,6 +77,7 @@ mod dual16;
 pub mod dwsep;
 pub mod error;
 pub mod fully_connected;
+pub mod input;
 pub mod logistic;
 pub mod pad;
 pub mod pool;

@@ -2,7 +2,7 @@
 //!
 //! [`read`] turns a `.tflite` into a [`Graph`] (structural checks), [`validate`] checks what
 //! the INT8 engine relies on, and [`write`] turns a [`Graph`] back into bytes that LiteRT and
-//! TFLM load.
+//! TFLM load. [`contract`] is what a nanou model takes and returns, and its metadata.
 //!
 //! ```no_run
 //! let graph = nanou_tflite::read_file("tests/fixtures/models/TinyAgri.tflite")?;
@@ -17,6 +17,7 @@
 //! from the official `schema/schema.fbs` (LiteRT `tflite/converter/schema/schema.fbs`).
 
 mod builtin_names;
+pub mod contract;
 pub mod error;
 pub mod ir;
 mod opcode;

@@ -11,9 +11,8 @@ use crate::fake_quant::fake_quant;
 use crate::observer::{QuantMode, QuantState};
 use crate::qconv_head::{QConvHead, QConvHeadConfig};
 
-/// Quantization of the network input: `x = (rgb/255 − 0.5)/0.5` stored with scale 1/127.5 and
-/// zero point 0 (SPEC §1), as the reference models.
-pub const INPUT_QPARAMS: QuantParams = QuantParams { scale: 1.0 / 127.5, zero_point: 0 };
+/// Quantization of the network input, from the model contract.
+pub const INPUT_QPARAMS: QuantParams = nanou_tflite::contract::INPUT_QUANT;
 
 /// Configuration of [`NanoU`].
 #[derive(Config, Debug)]

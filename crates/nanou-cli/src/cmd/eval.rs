@@ -12,7 +12,7 @@ use nanou_engine::Model;
 use nanou_engine::npy::NpyArray;
 use nanou_eval::threshold::logit_of;
 use nanou_eval::{Agreement, EvalSummary, Evaluator, Int8Threshold, OutputDomain};
-use nanou_export::{LOGISTIC_OUTPUT, load_student_checkpoint, read_manifest};
+use nanou_export::load_student_checkpoint;
 use nanou_kernels::quant::{QuantParams, quantize_f32};
 use nanou_train::batch::make_batch;
 use nanou_train::{Checkpoint, ModelKind, QuantMode, load_teacher};
@@ -131,16 +131,10 @@ fn params_of(info: &nanou_engine::TensorInfo) -> anyhow::Result<QuantParams> {
     info.quant.with_context(|| format!("tensor `{}` is not quantized", info.name))
 }
 
-/// Output domain from the nanou manifest, else from the LOGISTIC signature (1/256, −128).
+/// Output domain of `model` (the model contract's rule: its manifest, else its LOGISTIC signature).
 fn output_domain(model: &Path, out_q: QuantParams) -> anyhow::Result<OutputDomain> {
     let graph = nanou_tflite::read_file(model).with_context(|| format!("reading {}", model.display()))?;
-    let declared = read_manifest(&graph).and_then(|m| m["output"]["domain"].as_str().map(str::to_string));
-    Ok(match declared.as_deref() {
-        Some("probability") => OutputDomain::Probability,
-        Some(_) => OutputDomain::Logit,
-        None if out_q == LOGISTIC_OUTPUT => OutputDomain::Probability,
-        None => OutputDomain::Logit,
-    })
+    Ok(OutputDomain::of(&graph, out_q))
 }
 
 /// What the host engine computed over a set of samples.

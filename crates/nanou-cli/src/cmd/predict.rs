@@ -7,12 +7,11 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, bail};
 use nanou_data::image_file::read_rgb_resized;
 use nanou_data::preprocess::quantize_input;
-use nanou_data::{INPUT_H, INPUT_W};
 use nanou_engine::Model;
 use nanou_eval::overlay::{mask_png, overlay_png};
-use nanou_eval::{Int8Threshold, OutputDomain};
-use nanou_export::{LOGISTIC_OUTPUT, read_manifest};
+use nanou_eval::Int8Threshold;
 use nanou_io::{Role, refuse_overlap, write_atomic};
+use nanou_tflite::contract::{INPUT_H, INPUT_SHAPE, INPUT_W, OUTPUT_SHAPE, OutputDomain};
 
 /// Arguments of `nanou predict`.
 #[derive(clap::Args, Debug)]
@@ -40,17 +39,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     refuse_overlaps(&args.model, &args.images, &outputs)?;
     let mut engine = Model::load(&args.model).with_context(|| format!("loading {}", args.model.display()))?;
     let (input, output) = (engine.input().clone(), engine.output().clone());
-    if input.shape != [1, INPUT_H, INPUT_W, 3] || output.shape != [1, INPUT_H, INPUT_W, 1] {
+    if input.shape != INPUT_SHAPE || output.shape != OUTPUT_SHAPE {
         bail!("{}: expects a 1×60×80×3 → 1×60×80×1 model, got {:?} → {:?}", args.model.display(), input.shape, output.shape);
     }
     let in_q = input.quant.context("model input is not quantized")?;
     let out_q = output.quant.context("model output is not quantized")?;
     let graph = nanou_tflite::read_file(&args.model)?;
-    let probability = match read_manifest(&graph).and_then(|m| m["output"]["domain"].as_str().map(str::to_string)) {
-        Some(d) => d == "probability",
-        None => out_q == LOGISTIC_OUTPUT,
-    };
-    let domain = if probability { OutputDomain::Probability } else { OutputDomain::Logit };
+    let domain = OutputDomain::of(&graph, out_q);
     let cut = Int8Threshold::new(args.threshold, out_q, domain)?;
     std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
     let mut positive = 0usize;

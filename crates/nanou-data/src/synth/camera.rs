@@ -8,7 +8,7 @@ use rand_chacha::ChaCha8Rng;
 use super::noise::hash;
 use super::scene::Frame;
 use crate::error::DataError;
-use crate::{INPUT_H, INPUT_W};
+use nanou_tflite::contract::{INPUT_H, INPUT_W};
 
 const W: usize = INPUT_W;
 const H: usize = INPUT_H;

@@ -57,7 +57,7 @@ pub(super) fn pipeline(s: &mut String, program: &Program, rp: &RowPipeline) {
          \x20           Source::I8(x) => slot.copy_from_slice(&x[r * {len}..][..{len}]),\n\
          \x20           Source::Rgb8(x) => {{\n\
          \x20               for (q, &v) in slot.iter_mut().zip(&x[r * {len}..][..{len}]) {{\n\
-         \x20                   *q = {K}::quant::quantize_f32((v as f32 / 255.0 - 0.5) / 0.5, INPUT_QUANT);\n\
+         \x20                   *q = {K}::input::quantize_rgb8(v, INPUT_QUANT);\n\
          \x20               }}\n\
          \x20           }}\n\
          \x20       }}\n\
