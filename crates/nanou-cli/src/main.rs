@@ -3,7 +3,7 @@
 #[macro_use]
 mod console;
 mod cmd;
-mod compiled_engine;
+mod device;
 mod stop;
 
 use clap::{Parser, Subcommand};

@@ -8,6 +8,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, OnceLock};
 
 use anyhow::Context;
+use nanou_train::TrainSummary;
 
 use crate::console::Closed;
 
@@ -74,4 +75,21 @@ pub fn exit_status(err: &anyhow::Error) -> u8 {
     } else {
         1
     }
+}
+
+/// Why a run that returned did not produce a model, if it did not: it was stopped (Ctrl-C or
+/// a closed output; its checkpoint is saved), or no epoch finished, so there is no
+/// `best.ckpt` to report as done.
+pub fn unfinished(summary: &TrainSummary, how_to_continue: &str) -> Option<anyhow::Error> {
+    if summary.interrupted {
+        return Some(stopped(format!("checkpoint saved in {}; {how_to_continue}", summary.last_checkpoint.display())));
+    }
+    if !summary.best_checkpoint.is_file() {
+        return Some(anyhow::anyhow!(
+            "no epoch finished ({} done): nothing was written to {}",
+            summary.epochs_done,
+            summary.best_checkpoint.display()
+        ));
+    }
+    None
 }

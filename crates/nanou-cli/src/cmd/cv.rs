@@ -28,7 +28,7 @@ use nanou_train::cv::{CvLayout, FoldResult, GridPoint, Job, RankedPoint, SlurmRe
 use nanou_io::{Role, RunLock, refuse_overlap, write_atomic};
 use nanou_train::{continue_flag, job_done};
 
-use crate::cmd::train::DeviceArg;
+use crate::device::DeviceArg;
 use crate::stop;
 
 /// Arguments of `nanou cv`.

@@ -22,9 +22,9 @@ use nanou_export::{ExportRequest, export_checkpoint, write_model};
 use nanou_io::{Role, RunLock, refuse_overlap, write_atomic};
 use nanou_train::{Checkpoint, Event, RunSpec, TrainConfig, train_student, train_teacher};
 
-use crate::cmd::eval::{EngineRun, Outcome, evaluate, evaluate_host_engine, load_split, score_int8};
-use crate::cmd::train::unfinished;
-use crate::stop;
+use nanou_score::{EngineRun, Outcome, compiled_agreement, evaluate, evaluate_host_engine, load_split};
+
+use crate::stop::{self, unfinished};
 
 /// What the pipeline runs.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -149,7 +149,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         rows.push((row_labels::STUDENT_INT8_COMPILED, outcome.clone()));
     }
     for (label, o) in &rows {
-        errln!("  {}", crate::cmd::eval::one_line("test", o).replacen(&o.kind, label, 1))?;
+        errln!("  {}", o.one_line("test").replacen(&o.kind, label, 1))?;
     }
     let eval_json = args.out.join("eval.json");
     let json: serde_json::Value = rows.iter().map(|(l, o)| (l.to_string(), serde_json::to_value(o).unwrap_or_default())).collect();
@@ -193,13 +193,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
 /// The compiled-engine row and its agreement with the host engine, or why it did not run.
 fn compiled_row(model: &Path, test: &Dataset, host: &EngineRun) -> anyhow::Result<Result<(Outcome, Agreement), String>> {
     errln!("  compiling {} into the compile-time engine (nanou-compiled, first build takes a minute)", model.display())?;
-    let ys = match crate::compiled_engine::run(model, &host.inputs, test.len())? {
-        Ok(ys) => ys,
-        Err(note) => return Ok(Err(note)),
-    };
-    let agreement = Agreement::compare(&ys, &host.outputs)?;
-    let outcome = score_int8(row_labels::STUDENT_INT8_COMPILED, model, test.samples(), &ys, host.output_q, 0.5)?;
-    Ok(Ok((outcome, agreement)))
+    compiled_agreement(row_labels::STUDENT_INT8_COMPILED, model, test.samples(), host, 0.5)
 }
 
 /// The dataset root: `--data`, or a synthetic set in OUT/data (generated once).

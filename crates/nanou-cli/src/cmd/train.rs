@@ -16,7 +16,6 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 
 use anyhow::{Context, bail};
-use burn::prelude::Device;
 use clap::ValueEnum;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use nanou_data::{Dataset, LoadOptions, Split};
@@ -27,7 +26,8 @@ use nanou_train::{
     train_teacher,
 };
 
-use crate::stop;
+use crate::device::{DeviceArg, device};
+use crate::stop::{self, unfinished};
 
 /// Which network to train.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -36,15 +36,6 @@ pub enum Phase {
     Teacher,
     /// The Nano-U student (QAD from `--teacher`).
     Student,
-}
-
-/// Compute device.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub enum DeviceArg {
-    /// burn's pure-Rust flex CPU backend.
-    Cpu,
-    /// burn's CUDA backend (build with `--features cuda`).
-    Cuda,
 }
 
 /// Arguments of `nanou train`.
@@ -113,33 +104,6 @@ pub struct Args {
 
 fn parse_freeze(s: &str) -> Result<Freeze, String> {
     s.parse().map_err(|e: nanou_train::TrainError| e.to_string())
-}
-
-fn device(arg: DeviceArg) -> anyhow::Result<Device> {
-    match arg {
-        DeviceArg::Cpu => Ok(Device::flex()),
-        #[cfg(feature = "cuda")]
-        DeviceArg::Cuda => cuda_device(),
-        #[cfg(not(feature = "cuda"))]
-        DeviceArg::Cuda => bail!("--device cuda needs a build with `--features cuda`"),
-    }
-}
-
-/// burn's CUDA runtime loads the driver on first use and panics when it is missing, so look
-/// for the driver and a GPU first and say which is missing.
-#[cfg(feature = "cuda")]
-fn cuda_device() -> anyhow::Result<Device> {
-    use cudarc::driver::{result, sys};
-    // SAFETY: only tries to load the driver library; nothing in it is called yet.
-    if !unsafe { sys::is_culib_present() } {
-        bail!("--device cuda: this machine has no CUDA driver (libcuda.so not found; LD_LIBRARY_PATH is searched); use --device cpu");
-    }
-    result::init().map_err(|e| anyhow::anyhow!("--device cuda: the CUDA driver failed to start ({e}); use --device cpu"))?;
-    match result::device::get_count() {
-        Ok(n) if n > 0 => Ok(Device::cuda(0)),
-        Ok(_) => bail!("--device cuda: the CUDA driver sees no GPU; use --device cpu"),
-        Err(e) => bail!("--device cuda: counting GPUs failed ({e}); use --device cpu"),
-    }
 }
 
 /// Runs the verb.
@@ -242,23 +206,6 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
 }
 
-/// Why a run that returned did not produce a model, if it did not: it was stopped (Ctrl-C or
-/// a closed output; its checkpoint is saved), or no epoch finished, so there is no
-/// `best.ckpt` to report as done.
-pub fn unfinished(summary: &TrainSummary, how_to_continue: &str) -> Option<anyhow::Error> {
-    if summary.interrupted {
-        return Some(stop::stopped(format!("checkpoint saved in {}; {how_to_continue}", summary.last_checkpoint.display())));
-    }
-    if !summary.best_checkpoint.is_file() {
-        return Some(anyhow::anyhow!(
-            "no epoch finished ({} done): nothing was written to {}",
-            summary.epochs_done,
-            summary.best_checkpoint.display()
-        ));
-    }
-    None
-}
-
 /// `--out` (and `--score-out`) must not be, contain or lie inside an input.
 fn refuse_overlaps(args: &Args) -> anyhow::Result<()> {
     let mut inputs = vec![Role::new("--data", &args.data)];
@@ -329,8 +276,8 @@ fn check_transfer_record(out: &std::path::Path, init: Option<&StudentInit<'_>>, 
 /// Scores the selected checkpoint on `data`'s test split (the QAT fake-quantized twin, which
 /// equals the INT8 export) and writes a [`FoldResult`].
 fn score(data: &std::path::Path, config: &TrainConfig, summary: &TrainSummary, path: &std::path::Path) -> anyhow::Result<()> {
-    let test = crate::cmd::eval::load_split(data, Split::Test)?;
-    let o = crate::cmd::eval::evaluate(&summary.best_checkpoint, test.samples(), 0.5, false)?;
+    let test = nanou_score::load_split(data, Split::Test)?;
+    let o = nanou_score::evaluate(&summary.best_checkpoint, test.samples(), 0.5, false)?;
     let point = nanou_train::cv::GridPoint::new(config.distill.temperature, config.distill.alpha)?;
     let m = o.summary.metrics;
     let result = FoldResult {

@@ -1,18 +1,22 @@
-//! The "student INT8 compiled engine" evaluation row: builds the `nanou-compiled` host binary
-//! with the exported model compiled in by `nanou_macros::model!` (the expansion the firmware
-//! uses) and runs it over the same int8 inputs as the host engine.
+//! The "student INT8 compiled engine" row: builds the `nanou-compiled` host binary with the
+//! exported model compiled in by `nanou_macros::model!` (the expansion the firmware uses), runs
+//! it over the same int8 inputs as the host engine, and scores it against that engine.
 
 use std::path::Path;
 use std::process::Command;
 
 use anyhow::{Context, bail};
+use nanou_data::Sample;
 use nanou_engine::npy::NpyArray;
+use nanou_eval::Agreement;
 
-use crate::cmd::eval::workspace_root;
+use crate::engine::{EngineRun, score_int8};
+use crate::oracle::workspace_root;
+use crate::outcome::Outcome;
 
 /// Outputs of the compiled engine for `n` stacked inputs `xs`, or `Err(note)` when it cannot
 /// be built here (no source checkout or no cargo: an installed binary on its own).
-pub fn run(model: &Path, xs: &[i8], n: usize) -> anyhow::Result<Result<Vec<i8>, String>> {
+pub fn run_compiled(model: &Path, xs: &[i8], n: usize) -> anyhow::Result<Result<Vec<i8>, String>> {
     let manifest = workspace_root().join("Cargo.toml");
     if !workspace_root().join("crates/nanou-compiled/Cargo.toml").is_file() {
         return Ok(Err(format!("no source checkout at {} to compile the model into", workspace_root().display())));
@@ -41,4 +45,16 @@ pub fn run(model: &Path, xs: &[i8], n: usize) -> anyhow::Result<Result<Vec<i8>, 
     let ys = NpyArray::read(&output)?.as_i8().context("compiled engine output is not int8")?;
     let _ = std::fs::remove_dir_all(&dir);
     Ok(Ok(ys))
+}
+
+/// Scores the compiled engine on `samples` as `kind`, with its agreement with the host engine's
+/// `host` run on the same samples, or says why it could not be built.
+pub fn compiled_agreement(kind: &str, model: &Path, samples: &[Sample], host: &EngineRun, threshold: f32) -> anyhow::Result<Result<(Outcome, Agreement), String>> {
+    let ys = match run_compiled(model, &host.inputs, samples.len())? {
+        Ok(ys) => ys,
+        Err(note) => return Ok(Err(note)),
+    };
+    let agreement = Agreement::compare(&ys, &host.outputs)?;
+    let outcome = score_int8(kind, model, samples, &ys, host.output_q, threshold)?;
+    Ok(Ok((outcome, agreement)))
 }
