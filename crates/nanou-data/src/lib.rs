@@ -6,7 +6,7 @@
 //!   0/1/255), [`Dataset::open`]`(root, split, &LoadOptions)`, [`LoadOptions`] (`strict`, …).
 //! * [`preprocess`]: the ONE resize + normalize + quantize path (area average when shrinking,
 //!   bilinear when enlarging, all-integer; masks by majority vote / nearest;
-//!   `x = (rgb/255 − 0.5)/0.5`; INT8 via `nanou_kernels::quant::quantize_f32`).
+//!   `x = (rgb/255 − 0.5)/0.5`; INT8 via `nanou_kernels::input::quantize_rgb8`).
 //! * [`Augment`]: flip and ±20° rotation jointly on image and mask, photometric jitter.
 //! * [`split_flat_folder`], [`assign_files`], [`SplitManifest`]: sequence-aware 70/20/10
 //!   splits recorded in `split.json` with sha256 of every file.
@@ -34,7 +34,6 @@ pub mod fold_layout;
 pub mod formats;
 pub mod ignore_value;
 pub mod image_file;
-pub mod input_size;
 pub mod layout;
 pub mod limits;
 pub mod manifest;
@@ -48,7 +47,9 @@ pub use augment::Augment;
 pub use dataset::{Dataset, LoadOptions, Sample};
 pub use error::DataError;
 pub use flat::split_flat_folder;
-pub use input_size::{INPUT_H, INPUT_W};
 pub use manifest::{ManifestEntry, SplitManifest, assign_files};
 pub use mask::IGNORE;
 pub use split::{DEFAULT_RATIOS, Split, assign_sequences};
+
+/// The network input size, from the model contract.
+pub use nanou_tflite::contract::{INPUT_H, INPUT_W};

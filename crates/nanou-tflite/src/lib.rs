@@ -2,7 +2,7 @@
 //!
 //! [`read`] turns a `.tflite` into a [`Graph`] (structural checks), [`validate`] checks what
 //! the INT8 engine relies on, and [`write`] turns a [`Graph`] back into bytes that LiteRT and
-//! TFLM load.
+//! TFLM load. [`contract`] is what a nanou model takes and returns, and its metadata.
 //!
 //! ```no_run
 //! let graph = nanou_tflite::read_file("tests/fixtures/models/TinyAgri.tflite")?;
@@ -18,6 +18,7 @@
 
 pub mod build;
 mod builtin_names;
+pub mod contract;
 pub mod error;
 pub mod ir;
 mod opcode;
