@@ -9,7 +9,7 @@ use nanou_eval::Evaluator;
 use nanou_eval::threshold::logit_of;
 use nanou_export::load_student_checkpoint;
 use nanou_tflite::contract::{INPUT_H, INPUT_W};
-use nanou_train::batch::make_batch;
+use nanou_train::run::batch::make_batch;
 use nanou_train::{Checkpoint, ModelKind, QuantMode, load_teacher};
 
 use crate::outcome::{KEEP_PREDICTIONS, Outcome};

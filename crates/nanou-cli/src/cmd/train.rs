@@ -8,7 +8,7 @@
 //! run the same command again after a failure or a cancel.
 //!
 //! Decoder-only transfer: `nanou train student --init SRC/best.ckpt --freeze encoder --data NEW`
-//! starts from a trained student and keeps enc1..enc3 fixed (`nanou_train::freeze`). `--score-out FILE` scores the selected checkpoint on the data's
+//! starts from a trained student and keeps enc1..enc3 fixed (`nanou_train::run::freeze`). `--score-out FILE` scores the selected checkpoint on the data's
 //! `test` split afterwards and writes the scores atomically (what `nanou cv` jobs do).
 
 use std::io::IsTerminal;
