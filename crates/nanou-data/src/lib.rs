@@ -12,7 +12,7 @@
 //!   splits recorded in `split.json` with sha256 of every file.
 //! * [`synth`]: procedural terrain (presets `garden`, `field`) in the canonical layout.
 //! * [`folds::grouped_k_fold`]: grouped K-fold over sequences with an early-stopping subset;
-//!   [`fold_layout::write_folds`] writes each fold as a dataset (train / val = early stop /
+//!   [`fold_datasets::write_folds`] writes each fold as a dataset (train / val = early stop /
 //!   test = scored) of links to the source frames.
 //! * [`image_file::read_image`]: the one way any verb reads an image file (by content).
 //! * [`limits`]: bounds on sizes and counts, checked before allocating.
@@ -30,7 +30,7 @@ pub mod dataset;
 pub mod error;
 pub mod flat;
 pub mod folds;
-pub mod fold_layout;
+pub mod fold_datasets;
 pub mod formats;
 pub mod ignore_value;
 pub mod image_file;

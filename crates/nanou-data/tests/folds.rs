@@ -3,7 +3,7 @@
 
 use std::collections::BTreeSet;
 
-use nanou_data::fold_layout::{fold_dir, list_frames, sequence_sizes, write_folds};
+use nanou_data::fold_datasets::{fold_dir, list_frames, sequence_sizes, write_folds};
 use nanou_data::folds::grouped_k_fold;
 use nanou_data::synth::{SynthConfig, generate};
 use nanou_data::{Dataset, LoadOptions, Split};

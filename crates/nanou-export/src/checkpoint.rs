@@ -4,7 +4,7 @@
 use std::path::Path;
 
 use burn::prelude::*;
-use nanou_train::{Checkpoint, ModelKind, NanoU, NanoUConfig, QuantState, RunManifest, TrainError};
+use nanou_train::{Checkpoint, ModelKind, NanoU, NanoUConfig, QuantState, RunRecord, TrainError};
 
 use crate::error::{ExportError, Result};
 
@@ -17,7 +17,7 @@ pub struct LoadedStudent {
     /// Why observers are unusable, when they are.
     pub observers_missing: Option<String>,
     /// Provenance of the training run.
-    pub manifest: RunManifest,
+    pub manifest: RunRecord,
 }
 
 /// Loads a Nano-U student checkpoint; a teacher or a shape mismatch is an error naming the file.

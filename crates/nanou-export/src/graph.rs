@@ -11,7 +11,7 @@ use nanou_train::export::{ExportOp, StudentExport, quantize_bias, quantize_weigh
 use nanou_train::quant::qconv_bn::FoldedConv;
 
 use crate::error::{ExportError, Result};
-use crate::layout::{depthwise_to_1hwc, oihw_to_ohwi};
+use crate::weight_order::{depthwise_to_1hwc, oihw_to_ohwi};
 
 pub use nanou_tflite::contract::LOGISTIC_OUTPUT;
 

@@ -16,7 +16,7 @@ pub mod calibrate;
 pub mod checkpoint;
 pub mod error;
 pub mod graph;
-pub mod layout;
+pub mod weight_order;
 pub mod metadata;
 pub mod student;
 

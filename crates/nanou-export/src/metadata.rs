@@ -1,20 +1,20 @@
 //! The `nanou_manifest` metadata entry of an exported model, filled in from the export
-//! (the typed contract, [`ModelManifest`], lives in `nanou_tflite::contract`).
+//! (the typed contract, [`ModelMetadata`], lives in `nanou_tflite::contract`).
 
 use nanou_kernels::quant::QuantParams;
 use nanou_tflite::Metadata;
 use nanou_tflite::contract::{
-    INPUT_SHAPE, InputSpec, MANIFEST_FORMAT, MANIFEST_KEY, ModelManifest, NORMALIZATION, OutputDomain, OutputSpec, RESIZE,
+    INPUT_SHAPE, InputSpec, MANIFEST_FORMAT, MANIFEST_KEY, ModelMetadata, NORMALIZATION, OutputDomain, OutputSpec, RESIZE,
     THRESHOLD_RULE, ThresholdSpec,
 };
-use nanou_train::RunManifest;
+use nanou_train::RunRecord;
 
 pub use nanou_tflite::contract::Calibration;
 
 /// What the manifest records besides the training run.
 pub struct ManifestInputs<'a> {
     /// The training run.
-    pub run: &'a RunManifest,
+    pub run: &'a RunRecord,
     /// Checkpoint the model came from.
     pub checkpoint: &'a str,
     /// Input quantization.
@@ -30,13 +30,13 @@ pub struct ManifestInputs<'a> {
 }
 
 /// The manifest of an export.
-pub fn manifest(m: &ManifestInputs<'_>) -> ModelManifest {
-    ModelManifest {
+pub fn manifest(m: &ManifestInputs<'_>) -> ModelMetadata {
+    ModelMetadata {
         format: MANIFEST_FORMAT.into(),
         exporter: format!("nanou-export {}", env!("CARGO_PKG_VERSION")),
         checkpoint: m.checkpoint.into(),
         // A struct of plain fields: serializing it cannot fail.
-        run: serde_json::to_value(m.run).expect("RunManifest serializes"),
+        run: serde_json::to_value(m.run).expect("RunRecord serializes"),
         input: InputSpec {
             shape_nhwc: INPUT_SHAPE,
             normalization: NORMALIZATION.into(),
@@ -60,16 +60,16 @@ pub fn manifest_entry(m: &ManifestInputs<'_>) -> Metadata {
 }
 
 /// Reads the manifest back from a graph's metadata, if present and valid.
-pub fn read_manifest(graph: &nanou_tflite::Graph) -> Option<ModelManifest> {
-    ModelManifest::read(graph)
+pub fn read_manifest(graph: &nanou_tflite::Graph) -> Option<ModelMetadata> {
+    ModelMetadata::read(graph)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    fn run() -> RunManifest {
-        RunManifest {
+    fn run() -> RunRecord {
+        RunRecord {
             git_sha: "abc".into(),
             config: serde_json::json!({ "seed": 7 }),
             seed: 7,

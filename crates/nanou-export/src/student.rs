@@ -67,7 +67,7 @@ pub fn export_checkpoint(req: &ExportRequest<'_>) -> Result<Exported> {
 /// Builds and encodes the graph of `student` with its manifest.
 pub fn encode(
     student: &StudentExport,
-    run: &nanou_train::RunManifest,
+    run: &nanou_train::RunRecord,
     checkpoint: &str,
     sigmoid: bool,
     calibration: &Calibration,

@@ -15,7 +15,7 @@ use nanou_export::{Calibration, encode, logit_params, read_manifest};
 use nanou_kernels::quant::quantize_f32;
 use nanou_kernels::quant::QuantParams;
 use nanou_train::export::{ExportOp, StudentExport, export_student};
-use nanou_train::{INPUT_QPARAMS, NanoU, NanoUConfig, QuantMode, QuantState, RunManifest, seeded_init};
+use nanou_train::{INPUT_QPARAMS, NanoU, NanoUConfig, QuantMode, QuantState, RunRecord, seeded_init};
 use oracle_harness::{Job, Rng, diff, oracle_python, run_oracle, scratch_dir};
 
 const H: usize = 60;
@@ -152,7 +152,7 @@ fn every_fake_quant_layer_equals_the_int8_kernel_on_the_same_input() {
 }
 
 fn encode_student(student: &StudentExport) -> (nanou_tflite::Graph, Vec<u8>) {
-    let run = RunManifest::new(serde_json::json!({"test": true}), 0, String::new(), String::new());
+    let run = RunRecord::new(serde_json::json!({"test": true}), 0, String::new(), String::new());
     encode(student, &run, "random", false, &Calibration::QatObservers).expect("encode")
 }
 

@@ -9,7 +9,7 @@
 //! * [`run`]: [`train_teacher`]/[`train_student`], [`DistillLoss`], [`ReduceLrOnPlateau`],
 //!   [`EarlyStopping`]; best of several student starts ([`run::restarts`], `[restarts]` in a
 //!   preset); transfer ([`train_student_from`] with a [`StudentInit`]: init checkpoint + [`Freeze`]).
-//! * [`store`]: [`Checkpoint`] (and the one loader of its models), [`RunManifest`], run folders.
+//! * [`store`]: [`Checkpoint`] (and the one loader of its models), [`RunRecord`], run folders.
 //! * [`cv`]: cross-validation (grid points, job list, persisted fold results, ranking).
 //! * [`config`]: [`TrainConfig`] (TOML presets); [`export::export_student`] (folded float
 //!   weights + observed ranges for the exporter); [`error`].
@@ -34,7 +34,7 @@ pub use error::{Result, TrainError};
 pub use quant::fake_quant::activation_qparams;
 pub use models::init::seeded_init;
 pub use run::loss::DistillLoss;
-pub use store::manifest::RunManifest;
+pub use store::run_record::RunRecord;
 pub use models::nano_u::{INPUT_QPARAMS, NanoU, NanoUConfig};
 pub use quant::observer::{MinMaxObserver, QuantMode, QuantState};
 pub use run::plateau::ReduceLrOnPlateau;

@@ -21,10 +21,10 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, bail};
-use nanou_data::fold_layout::{list_frames, sequence_sizes, write_folds};
+use nanou_data::fold_datasets::{list_frames, sequence_sizes, write_folds};
 use nanou_data::folds::{DEFAULT_EARLY_STOP_FRACTION, Fold, grouped_k_fold};
 use nanou_data::Split;
-use nanou_train::cv::{CvLayout, FoldResult, GridPoint, Job, RankedPoint, SlurmResources, plan_jobs, rank, ranking_table, slurm_scripts};
+use nanou_train::cv::{CvPaths, FoldResult, GridPoint, Job, RankedPoint, SlurmResources, plan_jobs, rank, ranking_table, slurm_scripts};
 use nanou_io::{Role, RunLock, refuse_overlap, write_atomic};
 use nanou_train::{continue_flag, job_done};
 
@@ -124,7 +124,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     // Owned for the whole run; each job locks its own folder inside.
     let _lock = RunLock::acquire(&args.out)?;
     let out = std::fs::canonicalize(&args.out).with_context(|| format!("resolving {}", args.out.display()))?;
-    let layout = CvLayout::new(&out);
+    let layout = CvPaths::new(&out);
     let record = ensure_folds(&args, &layout)?;
     let jobs = plan_jobs(&layout, args.k, &grid, &train_args(&args)?);
     match (args.plan, format) {
@@ -179,7 +179,7 @@ fn train_args(args: &Args) -> anyhow::Result<Vec<String>> {
 
 /// Writes the Slurm script set under `OUT/slurm` and makes `OUT/logs` (Slurm does not create
 /// the folder of a job's output file; the job fails without it).
-fn write_slurm(args: &Args, layout: &CvLayout, record: &RunRecord, jobs: &[Job]) -> anyhow::Result<()> {
+fn write_slurm(args: &Args, layout: &CvPaths, record: &RunRecord, jobs: &[Job]) -> anyhow::Result<()> {
     let program = std::env::current_exe().context("locating the nanou executable")?;
     let resources = SlurmResources { cpus_per_task: args.cpus_per_task, mem: args.mem.clone(), gpu: args.device == DeviceArg::Cuda };
     let scripts = slurm_scripts(layout, jobs, &program, &resources, &rank_args(args, layout, record)?)?;
@@ -202,7 +202,7 @@ fn write_slurm(args: &Args, layout: &CvLayout, record: &RunRecord, jobs: &[Job])
 
 /// The `nanou cv` arguments of the ranking job: this run, named by canonical paths, with
 /// `--rank-only`.
-fn rank_args(args: &Args, layout: &CvLayout, record: &RunRecord) -> anyhow::Result<Vec<String>> {
+fn rank_args(args: &Args, layout: &CvPaths, record: &RunRecord) -> anyhow::Result<Vec<String>> {
     let mut v: Vec<String> = vec!["cv".into(), "--data".into(), record.data.clone(), "--out".into(), layout.root.display().to_string()];
     v.extend(["--k".into(), args.k.to_string(), "--early-stop-fraction".into(), args.early_stop_fraction.to_string()]);
     v.push("--temperatures".into());
@@ -215,7 +215,7 @@ fn rank_args(args: &Args, layout: &CvLayout, record: &RunRecord) -> anyhow::Resu
 }
 
 /// Makes the fold datasets once; on a rerun checks that they describe the same split.
-fn ensure_folds(args: &Args, layout: &CvLayout) -> anyhow::Result<RunRecord> {
+fn ensure_folds(args: &Args, layout: &CvPaths) -> anyhow::Result<RunRecord> {
     let data = std::fs::canonicalize(&args.data).with_context(|| format!("reading --data {}", args.data.display()))?;
     let frames = list_frames(&data, &[Split::Train, Split::Val]).with_context(|| format!("listing {}", data.display()))?;
     let folds = grouped_k_fold(&sequence_sizes(&frames), args.k, args.early_stop_fraction)?;
@@ -401,7 +401,7 @@ fn run_jobs(jobs: &[Job], parallel: usize) -> anyhow::Result<()> {
 }
 
 /// Reads every (point, fold) result and ranks the points.
-fn rank_results(layout: &CvLayout, grid: &[GridPoint], k: usize) -> anyhow::Result<Vec<RankedPoint>> {
+fn rank_results(layout: &CvPaths, grid: &[GridPoint], k: usize) -> anyhow::Result<Vec<RankedPoint>> {
     let mut scores: BTreeMap<(String, usize), (f64, f64)> = BTreeMap::new();
     for p in grid {
         for fold in 0..k {

@@ -317,7 +317,7 @@ fn report_input(
         input.notes.push(format!("LiteRT comparison not run: {note}"));
     }
     let graph = nanou_tflite::read_file(model)?;
-    input.manifest = nanou_tflite::contract::ModelManifest::read(&graph).and_then(|m| serde_json::to_value(m).ok());
+    input.manifest = nanou_tflite::contract::ModelMetadata::read(&graph).and_then(|m| serde_json::to_value(m).ok());
     let (teacher, int8) = (&rows[0].1, &rows[2].1);
     for (k, s) in test.samples().iter().enumerate().take(teacher.first_preds.len().min(int8.first_preds.len())) {
         input.qualitative.push(QualitativeSample {

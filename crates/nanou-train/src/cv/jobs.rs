@@ -10,7 +10,7 @@
 use std::path::{Path, PathBuf};
 
 use crate::cv::grid::GridPoint;
-use crate::cv::layout::CvLayout;
+use crate::cv::paths::CvPaths;
 
 /// What a job trains.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -84,7 +84,7 @@ impl Job {
 /// The jobs of a run: `k` teachers, then `grid.len() × k` students (grouped by point), each
 /// student after its fold's teacher. `train_args` are appended to every command (e.g.
 /// `--config FILE`, `--device cuda`).
-pub fn plan_jobs(layout: &CvLayout, k: usize, grid: &[GridPoint], train_args: &[String]) -> Vec<Job> {
+pub fn plan_jobs(layout: &CvPaths, k: usize, grid: &[GridPoint], train_args: &[String]) -> Vec<Job> {
     let teacher_id = |i: usize| format!("teacher_fold{i}");
     let mut jobs: Vec<Job> = (0..k)
         .map(|i| {
@@ -135,7 +135,7 @@ mod tests {
 
     #[test]
     fn teachers_come_first_and_students_depend_on_their_folds_teacher() {
-        let layout = CvLayout::new(Path::new("out dir"));
+        let layout = CvPaths::new(Path::new("out dir"));
         let grid = GridPoint::grid(&[2.0, 4.0], &[0.5]).unwrap();
         let jobs = plan_jobs(&layout, 2, &grid, &["--config".into(), "c.toml".into()]);
         let ids: Vec<&str> = jobs.iter().map(|j| j.id.as_str()).collect();

@@ -1,6 +1,6 @@
 //! Grouped cross-validation of the distillation hyper-parameters (T, α).
 //!
-//! The folds themselves are data (`nanou_data::folds`, `nanou_data::fold_layout`); this module
+//! The folds themselves are data (`nanou_data::folds`, `nanou_data::fold_datasets`); this module
 //! holds what the `nanou cv` verb needs beyond them, one concern per file:
 //! * [`grid`]: a (T, α) point and its stable name (`T4_a0.5`);
 //! * [`layout`]: where everything lives under the CV output folder;
@@ -12,14 +12,14 @@
 
 pub mod grid;
 pub mod jobs;
-pub mod layout;
+pub mod paths;
 pub mod ranking;
 pub mod result;
 pub mod slurm;
 
 pub use grid::GridPoint;
 pub use jobs::{Job, JobKind, plan_jobs};
-pub use layout::CvLayout;
+pub use paths::CvPaths;
 pub use ranking::{RankedPoint, rank, ranking_table};
 pub use result::{FoldResult, path_from};
 pub use slurm::{Script, SlurmResources, slurm_scripts};

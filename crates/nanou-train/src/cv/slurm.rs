@@ -10,7 +10,7 @@
 use std::path::Path;
 
 use crate::cv::jobs::{Job, JobKind, shell_quote};
-use crate::cv::layout::CvLayout;
+use crate::cv::paths::CvPaths;
 use crate::error::{Result, TrainError};
 
 /// What every training task asks of the scheduler.
@@ -44,7 +44,7 @@ struct Array<'a> {
 /// `rank.sbatch` (running `nanou` with `rank_args`) and `submit.sh`, which submits them in
 /// order with their dependencies. `program` is the `nanou` executable the tasks run (the
 /// `NANOU` environment variable overrides it at submission).
-pub fn slurm_scripts(layout: &CvLayout, jobs: &[Job], program: &Path, resources: &SlurmResources, rank_args: &[String]) -> Result<Vec<Script>> {
+pub fn slurm_scripts(layout: &CvPaths, jobs: &[Job], program: &Path, resources: &SlurmResources, rank_args: &[String]) -> Result<Vec<Script>> {
     check_path("--out", &layout.root)?;
     if let Some(m) = &resources.mem {
         check_mem(m)?;
@@ -137,7 +137,7 @@ fn batch_script(what: &str, head: &[String], nanou: &str, body: &str) -> String 
     )
 }
 
-fn submit_script(layout: &CvLayout, arrays: &[Array<'_>]) -> String {
+fn submit_script(layout: &CvPaths, arrays: &[Array<'_>]) -> String {
     let dir = shell_quote(&layout.slurm().display().to_string());
     let mut lines = vec![
         "#!/bin/bash".to_string(),
@@ -184,7 +184,7 @@ mod tests {
     use crate::cv::jobs::plan_jobs;
 
     fn scripts(resources: &SlurmResources) -> (Vec<Job>, Vec<Script>) {
-        let layout = CvLayout::new(Path::new("/runs/cv"));
+        let layout = CvPaths::new(Path::new("/runs/cv"));
         let grid = GridPoint::grid(&[2.0, 4.0], &[0.5]).unwrap();
         let jobs = plan_jobs(&layout, 2, &grid, &["--epochs".into(), "1".into()]);
         let s = slurm_scripts(&layout, &jobs, Path::new("/opt/nanou"), resources, &["cv".into(), "--rank-only".into()]).unwrap();
@@ -229,10 +229,10 @@ mod tests {
         let (_, s) = scripts(&SlurmResources { gpu: true, ..Default::default() });
         assert!(text(&s, "teachers.sbatch").contains("#SBATCH --gres=gpu:1\n"));
         assert!(!text(&s, "rank.sbatch").contains("gres"), "ranking needs no GPU");
-        let layout = CvLayout::new(Path::new("/runs/50%"));
+        let layout = CvPaths::new(Path::new("/runs/50%"));
         let err = slurm_scripts(&layout, &[], Path::new("nanou"), &SlurmResources::default(), &[]).unwrap_err().to_string();
         assert!(err.contains("/runs/50%") && err.contains("'%'"), "{err}");
-        let layout = CvLayout::new(Path::new("/runs/cv"));
+        let layout = CvPaths::new(Path::new("/runs/cv"));
         let mem = SlurmResources { mem: Some("4 GB".into()), ..Default::default() };
         let err = slurm_scripts(&layout, &[], Path::new("nanou"), &mem, &[]).unwrap_err().to_string();
         assert!(err.contains("--mem") && err.contains("4 GB"), "{err}");

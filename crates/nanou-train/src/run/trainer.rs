@@ -32,7 +32,7 @@ use crate::run::schedule::Step;
 use crate::run::spec::{Event, RunSpec, TrainSummary};
 use crate::store::atomic_write::write_atomic;
 use crate::store::checkpoint::{Checkpoint, CheckpointState, EpochRecord, EpochSums, ModelKind, Position};
-use crate::store::manifest::{RunManifest, dataset_hash};
+use crate::store::run_record::{RunRecord, dataset_hash};
 use crate::store::metrics_csv::write_metrics_csv;
 use crate::store::model_record::{load_model, load_teacher, model_bytes};
 
@@ -154,7 +154,7 @@ fn fresh_state(spec: &RunSpec<'_>, kind: ModelKind, phase: &PhaseConfig, observe
         observers,
         history: Vec::new(),
         finished: false,
-        manifest: RunManifest::new(config_json, config.seed, dataset_hash([spec.train, spec.val]), spec.data_root.clone()),
+        manifest: RunRecord::new(config_json, config.seed, dataset_hash([spec.train, spec.val]), spec.data_root.clone()),
     })
 }
 
@@ -330,7 +330,7 @@ fn save<M: Module + Clone>(path: &Path, state: &CheckpointState, model: &M, opti
     Checkpoint { state: state.clone(), model: model_bytes(model, path)?, optimizer }.save(path)
 }
 
-fn write_manifest(out_dir: &Path, manifest: &RunManifest) -> Result<()> {
+fn write_manifest(out_dir: &Path, manifest: &RunRecord) -> Result<()> {
     let path = out_dir.join("manifest.json");
     let json = serde_json::to_vec_pretty(manifest)
         .map_err(|e| TrainError::Corrupt { what: "manifest", path: path.clone(), reason: e.to_string() })?;

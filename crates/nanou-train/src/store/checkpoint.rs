@@ -14,7 +14,7 @@ use sha2::{Digest, Sha256};
 use crate::store::atomic_write::write_atomic;
 use crate::run::early_stop::EarlyStopping;
 use crate::error::{Result, TrainError};
-use crate::store::manifest::RunManifest;
+use crate::store::run_record::RunRecord;
 use crate::quant::observer::QuantState;
 use crate::run::plateau::ReduceLrOnPlateau;
 
@@ -98,7 +98,7 @@ pub struct CheckpointState {
     /// Set once training ended (early stop or all epochs).
     pub finished: bool,
     /// Provenance.
-    pub manifest: RunManifest,
+    pub manifest: RunRecord,
 }
 
 /// A decoded checkpoint.
@@ -209,7 +209,7 @@ mod tests {
                 EpochRecord { epoch: 1, train_loss: f64::INFINITY, val_loss: f64::NAN, val_miou: f64::NEG_INFINITY, lr: 1e-3, seconds: 1.0 },
             ],
             finished: false,
-            manifest: RunManifest::new(serde_json::json!({ "name": "t" }), 7, "abc".into(), "data".into()),
+            manifest: RunRecord::new(serde_json::json!({ "name": "t" }), 7, "abc".into(), "data".into()),
         }
     }
 

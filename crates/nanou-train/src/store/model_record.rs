@@ -14,7 +14,7 @@ use crate::models::bunet::BuNet;
 use crate::models::nano_u::{NanoU, NanoUConfig};
 use crate::quant::observer::QuantState;
 use crate::store::checkpoint::{Checkpoint, ModelKind};
-use crate::store::manifest::RunManifest;
+use crate::store::run_record::RunRecord;
 
 /// A student checkpoint, decoded.
 pub struct StoredStudent {
@@ -23,7 +23,7 @@ pub struct StoredStudent {
     /// Its activation observers; `None` for a float-trained student.
     pub observers: Option<QuantState>,
     /// Provenance of the training run.
-    pub manifest: RunManifest,
+    pub manifest: RunRecord,
 }
 
 impl Checkpoint {

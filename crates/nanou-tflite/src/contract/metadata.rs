@@ -1,4 +1,5 @@
-//! The `nanou_manifest` metadata entry: the typed form the exporter writes and readers parse.
+//! The model metadata: the typed form of the `.tflite` entry named `nanou_manifest` (the key
+//! stays, so models exported before keep reading) that the exporter writes and readers parse.
 
 use nanou_kernels::quant::QuantParams;
 use serde::{Deserialize, Serialize};
@@ -10,7 +11,7 @@ impl OutputDomain {
     /// The domain of `graph`'s output quantized with `out_q`: as its manifest declares, else
     /// probabilities iff `out_q` is [`LOGISTIC_OUTPUT`] (models from other exporters).
     pub fn of(graph: &Graph, out_q: QuantParams) -> Self {
-        match ModelManifest::read(graph) {
+        match ModelMetadata::read(graph) {
             Some(m) => m.output.domain,
             None if out_q == LOGISTIC_OUTPUT => Self::Probability,
             None => Self::Logit,
@@ -18,9 +19,9 @@ impl OutputDomain {
     }
 }
 
-/// Name of the metadata entry holding the [`ModelManifest`].
+/// Name of the metadata entry holding the [`ModelMetadata`].
 pub const MANIFEST_KEY: &str = "nanou_manifest";
-/// [`ModelManifest::format`] of this contract.
+/// [`ModelMetadata::format`] of this contract.
 pub const MANIFEST_FORMAT: &str = "nanou-int8/1";
 /// [`InputSpec::resize`]: how images of another size reach the input size.
 pub const RESIZE: &str = "nanou_data::preprocess (area down / bilinear up)";
@@ -30,14 +31,14 @@ pub const THRESHOLD_RULE: &str = "traversable iff int8 output >= min_positive (p
 /// The `nanou_manifest` metadata entry: provenance, input rule, output meaning and threshold,
 /// so a `.tflite` says how to feed it and how to read it (SPEC §9.1, §9.7).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct ModelManifest {
+pub struct ModelMetadata {
     /// [`MANIFEST_FORMAT`].
     pub format: String,
     /// `nanou-export <version>`.
     pub exporter: String,
     /// Checkpoint the model came from.
     pub checkpoint: String,
-    /// The training run's provenance (`nanou_train::RunManifest`), kept as written.
+    /// The training run's provenance (`nanou_train::RunRecord`), kept as written.
     pub run: serde_json::Value,
     /// How to feed the model.
     pub input: InputSpec,
@@ -102,7 +103,7 @@ pub enum Calibration {
     },
 }
 
-impl ModelManifest {
+impl ModelMetadata {
     /// The manifest as metadata bytes. Written through a `serde_json::Value`, whose objects
     /// sort their keys: the byte order of every `.tflite` exported so far.
     pub fn to_json_bytes(&self) -> Vec<u8> {

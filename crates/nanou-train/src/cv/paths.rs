@@ -17,12 +17,12 @@ use crate::cv::grid::GridPoint;
 
 /// Paths of one CV run rooted at `root`.
 #[derive(Clone, Debug, PartialEq, Eq)]
-pub struct CvLayout {
+pub struct CvPaths {
     /// The output folder.
     pub root: PathBuf,
 }
 
-impl CvLayout {
+impl CvPaths {
     /// Layout rooted at `root`.
     pub fn new(root: &Path) -> Self {
         Self { root: root.to_path_buf() }

@@ -1,4 +1,5 @@
-//! The run manifest every training artefact carries (SPEC §9.7: record what produced a model).
+//! The run record every training artefact carries (SPEC §9.7: record what produced a model);
+//! a run folder keeps it as `manifest.json`, the name older runs were written with.
 
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
@@ -9,7 +10,7 @@ use crate::config::TrainConfig;
 
 /// Provenance of a training run.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct RunManifest {
+pub struct RunRecord {
     /// `git rev-parse HEAD` of the source tree (with `-dirty` if it had changes), or "unknown".
     pub git_sha: String,
     /// The full training configuration, as JSON.
@@ -26,7 +27,7 @@ pub struct RunManifest {
     pub created_unix: u64,
 }
 
-impl RunManifest {
+impl RunRecord {
     /// A manifest for a run of `config` on data hashed as `dataset_hash`.
     pub fn new(config: serde_json::Value, seed: u64, dataset_hash: String, data_root: String) -> Self {
         Self {
@@ -51,7 +52,7 @@ impl RunManifest {
 /// run's config also holds the other phase's limit (one config serves both phases).
 const RESUMABLE_CHANGES: [&str; 2] = ["teacher.epochs", "student.epochs"];
 
-impl RunManifest {
+impl RunRecord {
     /// Why this run may not be resumed with `config` on data hashed `dataset_hash` (from
     /// `data_root`), if it may not: other data, or other settings than the epoch limits.
     pub fn check_resume(&self, config: &TrainConfig, dataset_hash: &str, data_root: &str) -> std::result::Result<(), String> {
@@ -150,8 +151,8 @@ pub fn dataset_hash<'a>(splits: impl IntoIterator<Item = &'a [Sample]>) -> Strin
 mod tests {
     use super::*;
 
-    fn manifest(config: &TrainConfig) -> RunManifest {
-        RunManifest::new(serde_json::to_value(config).unwrap(), config.seed, "a".repeat(64), "data/a".into())
+    fn manifest(config: &TrainConfig) -> RunRecord {
+        RunRecord::new(serde_json::to_value(config).unwrap(), config.seed, "a".repeat(64), "data/a".into())
     }
 
     #[test]
