@@ -9,7 +9,7 @@ use std::path::Path;
 
 use burn::prelude::Device;
 use libfuzzer_sys::fuzz_target;
-use nanou_train::checkpoint::{Checkpoint, ModelKind};
+use nanou_train::{Checkpoint, ModelKind, NanoUConfig};
 use sha2::{Digest, Sha256};
 
 fn load(bytes: &[u8]) {
@@ -17,8 +17,8 @@ fn load(bytes: &[u8]) {
     if let Ok(ckpt) = Checkpoint::decode(bytes, path) {
         let device = Device::flex();
         match ckpt.state.kind {
-            ModelKind::Teacher => drop(nanou_train::trainer::teacher_from(ckpt, path, &device)),
-            ModelKind::Student => drop(nanou_train::trainer::student_from(ckpt, path, &device)),
+            ModelKind::Teacher => drop(ckpt.into_teacher(path, &device)),
+            ModelKind::Student => drop(ckpt.into_student(path, &NanoUConfig::new(), &device)),
         }
     }
 }

@@ -14,7 +14,7 @@ use anyhow::{Context, bail};
 use burn::optim::{AdamWConfig, GradientsParams};
 use burn::prelude::*;
 use burn::tensor::Distribution;
-use nanou_train::loss::{DistillLoss, bce_with_logits};
+use nanou_train::run::loss::{DistillLoss, bce_with_logits};
 use nanou_train::{BuNet, BuNetConfig, NanoUConfig, QuantMode};
 
 /// Command-line options, named as keras_twin.py's.
@@ -184,8 +184,8 @@ fn teacher_forward(o: &Opts, teacher: &BuNet, plain: &Device) -> anyhow::Result<
 
 fn main() -> anyhow::Result<()> {
     let o = parse_opts()?;
-    // As `nanou` does: reuse freed tensor memory (see nanou_train::allocator).
-    nanou_train::allocator::keep_freed_memory();
+    // As `nanou` does: reuse freed tensor memory (see nanou_flex_ops::allocator).
+    nanou_flex_ops::allocator::keep_freed_memory();
     let plain = Device::flex();
     let device = plain.clone().autodiff();
     device.seed(1);

@@ -6,7 +6,7 @@
 //!   and emits the 35-op graph (+ optional LOGISTIC) with the `nanou_manifest` metadata.
 //! * [`build_graph`]`(&StudentExport, &GraphOptions)`: the graph alone, from the training
 //!   crate's export description (`nanou_train::export::export_student`).
-//! * [`read_manifest`]: the metadata back from a graph.
+//! * [`read_metadata`]: the metadata back from a graph.
 //!
 //! Weights and biases are quantized by the training crate's own functions
 //! (`nanou_train::export::{quantize_weights, quantize_bias}`), the same code its fake
@@ -24,6 +24,6 @@ pub use calibrate::calibrate;
 pub use checkpoint::{LoadedStudent, load_student_checkpoint};
 pub use error::{ExportError, Result};
 pub use graph::{GraphOptions, LOGISTIC_OUTPUT, build_graph};
-pub use metadata::{Calibration, read_manifest};
-pub use nanou_tflite::contract::MANIFEST_KEY;
+pub use metadata::{Calibration, read_metadata};
+pub use nanou_tflite::contract::METADATA_KEY;
 pub use student::{ExportRequest, Exported, encode, export_checkpoint, logit_params, write_model};

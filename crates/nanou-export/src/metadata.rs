@@ -4,15 +4,15 @@
 use nanou_kernels::quant::QuantParams;
 use nanou_tflite::Metadata;
 use nanou_tflite::contract::{
-    INPUT_SHAPE, InputSpec, MANIFEST_FORMAT, MANIFEST_KEY, ModelMetadata, NORMALIZATION, OutputDomain, OutputSpec, RESIZE,
+    INPUT_SHAPE, InputSpec, METADATA_FORMAT, METADATA_KEY, ModelMetadata, NORMALIZATION, OutputDomain, OutputSpec, RESIZE,
     THRESHOLD_RULE, ThresholdSpec,
 };
 use nanou_train::RunRecord;
 
 pub use nanou_tflite::contract::Calibration;
 
-/// What the manifest records besides the training run.
-pub struct ManifestInputs<'a> {
+/// What the metadata records besides the training run.
+pub struct MetadataInputs<'a> {
     /// The training run.
     pub run: &'a RunRecord,
     /// Checkpoint the model came from.
@@ -29,10 +29,10 @@ pub struct ManifestInputs<'a> {
     pub calibration: &'a Calibration,
 }
 
-/// The manifest of an export.
-pub fn manifest(m: &ManifestInputs<'_>) -> ModelMetadata {
+/// The metadata of an export.
+pub fn model_metadata(m: &MetadataInputs<'_>) -> ModelMetadata {
     ModelMetadata {
-        format: MANIFEST_FORMAT.into(),
+        format: METADATA_FORMAT.into(),
         exporter: format!("nanou-export {}", env!("CARGO_PKG_VERSION")),
         checkpoint: m.checkpoint.into(),
         // A struct of plain fields: serializing it cannot fail.
@@ -55,12 +55,12 @@ pub fn manifest(m: &ManifestInputs<'_>) -> ModelMetadata {
 }
 
 /// The metadata entry.
-pub fn manifest_entry(m: &ManifestInputs<'_>) -> Metadata {
-    Metadata { name: MANIFEST_KEY.to_string(), data: manifest(m).to_json_bytes() }
+pub fn metadata_entry(m: &MetadataInputs<'_>) -> Metadata {
+    Metadata { name: METADATA_KEY.to_string(), data: model_metadata(m).to_json_bytes() }
 }
 
-/// Reads the manifest back from a graph's metadata, if present and valid.
-pub fn read_manifest(graph: &nanou_tflite::Graph) -> Option<ModelMetadata> {
+/// Reads the metadata back from a graph's metadata, if present and valid.
+pub fn read_metadata(graph: &nanou_tflite::Graph) -> Option<ModelMetadata> {
     ModelMetadata::read(graph)
 }
 
@@ -87,11 +87,11 @@ mod tests {
     /// shows here. (Expected text: the output of the exporter before the typed contract, whose
     /// `json!` value sorts keys; scales are f32 widened to f64, 1/127.5 and 1/256.)
     #[test]
-    fn manifest_entry_bytes_are_pinned() {
+    fn metadata_entry_bytes_are_pinned() {
         let run = run();
         let ptq = Calibration::ValSplit { data: "d".into(), images: 3 };
         for (calibration, sigmoid, want) in [(Calibration::QatObservers, false, QAT), (ptq, true, PTQ)] {
-            let m = ManifestInputs {
+            let m = MetadataInputs {
                 run: &run,
                 checkpoint: "ck.mpk",
                 input: QuantParams { scale: 1.0 / 127.5, zero_point: 0 },
@@ -100,13 +100,13 @@ mod tests {
                 min_positive: 1,
                 calibration: &calibration,
             };
-            let entry = manifest_entry(&m);
+            let entry = metadata_entry(&m);
             assert_eq!(entry.name, "nanou_manifest");
             let want = want.replace("VERSION", env!("CARGO_PKG_VERSION"));
             assert_eq!(String::from_utf8(entry.data).unwrap(), want);
             // And the typed reader gets back what was written.
-            let graph = nanou_tflite::Graph { metadata: vec![manifest_entry(&m)], ..Default::default() };
-            assert_eq!(read_manifest(&graph), Some(manifest(&m)));
+            let graph = nanou_tflite::Graph { metadata: vec![metadata_entry(&m)], ..Default::default() };
+            assert_eq!(read_metadata(&graph), Some(model_metadata(&m)));
         }
     }
 }

@@ -13,7 +13,7 @@ use crate::calibrate::calibrate;
 use crate::checkpoint::load_student_checkpoint;
 use crate::error::{ExportError, Result};
 use crate::graph::{GraphOptions, LOGISTIC_OUTPUT, build_graph};
-use crate::metadata::{Calibration, ManifestInputs, manifest_entry};
+use crate::metadata::{Calibration, MetadataInputs, metadata_entry};
 
 /// What to export.
 pub struct ExportRequest<'a> {
@@ -64,7 +64,7 @@ pub fn export_checkpoint(req: &ExportRequest<'_>) -> Result<Exported> {
     Ok(Exported { bytes, graph, student, quant, calibration })
 }
 
-/// Builds and encodes the graph of `student` with its manifest.
+/// Builds and encodes the graph of `student` with its metadata.
 pub fn encode(
     student: &StudentExport,
     run: &nanou_train::RunRecord,
@@ -77,11 +77,11 @@ pub fn encode(
     let min_positive = Int8Threshold::new(0.5, output, domain)
         .map_err(|e| ExportError::Topology { layer: "output".into(), reason: e.to_string() })?
         .min_positive;
-    let manifest = ManifestInputs { run, checkpoint, input: student.input, output, sigmoid, min_positive, calibration };
+    let manifest = MetadataInputs { run, checkpoint, input: student.input, output, sigmoid, min_positive, calibration };
     let opts = GraphOptions {
         sigmoid,
         description: format!("nanou Nano-U INT8 (exported from {checkpoint})"),
-        metadata: vec![manifest_entry(&manifest)],
+        metadata: vec![metadata_entry(&manifest)],
     };
     let graph = build_graph(student, &opts)?;
     let bytes = nanou_tflite::write(&graph)?;

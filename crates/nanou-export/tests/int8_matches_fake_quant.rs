@@ -11,7 +11,7 @@ use burn::tensor::Distribution;
 use nanou_data::preprocess::normalize;
 use nanou_engine::Model;
 use nanou_engine::npy::NpyArray;
-use nanou_export::{Calibration, encode, logit_params, read_manifest};
+use nanou_export::{Calibration, encode, logit_params, read_metadata};
 use nanou_kernels::quant::quantize_f32;
 use nanou_kernels::quant::QuantParams;
 use nanou_train::export::{ExportOp, StudentExport, export_student};
@@ -94,7 +94,7 @@ fn int8_export_matches_fake_quant_twin_and_litert_and_tflm() {
     let student = export_student(&model, &qs).expect("describe");
     let (graph, bytes) = encode_student(&student);
     assert_eq!(graph.operators.len(), 35);
-    let manifest = read_manifest(&nanou_tflite::read(&bytes).expect("re-read")).expect("manifest");
+    let manifest = read_metadata(&nanou_tflite::read(&bytes).expect("re-read")).expect("manifest");
     assert_eq!(manifest.output.domain, nanou_tflite::contract::OutputDomain::Logit);
     let test = images(&mut rng, 8);
     twin_check(&model, &mut qs, &student, &bytes, &test, &device);

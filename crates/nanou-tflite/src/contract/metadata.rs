@@ -8,7 +8,7 @@ use super::tensors::{LOGISTIC_OUTPUT, OutputDomain};
 use crate::Graph;
 
 impl OutputDomain {
-    /// The domain of `graph`'s output quantized with `out_q`: as its manifest declares, else
+    /// The domain of `graph`'s output quantized with `out_q`: as its metadata declares, else
     /// probabilities iff `out_q` is [`LOGISTIC_OUTPUT`] (models from other exporters).
     pub fn of(graph: &Graph, out_q: QuantParams) -> Self {
         match ModelMetadata::read(graph) {
@@ -20,9 +20,9 @@ impl OutputDomain {
 }
 
 /// Name of the metadata entry holding the [`ModelMetadata`].
-pub const MANIFEST_KEY: &str = "nanou_manifest";
+pub const METADATA_KEY: &str = "nanou_manifest";
 /// [`ModelMetadata::format`] of this contract.
-pub const MANIFEST_FORMAT: &str = "nanou-int8/1";
+pub const METADATA_FORMAT: &str = "nanou-int8/1";
 /// [`InputSpec::resize`]: how images of another size reach the input size.
 pub const RESIZE: &str = "nanou_data::preprocess (area down / bilinear up)";
 /// [`ThresholdSpec::rule`].
@@ -32,7 +32,7 @@ pub const THRESHOLD_RULE: &str = "traversable iff int8 output >= min_positive (p
 /// so a `.tflite` says how to feed it and how to read it (SPEC §9.1, §9.7).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ModelMetadata {
-    /// [`MANIFEST_FORMAT`].
+    /// [`METADATA_FORMAT`].
     pub format: String,
     /// `nanou-export <version>`.
     pub exporter: String,
@@ -50,7 +50,7 @@ pub struct ModelMetadata {
     pub calibration: Calibration,
 }
 
-/// The input half of the manifest.
+/// The input half of the metadata.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct InputSpec {
     /// [`INPUT_SHAPE`](super::tensors::INPUT_SHAPE).
@@ -65,7 +65,7 @@ pub struct InputSpec {
     pub zero_point: i32,
 }
 
-/// The output half of the manifest.
+/// The output half of the metadata.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct OutputSpec {
     /// Logits or probabilities.
@@ -76,7 +76,7 @@ pub struct OutputSpec {
     pub zero_point: i32,
 }
 
-/// The threshold of the manifest.
+/// The threshold of the metadata.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ThresholdSpec {
     /// Probability threshold (0.5).
@@ -104,17 +104,17 @@ pub enum Calibration {
 }
 
 impl ModelMetadata {
-    /// The manifest as metadata bytes. Written through a `serde_json::Value`, whose objects
+    /// The metadata as entry bytes. Written through a `serde_json::Value`, whose objects
     /// sort their keys: the byte order of every `.tflite` exported so far.
     pub fn to_json_bytes(&self) -> Vec<u8> {
         let value = serde_json::to_value(self).expect("string keys only, and non-finite floats become null");
         value.to_string().into_bytes()
     }
 
-    /// The manifest of `graph`, if it has one that parses (one that does not is treated as
+    /// The metadata of `graph`, if it has one that parses (one that does not is treated as
     /// absent, like a model from another exporter).
     pub fn read(graph: &Graph) -> Option<Self> {
-        let entry = graph.metadata.iter().find(|m| m.name == MANIFEST_KEY)?;
+        let entry = graph.metadata.iter().find(|m| m.name == METADATA_KEY)?;
         serde_json::from_slice(&entry.data).ok()
     }
 }
@@ -125,7 +125,7 @@ mod tests {
     use crate::Metadata;
 
     fn with_entry(data: &[u8]) -> Graph {
-        Graph { metadata: vec![Metadata { name: MANIFEST_KEY.into(), data: data.to_vec() }], ..Default::default() }
+        Graph { metadata: vec![Metadata { name: METADATA_KEY.into(), data: data.to_vec() }], ..Default::default() }
     }
 
     #[test]

@@ -28,7 +28,7 @@ pub struct RunRecord {
 }
 
 impl RunRecord {
-    /// A manifest for a run of `config` on data hashed as `dataset_hash`.
+    /// A record for a run of `config` on data hashed as `dataset_hash`.
     pub fn new(config: serde_json::Value, seed: u64, dataset_hash: String, data_root: String) -> Self {
         Self {
             git_sha: git_sha(),
@@ -180,7 +180,7 @@ mod tests {
         assert!(!e.contains("epochs"), "{e}");
     }
 
-    /// A manifest written before a config field existed compares as if it had the default.
+    /// A record written before a config field existed compares as if it had the default.
     #[test]
     fn fields_added_since_the_run_take_their_defaults() {
         let c = TrainConfig::default();
