@@ -186,8 +186,9 @@ struct Subject<'a> {
     args: &'a dyn Fn() -> Vec<String>,
     /// What must match an uninterrupted run.
     fingerprint: &'a dyn Fn() -> Vec<(String, String)>,
-    /// After a kill: nothing partial may pass for done.
-    check: &'a dyn Fn(&[(String, String)]),
+    /// After a kill: nothing partial may pass for done. Returns whether the output is complete
+    /// (the kill landed after its final rename), which a rerun rightly refuses to overwrite.
+    check: &'a dyn Fn(&[(String, String)]) -> bool,
     /// SIGKILLs to deal (attempts that finish first do not count), and the longest delay
     /// before one.
     kills: usize,
@@ -236,7 +237,9 @@ fn kill_loop(subj: &Subject<'_>, rng: &mut Rng) -> usize {
         eprintln!("kill loop: {} attempt {k}, SIGKILL after {:.2} s: {status}", subj.name, delay.as_secs_f64());
         if status.signal() == Some(9) {
             kills += 1;
-            (subj.check)(&reference);
+            if (subj.check)(&reference) {
+                reset(&subj.out);
+            }
         } else {
             assert!(status.success(), "{} attempt {k} failed: {status}", subj.name);
             assert_eq!((subj.fingerprint)(), reference, "{}: a run after kills differs from an uninterrupted one", subj.name);
@@ -293,11 +296,13 @@ fn graph(model: &Path) -> Vec<(String, String)> {
     vec![("model graph".into(), sha256(format!("{:?}", (&g.tensors, &g.operators, &g.inputs, &g.outputs)).as_bytes()))]
 }
 
-/// A folder that exists must be the complete reference output.
-fn absent_or_equal(out: &Path, reference: &[(String, String)], what: &str) {
-    if out.exists() {
+/// An output that exists must be the complete reference output; returns whether it exists.
+fn absent_or_equal(out: &Path, reference: &[(String, String)], what: &str) -> bool {
+    let exists = out.exists();
+    if exists {
         assert_eq!(files(out), reference, "a partial {what} sits under its final name {}", out.display());
     }
+    exists
 }
 
 #[test]
@@ -353,8 +358,10 @@ fn kill_loop_reruns_match_uninterrupted_runs() {
             out: run.clone(),
             args: &train_args,
             fingerprint: &|| checkpoints(&run, &t.data),
+            // A killed run folder is resumed, never refused.
             check: &|_: &[(String, String)]| {
                 checkpoints(&run, &t.data);
+                false
             },
             kills: 5,
             max_delay: Duration::from_secs(60),
@@ -401,6 +408,7 @@ fn kill_loop_reruns_match_uninterrupted_runs() {
                 if m.exists() {
                     assert_eq!(graph(&m), r.iter().filter(|(k, _)| k == "model graph").cloned().collect::<Vec<_>>(), "partial model.tflite");
                 }
+                false
             },
             kills: 4,
             max_delay: Duration::from_secs(25),
