@@ -2,21 +2,26 @@
 # Measures the nanou firmware on an emulated MCU: instructions per inference (QEMU insn plugin,
 # N vs 2N inferences so start-up cost cancels), stack high-water (painting), arena and flash.
 #
-# Usage: scripts/mcu-measure.sh MODEL.tflite [--target cortex-m|riscv] [--inferences N] [--fuse-upsampling]
+# Usage: scripts/mcu-measure.sh MODEL.tflite [--target cortex-m|riscv] [--inferences N] [--fuse-upsampling] [--per-op]
 # Prints key=value lines, then the firmware's own `nanou-report` line (of the 2N run).
+# --per-op builds with `--cfg nanou_per_op` (every generated op keeps a function of its own,
+# `opI_NAME`; v0 symbol names carry the kernels' const generics), so its numbers are of that
+# build, and adds a table: instructions per inference by symbol (ops and the kernel helpers they
+# call), from the insn_by_pc plugin's per-address counts, 2N minus N runs.
 # Instruction counts are a proxy for cycles on an in-order core: they are not milliseconds.
 # Needs: scripts/mcu-setup.sh (QEMU, rust targets, plugin).
 set -euo pipefail
 
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-usage() { echo "usage: $0 MODEL.tflite [--target cortex-m|riscv] [--inferences N] [--fuse-upsampling]" >&2; exit 2; }
+usage() { echo "usage: $0 MODEL.tflite [--target cortex-m|riscv] [--inferences N] [--fuse-upsampling] [--per-op]" >&2; exit 2; }
 
-model="" target="cortex-m" n=2 features=()
+model="" target="cortex-m" n=2 features=() per_op=0
 while [[ $# -gt 0 ]]; do
     case "$1" in
         --target) target="${2:?--target needs a value}"; shift 2 ;;
         --inferences) n="${2:?--inferences needs a value}"; shift 2 ;;
         --fuse-upsampling) features=(--features fuse-upsampling); shift ;;
+        --per-op) per_op=1; shift ;;
         -h|--help) usage ;;
         -*) echo "mcu-measure: unknown option $1" >&2; usage ;;
         *) [[ -z "$model" ]] || usage; model="$1"; shift ;;
@@ -39,24 +44,34 @@ esac
 
 plugin="$("$root/scripts/build-qemu-plugin.sh")"
 work="$crate/target/mcu-measure"
+target_dir="${CARGO_TARGET_DIR:-$crate/target}"
+build_flags=(--release --quiet "${features[@]}")
+if (( per_op )); then
+    work="$crate/target/mcu-measure-per-op"
+    # Its own target folder, so switching modes does not rebuild the normal one.
+    target_dir="${CARGO_TARGET_DIR:-$crate/target}/per-op"
+    # Appended to the crate's own target rustflags (cargo joins config arrays).
+    build_flags+=(--config "target.$triple.rustflags=[\"--cfg\", \"nanou_per_op\", \"-C\", \"symbol-mangling-version=v0\"]")
+    pc_plugin="$("$root/scripts/build-qemu-plugin.sh" insn_by_pc)"
+fi
 mkdir -p "$work"
 
 # Builds the firmware for the model once; both runs use this very ELF (only the semihosting
 # argument differs), so nothing but the inference count can change between them.
 build() {
-    (cd "$crate" && NANOU_MODEL="$model" cargo build --release --quiet "${features[@]}") >&2
-    cp "${CARGO_TARGET_DIR:-$crate/target}/$triple/release/$bin" "$work/app.elf"
+    (cd "$crate" && NANOU_MODEL="$model" CARGO_TARGET_DIR="$target_dir" cargo build "${build_flags[@]}") >&2
+    cp "$target_dir/$triple/release/$bin" "$work/app.elf"
 }
 
-# Runs $work/app.elf for $1 inferences under QEMU with the insn plugin; output in
-# $work/run-$1.{out,log}.
+# Runs $work/app.elf for $1 inferences under QEMU with plugin $2 (default: insn); output in
+# $work/run-$1.{out,log} (-$3 appended to the names when given).
 run() {
-    local elf="$work/app.elf"
+    local elf="$work/app.elf" with="${2:-$plugin,inline=on}" tag="$1${3:+-$3}"
     if ! timeout 600 "${qemu[@]}" -nographic -semihosting-config "enable=on,target=native,arg=inferences=$1" \
-        -kernel "$elf" -plugin "$plugin,inline=on" -d plugin -D "$work/run-$1.log" \
-        >"$work/run-$1.out" </dev/null; then
+        -kernel "$elf" -plugin "$with" -d plugin -D "$work/run-$tag.log" \
+        >"$work/run-$tag.out" </dev/null; then
         echo "mcu-measure: QEMU failed for $elf:" >&2
-        cat "$work/run-$1.out" "$work/run-$1.log" >&2
+        cat "$work/run-$tag.out" "$work/run-$tag.log" >&2
         exit 1
     fi
 }
@@ -111,6 +126,30 @@ harness_flash_bytes() {
     echo "$total"
 }
 
+# Prints instructions per inference by function symbol of ELF $1: the insn_by_pc counts of the
+# 2N run ($3) minus those of the N run ($2), over $4, each address attributed to the symbol whose
+# range holds it (Thumb symbols have bit 0 set). Largest first, with the share of the total.
+per_op_table() {
+    nm -S -C --defined-only "$1" | awk '$3 ~ /^[tTwW]$/' >"$work/symbols.txt"
+    awk -v n="$4" '
+        function hex(s,   v, i) { v = 0; for (i = 1; i <= length(s); i++) v = v * 16 + index("0123456789abcdef", substr(s, i, 1)) - 1; return v }
+        FILENAME == ARGV[1] {
+            ns++; lo[ns] = hex($1) - hex($1) % 2; hi[ns] = lo[ns] + hex($2)
+            name = $0; sub(/^[0-9a-f]+ [0-9a-f]+ [tTwW] /, "", name); sym[ns] = name; next
+        }
+        { cnt[$2] += (FILENAME == ARGV[3] ? $3 : -$3) }
+        END {
+            for (pc in cnt) {
+                if (cnt[pc] == 0) continue
+                a = hex(pc); who = "(no symbol)"
+                for (i = 1; i <= ns; i++) if (a >= lo[i] && a < hi[i]) { who = sym[i]; break }
+                by[who] += cnt[pc]; total += cnt[pc]
+            }
+            printf "per_op_total=%d\n", total / n
+            for (w in by) if (by[w] != 0) printf "per_op %11d %5.1f%% %s\n", by[w] / n, 100 * by[w] / total, w | "sort -k2,2nr"
+        }' "$work/symbols.txt" "$2" "$3"
+}
+
 n2=$((2 * n))
 build
 run "$n"; run "$n2"
@@ -162,6 +201,10 @@ if [[ -n "$image" ]]; then
     echo "engine_flash_bytes=$((flash - 16#$image - harness))"
 fi
 grep -o "nanou-report .*" "$work/run-$n2.out"
+if (( per_op )); then
+    run "$n" "$pc_plugin" pc; run "$n2" "$pc_plugin" pc
+    per_op_table "$elf" "$work/run-$n-pc.log" "$work/run-$n2-pc.log" "$n"
+fi
 
 # Pixel-level check against LiteRT's reference kernels (BUILTIN_REF) on the same test image
 # (xorshift32, seed from firmware/nanou-fw/src/workload.rs). Python: $NANOU_ORACLE_PYTHON, else

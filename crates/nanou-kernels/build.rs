@@ -3,6 +3,8 @@
 //! not visible to stable `cfg`, so the target name decides.)
 fn main() {
     println!("cargo::rustc-check-cfg=cfg(nanou_dsp)");
+    // Set by hand (scripts/mcu-measure.sh --per-op): see src/stream/per_op.rs.
+    println!("cargo::rustc-check-cfg=cfg(nanou_per_op)");
     println!("cargo::rerun-if-env-changed=TARGET");
     let target = std::env::var("TARGET").unwrap_or_default();
     if target.starts_with("thumbv7em") {

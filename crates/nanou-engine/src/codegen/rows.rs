@@ -19,7 +19,7 @@ use nanou_kernels::quant::{ActivationRange, FixedMultiplier, requant_form};
 use nanou_kernels::resize_nearest::nearest_index;
 
 use super::literal::{nhwc, shape_src};
-use crate::program::{Program, StepKind};
+use crate::program::{Program, Step, StepKind};
 use crate::stream_plan::{PipelineBuffer, RowPipeline};
 
 const K: &str = "::nanou_kernels";
@@ -182,6 +182,7 @@ fn fill_step(s: &mut String, program: &Program, rp: &RowPipeline, k: usize) {
         return fill_from_scratch(s, program, rp, k);
     }
     let (need, call) = stage(program, rp, k);
+    let call = stage_fn(s, step, &call);
     let x = source_of(rp, k);
     let _ = write!(
         s,
@@ -218,7 +219,9 @@ fn fill_from_scratch(s: &mut String, program: &Program, rp: &RowPipeline, k: usi
     } else {
         format!("{K}::stream::pointwise_row(&P{k}, {ci}, {co}, row, &W{k}, Some(&B{k}), y)")
     };
+    let conv = op_fn(s, step, "row: &[i8], y: &mut [i8]", "row, y", &conv);
     let (need, call) = stage(program, rp, k - 1);
+    let call = stage_fn(s, producer, &call);
     let (o, q) = (k + 1, source_of(rp, k - 1));
     let _ = write!(
         s,
@@ -245,6 +248,26 @@ fn fill_from_scratch(s: &mut String, program: &Program, rp: &RowPipeline, k: usi
         name = step.op_name,
         len = rp.buffers[k].row_bytes,
     );
+}
+
+/// [`op_fn`] for a [`stage`] call, which reads line buffer `x`, the rows `need` and output row `r`
+/// and writes `y`.
+fn stage_fn(s: &mut String, step: &Step, call: &str) -> String {
+    let params = format!("x: &{K}::stream::LineBuffer<'_>, need: ::core::ops::Range<usize>, r: usize, y: &mut [i8]");
+    op_fn(s, step, &params, "x, need.clone(), r, y", call)
+}
+
+/// Emits `call` as the body of its own function `op{index}_{name}` taking `params`, and returns
+/// the call of that function with `args`. `op_fn!` inlines it, except under the kernels'
+/// `cfg(nanou_per_op)` (`scripts/mcu-measure.sh --per-op`), where each op keeps a symbol of its
+/// own so executed instructions can be attributed to it by address.
+fn op_fn(s: &mut String, step: &Step, params: &str, args: &str, call: &str) -> String {
+    let name = format!("op{}_{}", step.op_index, step.op_name.to_ascii_lowercase());
+    let _ = writeln!(
+        s,
+        "{K}::op_fn! {{ #[allow(unused_variables)] fn {name}({params}) -> ::core::result::Result<(), {K}::KernelError> {{ {call} }} }}"
+    );
+    format!("{name}({args})")
 }
 
 /// The requantization variant a fixed stage compiles in for these parameters (the one

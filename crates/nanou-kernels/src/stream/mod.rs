@@ -18,6 +18,7 @@
 
 mod fixed;
 mod line_buffer;
+mod per_op;
 mod rows;
 mod upsample;
 
