@@ -50,7 +50,7 @@ pub(crate) fn pack(lo: i16, hi: i16) -> u32 {
 }
 
 /// `acc + low(a) · low(b)` (LLVM selects SMLABB for this form). The DSP build spells the
-/// instruction out in [`quad_row3`] and [`dot2`] instead, so it only uses this in tests.
+/// instruction out in [`quad_window_3x3`] and [`dot2`] instead, so it only uses this in tests.
 #[cfg_attr(nanou_dsp, allow(dead_code))]
 #[inline(always)]
 pub(crate) fn mac_low(acc: i32, a: u32, b: u32) -> i32 {
@@ -90,28 +90,21 @@ macro_rules! lane_macs {
     };
 }
 
-/// A whole 3×3 depthwise window over four channels: [`quad_row3`] for the three rows that
-/// start `row_len` bytes apart at `taps[at..]`, after one bounds check.
+/// A whole 3×3 depthwise window over four channels: adds to `acc[k]` the products of the
+/// channel-`k` bytes of the nine pixels `taps[at + ty · row_len + tx · C..]` with their weights,
+/// after one bounds check. `w[ty]` holds, per tap `tx`, the (0, 2) and (1, 3) channel weight
+/// pairs ([`pack`]).
+///
+/// On the DSP extension this is one `asm!` block, 74 instructions for 36 multiply-accumulates
+/// with every operand in a register: as one block per row, LLVM re-derived the row pointers and
+/// reloaded spilled values between them; left to itself, it spills the accumulators and
+/// reloads weights.
 #[inline(always)]
 pub(crate) fn quad_window_3x3<const C: usize>(acc: &mut [i32; 4], taps: &[i8], at: usize, row_len: usize, w: &[[u32; 6]; 3]) {
     let window = &taps[at..at + 2 * row_len + 2 * C + 4];
-    for (ty, wr) in w.iter().enumerate() {
-        quad_row3::<C>(acc, &window[ty * row_len..], wr);
-    }
-}
-
-/// One row of a 3×3 depthwise window over four channels: adds to `acc[k]` the products of
-/// the channel-`k` bytes of the three pixels `run[0..]`, `run[C..]`, `run[2C..]` with their
-/// weights. `w` holds, per tap, the (0, 2) and (1, 3) channel weight pairs ([`pack`]).
-///
-/// On the DSP extension this is 24 instructions for 12 multiply-accumulates, with every
-/// operand in a register; left to itself, LLVM spills the accumulators and reloads weights.
-#[inline(always)]
-pub(crate) fn quad_row3<const C: usize>(acc: &mut [i32; 4], run: &[i8], w: &[u32; 6]) {
-    let run = &run[..2 * C + 4];
     #[cfg(nanou_dsp)]
-    // SAFETY: the loads read `run[0..4]`, `run[C..C + 4]`, `run[2C..2C + 4]` (in bounds, checked
-    // just above) and `w[0..6]`; everything else is registers.
+    // SAFETY: the loads read `window[ty · row_len + tx · C..][..4]` for ty, tx in 0..3 (in
+    // bounds, checked just above) and the 18 words of `w`; everything else is registers.
     unsafe {
         core::arch::asm!(
             "ldr {x}, [{p}]",
@@ -123,8 +116,29 @@ pub(crate) fn quad_row3<const C: usize>(acc: &mut [i32; 4], run: &[i8], w: &[u32
             "ldr {x}, [{p}, #{c2}]",
             "ldrd {wa}, {wb}, [{w}, #16]",
             lane_macs!(),
-            p = in(reg) run.as_ptr(),
+            "add {p}, {p}, {rl}",
+            "ldr {x}, [{p}]",
+            "ldrd {wa}, {wb}, [{w}, #24]",
+            lane_macs!(),
+            "ldr {x}, [{p}, #{c1}]",
+            "ldrd {wa}, {wb}, [{w}, #32]",
+            lane_macs!(),
+            "ldr {x}, [{p}, #{c2}]",
+            "ldrd {wa}, {wb}, [{w}, #40]",
+            lane_macs!(),
+            "add {p}, {p}, {rl}",
+            "ldr {x}, [{p}]",
+            "ldrd {wa}, {wb}, [{w}, #48]",
+            lane_macs!(),
+            "ldr {x}, [{p}, #{c1}]",
+            "ldrd {wa}, {wb}, [{w}, #56]",
+            lane_macs!(),
+            "ldr {x}, [{p}, #{c2}]",
+            "ldrd {wa}, {wb}, [{w}, #64]",
+            lane_macs!(),
+            p = inout(reg) window.as_ptr() => _,
             w = in(reg) w.as_ptr(),
+            rl = in(reg) row_len,
             c1 = const C,
             c2 = const 2 * C,
             x = out(reg) _,
@@ -139,12 +153,14 @@ pub(crate) fn quad_row3<const C: usize>(acc: &mut [i32; 4], run: &[i8], w: &[u32
         );
     }
     #[cfg(not(nanou_dsp))]
-    for tx in 0..3 {
-        quad_tap(acc, &run[tx * C..], [w[2 * tx], w[2 * tx + 1]]);
+    for (ty, wr) in w.iter().enumerate() {
+        for tx in 0..3 {
+            quad_tap(acc, &window[ty * row_len + tx * C..], [wr[2 * tx], wr[2 * tx + 1]]);
+        }
     }
 }
 
-/// One tap of [`quad_row3`]: adds to `acc[k]` the product of channel byte `px[k]` with its
+/// One tap of [`quad_window_3x3`]: adds to `acc[k]` the product of channel byte `px[k]` with its
 /// weight, `w` being the tap's (0, 2) and (1, 3) weight pairs. For windows whose taps are not
 /// evenly spaced (an upsampled source read through its column map).
 #[inline(always)]
