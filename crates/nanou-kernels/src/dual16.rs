@@ -195,6 +195,84 @@ pub(crate) fn quad_tap(acc: &mut [i32; 4], px: &[i8], w: [u32; 2]) {
     }
 }
 
+/// The dot-product lines of [`pointwise_pixel_byte_floored`] for two lane pairs at each listed
+/// byte offset of the pixel's pairs `{xp}` and the channel's weight pairs `{wp}`.
+#[cfg(nanou_dsp)]
+macro_rules! dot_pairs {
+    ($($at:literal)*) => {
+        concat!($(
+            "ldrd {x0}, {x1}, [{xp}, #", $at, "]\n",
+            "ldrd {w0}, {w1}, [{wp}, #", $at, "]\n",
+            "smlad {acc}, {x0}, {w0}, {acc}\n",
+            "smlad {acc}, {x1}, {w1}, {acc}\n",
+        )*)
+    };
+}
+
+/// One pixel of a pointwise conv on the DSP extension, every output channel in one `asm!`
+/// loop: `out[oc]` is the byte-floored requantization (`requant.byte_floored()` must hold) of
+/// `bias[oc]` plus the dot product of the pixel's `CI / 2` lane pairs `xp` with `wp[oc]`
+/// (`CI` in 4, 8, 12, 16). 12 + CI instructions a channel; as Rust, LLVM spilled the pairs and
+/// requantization parameters and reloaded them per channel (30 instructions at `CI = 8`).
+#[cfg(nanou_dsp)]
+#[inline(always)]
+pub(crate) fn pointwise_pixel_byte_floored<const CI: usize, const CO: usize>(xp: &[u32; 8], wp: &[[u32; 8]; CO], bias: &[i32; CO], requant: &crate::quant::ChannelRequant<CO>, out: &mut [i8]) {
+    use crate::quant::lane_layout as lane;
+    let out = &mut out[..CO];
+    macro_rules! pixel {
+        ($($at:literal)*) => {
+            // SAFETY: reads at most `xp[..8]`, `wp[oc][..8]`, `bias[oc]` and lane `oc` of the
+            // requantization table for oc in 0..CO, and writes `out[..CO]` (in bounds, checked
+            // above; CO >= 1, so the count-down loop runs CO times).
+            unsafe {
+                core::arch::asm!(
+                    "2:",
+                    "ldr {acc}, [{b}], #4",
+                    dot_pairs!($($at)*),
+                    "add {wp}, {wp}, #32",
+                    "ldrd {x0}, {x1}, [{s}, #{nudge}]",
+                    "ldr {w0}, [{s}, #{mult}]",
+                    "ldr {w1}, [{s}, #{shift}]",
+                    "add {s}, {s}, #{size}",
+                    "smlal {x0}, {x1}, {acc}, {w0}",
+                    "asr {x1}, {x1}, {w1}",
+                    "usat {x1}, #8, {x1}",
+                    "eor {x1}, {x1}, #128",
+                    "strb {x1}, [{o}], #1",
+                    "subs {n}, {n}, #1",
+                    "bne 2b",
+                    xp = in(reg) xp.as_ptr(),
+                    wp = inout(reg) wp.as_ptr() => _,
+                    b = inout(reg) bias.as_ptr() => _,
+                    s = inout(reg) requant.lanes_ptr() => _,
+                    o = inout(reg) out.as_mut_ptr() => _,
+                    n = inout(reg) CO => _,
+                    nudge = const lane::NUDGE,
+                    mult = const lane::MULTIPLIER,
+                    shift = const lane::HIGH_SHIFT,
+                    size = const lane::SIZE,
+                    acc = out(reg) _,
+                    x0 = out(reg) _,
+                    x1 = out(reg) _,
+                    w0 = out(reg) _,
+                    w1 = out(reg) _,
+                    options(nostack),
+                );
+            }
+        };
+    }
+    if CO == 0 {
+        return;
+    }
+    // Any other depth reads all eight pairs: in bounds, and the unused ones are zero in `xp`.
+    match CI {
+        4 => pixel!(0),
+        8 => pixel!(0 8),
+        12 => pixel!(0 8 16),
+        _ => pixel!(0 8 16 24),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -270,6 +270,19 @@ macro_rules! floored_lane {
     };
 }
 
+/// Where the floored form's parameters lie in each lane of [`ChannelRequant::lanes_ptr`], and
+/// the lane size, for assembly elsewhere in the crate.
+#[cfg(nanou_dsp)]
+pub(crate) mod lane_layout {
+    use super::LaneScale;
+    use core::mem::{offset_of, size_of};
+
+    pub(crate) const NUDGE: usize = offset_of!(LaneScale, nudge);
+    pub(crate) const MULTIPLIER: usize = offset_of!(LaneScale, multiplier);
+    pub(crate) const HIGH_SHIFT: usize = offset_of!(LaneScale, high_shift);
+    pub(crate) const SIZE: usize = size_of::<LaneScale>();
+}
+
 /// Requantization of `C` channel accumulators at once (bias already added): the same
 /// arithmetic as [`FixedMultiplier::apply`] + output offset + activation clamp. The per-channel
 /// scale and the layer's output clamp are stored apart, so a loop over channels reads the
@@ -388,6 +401,13 @@ impl<const C: usize> ChannelRequant<C> {
         for (k, o) in out.iter_mut().enumerate() {
             *o = self.apply_lane_as::<true>(g + k, acc[k]);
         }
+    }
+
+    /// The lane table for assembly that walks it ([`lane_layout`] gives the field offsets).
+    #[cfg(nanou_dsp)]
+    #[inline(always)]
+    pub(crate) fn lanes_ptr(&self) -> *const u8 {
+        self.scales.as_ptr().cast()
     }
 
     /// Lane `c`'s parameters on their own, for loops that requantize one channel many times

@@ -161,6 +161,13 @@ fn pointwise_pairs<const CI: usize, const CO: usize, const BYTE_FLOORED: bool>(i
             let v = word(&x[4 * k..]);
             (xp[2 * k], xp[2 * k + 1]) = (even_bytes(v), odd_bytes(v));
         }
+        // Measured on TinyAgri: a win from 8 → 8 up; at four output channels (or four input
+        // channels), the loop's set-up per pixel costs more than LLVM's spills.
+        #[cfg(nanou_dsp)]
+        if BYTE_FLOORED && CI >= 8 && CO >= 8 {
+            crate::dual16::pointwise_pixel_byte_floored::<CI, CO>(&xp, wp, folded_bias, requant, out);
+            continue;
+        }
         for (oc, o) in out.iter_mut().enumerate() {
             let mut acc = folded_bias[oc];
             for j in 0..pairs {
