@@ -323,6 +323,18 @@ impl<const C: usize> ChannelRequant<C> {
         }
     }
 
+    /// [`Self::apply`] with the form fixed at compile time (as [`Self::apply_lane_as`]).
+    #[inline(always)]
+    pub fn apply_as<const BYTE_FLOORED: bool>(&self, acc: &[i32; C], out: &mut [i8]) {
+        let out: &mut [i8; C] = match out.try_into() {
+            Ok(o) => o,
+            Err(_) => return,
+        };
+        for c in 0..C {
+            out[c] = self.apply_lane_as::<BYTE_FLOORED>(c, acc[c]);
+        }
+    }
+
     /// Requantizes one accumulator of lane `c` (`c < C`).
     #[inline(always)]
     pub fn apply_lane(&self, c: usize, acc: i32) -> i8 {
@@ -458,6 +470,14 @@ impl LaneRequant {
     #[inline(always)]
     pub fn apply(&self, acc: i32) -> i8 {
         self.clamp.apply(self.scale.rescale(acc))
+    }
+
+    /// [`Self::apply`], in the byte-floored form when `BYTE_FLOORED` (as
+    /// [`ChannelRequant::apply_lane_as`]: only for a lane of a [`ChannelRequant::byte_floored`]
+    /// layer).
+    #[inline(always)]
+    pub fn apply_as<const BYTE_FLOORED: bool>(&self, acc: i32) -> i8 {
+        if BYTE_FLOORED { (self.scale.floored(acc).clamp(0, 255) - 128) as i8 } else { self.apply(acc) }
     }
 }
 

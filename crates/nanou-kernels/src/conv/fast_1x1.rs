@@ -115,12 +115,24 @@ fn pointwise_fixed_impl<const CI: usize, const CO: usize, const FORM: u8>(p: &Co
         }
         return;
     }
+    if requant.takes_byte_floored::<FORM>() {
+        pointwise_channels::<CI, CO, true>(input, &wt, &folded_bias, &requant, output);
+    } else {
+        pointwise_channels::<CI, CO, false>(input, &wt, &folded_bias, &requant, output);
+    }
+}
+
+/// [`pointwise_fixed`]'s portable loop over the transposed filter `wt`, requantizing in the
+/// byte-floored form when `BYTE_FLOORED` ([`ChannelRequant::byte_floored`] must hold then).
+#[inline(always)]
+#[cfg(feature = "fast-paths")]
+fn pointwise_channels<const CI: usize, const CO: usize, const BYTE_FLOORED: bool>(input: &[i8], wt: &[[i16; CO]; CI], folded_bias: &[i32; CO], requant: &ChannelRequant<CO>, output: &mut [i8]) {
     for (x, out) in input.chunks_exact(CI).zip(output.chunks_exact_mut(CO)) {
         let x: &[i8; CI] = match x.try_into() {
             Ok(x) => x,
             Err(_) => return,
         };
-        let mut acc = folded_bias;
+        let mut acc = *folded_bias;
         for ic in 0..CI {
             // |x · w| <= 128 · 127 fits i16 (the offset is folded into the bias).
             let xv = x[ic] as i16;
@@ -128,7 +140,7 @@ fn pointwise_fixed_impl<const CI: usize, const CO: usize, const FORM: u8>(p: &Co
                 acc[oc] = acc[oc].wrapping_add((xv * wt[ic][oc]) as i32);
             }
         }
-        requant.apply(&acc, out);
+        requant.apply_as::<BYTE_FLOORED>(&acc, out);
     }
 }
 

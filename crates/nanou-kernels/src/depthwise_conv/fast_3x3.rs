@@ -58,7 +58,7 @@ const CHANNEL_MAJOR: bool = cfg!(not(target_arch = "x86_64"));
 /// sliding-window variant that keeps two columns in registers spills more and runs slower.)
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn interior_channel_major<const C: usize>(taps: &[i8], row_len: usize, w: &[[i16; C]; 9], folded_bias: &[i32; C], requant: &ChannelRequant<C>, cols: Range<usize>, pad_left: usize, out_row: &mut [i8]) {
+fn interior_channel_major<const C: usize, const BYTE_FLOORED: bool>(taps: &[i8], row_len: usize, w: &[[i16; C]; 9], folded_bias: &[i32; C], requant: &ChannelRequant<C>, cols: Range<usize>, pad_left: usize, out_row: &mut [i8]) {
     let (r0, rest) = taps.split_at(row_len);
     let (r1, r2) = rest.split_at(row_len);
     for c in 0..C {
@@ -72,7 +72,7 @@ fn interior_channel_major<const C: usize>(taps: &[i8], row_len: usize, w: &[[i16
             acc = acc.wrapping_add(a[0] as i32 * wc[0] + a[C] as i32 * wc[1] + a[2 * C] as i32 * wc[2]);
             acc = acc.wrapping_add(b[0] as i32 * wc[3] + b[C] as i32 * wc[4] + b[2 * C] as i32 * wc[5]);
             acc = acc.wrapping_add(d[0] as i32 * wc[6] + d[C] as i32 * wc[7] + d[2 * C] as i32 * wc[8]);
-            out_row[ox * C + c] = lane.apply(acc);
+            out_row[ox * C + c] = lane.apply_as::<BYTE_FLOORED>(acc);
         }
     }
 }
@@ -356,8 +356,10 @@ fn depthwise_3x3_impl<const C: usize, const FORM: u8>(p: &DepthwiseParams<'_>, s
                         interior_quads::<C, true>(taps, row_len, &wq, &folded_bias, &requant, x_lo..x_hi, win.pad_left, out_row);
                     } else if quads {
                         interior_quads::<C, false>(taps, row_len, &wq, &folded_bias, &requant, x_lo..x_hi, win.pad_left, out_row);
+                    } else if requant.takes_byte_floored::<FORM>() {
+                        interior_channel_major::<C, true>(taps, row_len, &w, &folded_bias, &requant, x_lo..x_hi, win.pad_left, out_row);
                     } else {
-                        interior_channel_major::<C>(taps, row_len, &w, &folded_bias, &requant, x_lo..x_hi, win.pad_left, out_row);
+                        interior_channel_major::<C, false>(taps, row_len, &w, &folded_bias, &requant, x_lo..x_hi, win.pad_left, out_row);
                     }
                     ox = x_hi;
                     continue;
@@ -478,8 +480,13 @@ mod tests {
             let mut got = want[oy * row_len..][..row_len].to_vec();
             got[C..row_len - C].fill(0x55);
             let taps = &x[(oy - 1) * row_len..][..3 * row_len];
-            interior_channel_major::<C>(taps, row_len, &wt, &folded, &requant, 1..w - 1, 1, &mut got);
+            interior_channel_major::<C, false>(taps, row_len, &wt, &folded, &requant, 1..w - 1, 1, &mut got);
             assert_eq!(&got[..], &want[oy * row_len..][..row_len], "C={C} row {oy}");
+            if requant.byte_floored() {
+                got[C..row_len - C].fill(0x55);
+                interior_channel_major::<C, true>(taps, row_len, &wt, &folded, &requant, 1..w - 1, 1, &mut got);
+                assert_eq!(&got[..], &want[oy * row_len..][..row_len], "byte-floored C={C} row {oy}");
+            }
             if C.is_multiple_of(4) {
                 if requant.byte_floored() {
                     got[C..row_len - C].fill(0x55);
