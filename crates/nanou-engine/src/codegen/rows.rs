@@ -71,7 +71,7 @@ pub(super) fn pipeline(s: &mut String, program: &Program, rp: &RowPipeline) {
     }
     s.push_str("}\n");
     carve(s, rp);
-    column_maps(s, program, rp);
+    column_maps(s, program);
     fill_input(s);
     for k in 0..program.steps.len() {
         // A step whose output lives in the scratch row runs inside its consumer's fill; an
@@ -141,14 +141,12 @@ fn held(rp: &RowPipeline) -> impl Iterator<Item = (usize, &PipelineBuffer)> {
     rp.buffers.iter().enumerate().filter(|(_, lb)| !lb.scratch && !lb.upsampled)
 }
 
-/// `U{k}`: for each upsampling `k` fused into its consumer, the source column of every
-/// upsampled column (TFLite's nearest rule, evaluated here once).
-fn column_maps(s: &mut String, program: &Program, rp: &RowPipeline) {
+/// `U{k}`: for each upsampling `k`, the source column of every upsampled column (TFLite's
+/// nearest rule, evaluated here once), read by its row stage or, where the upsampling is
+/// fused into its consumer, by the consumer.
+fn column_maps(s: &mut String, program: &Program) {
     for (k, step) in program.steps.iter().enumerate() {
         let StepKind::ResizeNearest(rs) = &step.kind else { continue };
-        if !rp.buffers[k + 1].upsampled {
-            continue;
-        }
         let cols: Vec<String> = (0..rs.output[2]).map(|ix| nearest_index(rs.params, ix, rs.input[2], rs.output[2]).to_string()).collect();
         let _ = writeln!(s, "static U{k}: [u16; {}] = [{}];", cols.len(), cols.join(","));
     }
@@ -349,10 +347,8 @@ fn stage(program: &Program, rp: &RowPipeline, k: usize) -> (String, String) {
             ),
             format!(
                 "match x.rows(\"RESIZE_NEAREST_NEIGHBOR\", need.clone()) {{ \
-                 Ok(row) => {K}::stream::upsample_row(P{k}, {c}, {iw}, row, {ow}, y), Err(e) => Err(e) }}",
+                 Ok(row) => {K}::stream::upsample_row_fixed::<{c}>(&U{k}, row, y), Err(e) => Err(e) }}",
                 c = rs.input[3],
-                iw = rs.input[2],
-                ow = rs.output[2]
             ),
         ),
         _ => unreachable!("row_pipeline accepts only streamable steps"),
