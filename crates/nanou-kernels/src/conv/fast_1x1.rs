@@ -115,10 +115,43 @@ fn pointwise_fixed_impl<const CI: usize, const CO: usize, const FORM: u8>(p: &Co
         }
         return;
     }
+    if DOTS {
+        if requant.takes_byte_floored::<FORM>() {
+            pointwise_dots::<CI, CO, true>(input, filter, &folded_bias, &requant, output);
+        } else {
+            pointwise_dots::<CI, CO, false>(input, filter, &folded_bias, &requant, output);
+        }
+        return;
+    }
     if requant.takes_byte_floored::<FORM>() {
         pointwise_channels::<CI, CO, true>(input, &wt, &folded_bias, &requant, output);
     } else {
         pointwise_channels::<CI, CO, false>(input, &wt, &folded_bias, &requant, output);
+    }
+}
+
+/// Whether [`pointwise_fixed`] runs as [`pointwise_dots`]: on RISC-V, which has no SIMD but
+/// registers enough for a whole pixel, where the loop over the transposed filter keeps `CO`
+/// accumulators and spills them (8.8 instructions a multiply-accumulate at 16 → 16).
+#[cfg(feature = "fast-paths")]
+const DOTS: bool = cfg!(target_arch = "riscv32");
+
+/// [`pointwise_fixed`] as one dot product per output channel: the pixel's `CI` values are read
+/// once into registers, each channel's weights straight from `filter` (`CO × CI`).
+/// `BYTE_FLOORED` as in [`pointwise_channels`].
+#[inline(always)]
+#[cfg(feature = "fast-paths")]
+fn pointwise_dots<const CI: usize, const CO: usize, const BYTE_FLOORED: bool>(input: &[i8], filter: &[i8], folded_bias: &[i32; CO], requant: &ChannelRequant<CO>, output: &mut [i8]) {
+    let filter = &filter[..CI * CO];
+    for (x, out) in input.chunks_exact(CI).zip(output.chunks_exact_mut(CO)) {
+        let x: [i32; CI] = core::array::from_fn(|i| x[i] as i32);
+        for (oc, (o, w)) in out.iter_mut().zip(filter.chunks_exact(CI)).enumerate() {
+            let mut acc = folded_bias[oc];
+            for i in 0..CI {
+                acc = acc.wrapping_add(x[i] * w[i] as i32);
+            }
+            *o = requant.apply_lane_as::<BYTE_FLOORED>(oc, acc);
+        }
     }
 }
 
@@ -251,8 +284,8 @@ mod tests {
     use crate::shape::{Padding, Shape4, WindowSpec};
 
 
-    /// The lane-pair form (what Cortex-M4 runs) equals the plain dot product per output channel,
-    /// for both requantization forms (ReLU at zero point -128: byte-floored; otherwise general).
+    /// The lane-pair form (what Cortex-M4 runs) and the dot products (RISC-V) equal the plain
+    /// dot product per output channel, for both requantization forms (ReLU at zero point -128: byte-floored; otherwise general).
     fn check<const CI: usize, const CO: usize>(seed: u32) {
         let pixels = 7;
         let s = Shape4::new(1, 1, pixels, CI);
@@ -273,23 +306,35 @@ mod tests {
                 .collect();
             let folded: [i32; CO] = core::array::from_fn(|oc| bias[oc] + p.input_offset * filter[oc * CI..][..CI].iter().map(|&w| w as i32).sum::<i32>());
             let requant = ChannelRequant::<CO>::new(p.multipliers, p.output_offset, p.activation);
-            let mut got = vec![0_i8; pixels * CO];
+            let mut got = vec![0x55_i8; pixels * CO];
             assert_eq!(requant.byte_floored(), act == FusedActivation::Relu, "both forms are covered");
-            if requant.byte_floored() {
-                pointwise_pairs::<CI, CO, true>(&x, &filter, &folded, &requant, &mut got);
-            } else {
-                pointwise_pairs::<CI, CO, false>(&x, &filter, &folded, &requant, &mut got);
+            // The lane pairs take whole words of four channels.
+            if CI.is_multiple_of(4) {
+                if requant.byte_floored() {
+                    pointwise_pairs::<CI, CO, true>(&x, &filter, &folded, &requant, &mut got);
+                } else {
+                    pointwise_pairs::<CI, CO, false>(&x, &filter, &folded, &requant, &mut got);
+                }
+                assert_eq!(got, want, "{CI}→{CO} {act:?}");
+                got.fill(0x55);
             }
-            assert_eq!(got, want, "{CI}→{CO} {act:?}");
+            if requant.byte_floored() {
+                pointwise_dots::<CI, CO, true>(&x, &filter, &folded, &requant, &mut got);
+            } else {
+                pointwise_dots::<CI, CO, false>(&x, &filter, &folded, &requant, &mut got);
+            }
+            assert_eq!(got, want, "dots {CI}→{CO} {act:?}");
         }
     }
 
     #[test]
-    fn lane_pairs_equal_the_dot_product() {
+    fn lane_pairs_and_dots_equal_the_dot_product() {
         check::<4, 1>(1);
         check::<4, 8>(2);
         check::<8, 16>(3);
         check::<16, 16>(4);
         check::<16, 4>(5);
+        check::<3, 4>(6);
+        check::<3, 8>(7);
     }
 }
