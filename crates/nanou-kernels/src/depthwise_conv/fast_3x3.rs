@@ -61,6 +61,9 @@ const CHANNEL_MAJOR: bool = cfg!(not(target_arch = "x86_64"));
 fn interior_channel_major<const C: usize, const BYTE_FLOORED: bool>(taps: &[i8], row_len: usize, w: &[[i16; C]; 9], folded_bias: &[i32; C], requant: &ChannelRequant<C>, cols: Range<usize>, pad_left: usize, out_row: &mut [i8]) {
     let (r0, rest) = taps.split_at(row_len);
     let (r1, r2) = rest.split_at(row_len);
+    if SLIDING {
+        return interior_sliding::<C, BYTE_FLOORED>([r0, r1, r2], w, folded_bias, requant, cols, pad_left, out_row);
+    }
     for c in 0..C {
         let wc: [i32; 9] = core::array::from_fn(|t| w[t][c] as i32);
         let lane = requant.lane(c);
@@ -73,6 +76,39 @@ fn interior_channel_major<const C: usize, const BYTE_FLOORED: bool>(taps: &[i8],
             acc = acc.wrapping_add(b[0] as i32 * wc[3] + b[C] as i32 * wc[4] + b[2 * C] as i32 * wc[5]);
             acc = acc.wrapping_add(d[0] as i32 * wc[6] + d[C] as i32 * wc[7] + d[2 * C] as i32 * wc[8]);
             out_row[ox * C + c] = lane.apply_as::<BYTE_FLOORED>(acc);
+        }
+    }
+}
+
+/// Whether [`interior_channel_major`] runs as [`interior_sliding`]: on RISC-V, whose 31
+/// registers hold the window; the Cortex-M4 spills it (measured slower there).
+const SLIDING: bool = cfg!(target_arch = "riscv32");
+
+/// [`interior_channel_major`] as a window sliding along the row: per output pixel, only the
+/// window's new column (3 bytes) is loaded, the other two are kept from the pixels before.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn interior_sliding<const C: usize, const BYTE_FLOORED: bool>(rows: [&[i8]; 3], w: &[[i16; C]; 9], folded_bias: &[i32; C], requant: &ChannelRequant<C>, cols: Range<usize>, pad_left: usize, out_row: &mut [i8]) {
+    if cols.is_empty() || C == 0 {
+        return;
+    }
+    let start = (cols.start - pad_left) * C;
+    let width = (cols.len() + 2) * C;
+    let [r0, r1, r2] = rows.map(|r| &r[start..start + width]);
+    let out_row = &mut out_row[cols.start * C..cols.end * C];
+    for c in 0..C {
+        let wc: [i32; 9] = core::array::from_fn(|t| w[t][c] as i32);
+        let lane = requant.lane(c);
+        // Window column `k` of the pixel: the channel-`c` bytes of the three rows there.
+        let mut column = r0.chunks_exact(C).zip(r1.chunks_exact(C)).zip(r2.chunks_exact(C)).map(|((a, b), d)| [a[c] as i32, b[c] as i32, d[c] as i32]);
+        let (Some(mut k0), Some(mut k1)) = (column.next(), column.next()) else { return };
+        for (out, k2) in out_row.chunks_exact_mut(C).zip(column) {
+            let acc = folded_bias[c]
+                .wrapping_add(k0[0] * wc[0] + k1[0] * wc[1] + k2[0] * wc[2])
+                .wrapping_add(k0[1] * wc[3] + k1[1] * wc[4] + k2[1] * wc[5])
+                .wrapping_add(k0[2] * wc[6] + k1[2] * wc[7] + k2[2] * wc[8]);
+            out[c] = lane.apply_as::<BYTE_FLOORED>(acc);
+            (k0, k1) = (k1, k2);
         }
     }
 }
@@ -450,7 +486,7 @@ mod tests {
     use crate::shape::{Padding, WindowSpec};
 
 
-    /// The channel-major and four-channel interiors (what Cortex-M and RISC-V run) equal the
+    /// The channel-major, sliding and four-channel interiors (what Cortex-M and RISC-V run) equal the
     /// kernel's output on every interior pixel, whichever form the host build runs.
     fn check<const C: usize>(h: usize, w: usize, seed: u32, out_zero_point: i32) {
         let s = Shape4::new(1, h, w, C);
@@ -486,6 +522,15 @@ mod tests {
                 got[C..row_len - C].fill(0x55);
                 interior_channel_major::<C, true>(taps, row_len, &wt, &folded, &requant, 1..w - 1, 1, &mut got);
                 assert_eq!(&got[..], &want[oy * row_len..][..row_len], "byte-floored C={C} row {oy}");
+            }
+            let rows = [&taps[..row_len], &taps[row_len..2 * row_len], &taps[2 * row_len..]];
+            got[C..row_len - C].fill(0x55);
+            interior_sliding::<C, false>(rows, &wt, &folded, &requant, 1..w - 1, 1, &mut got);
+            assert_eq!(&got[..], &want[oy * row_len..][..row_len], "sliding C={C} row {oy}");
+            if requant.byte_floored() {
+                got[C..row_len - C].fill(0x55);
+                interior_sliding::<C, true>(rows, &wt, &folded, &requant, 1..w - 1, 1, &mut got);
+                assert_eq!(&got[..], &want[oy * row_len..][..row_len], "sliding byte-floored C={C} row {oy}");
             }
             if C.is_multiple_of(4) {
                 if requant.byte_floored() {
