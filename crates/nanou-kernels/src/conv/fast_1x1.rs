@@ -115,7 +115,7 @@ fn pointwise_fixed_impl<const CI: usize, const CO: usize, const FORM: u8>(p: &Co
         }
         return;
     }
-    if DOTS {
+    if DOTS || (DUAL && !CI.is_multiple_of(4)) {
         if requant.takes_byte_floored::<FORM>() {
             pointwise_dots::<CI, CO, true>(input, filter, &folded_bias, &requant, output);
         } else {
@@ -132,7 +132,9 @@ fn pointwise_fixed_impl<const CI: usize, const CO: usize, const FORM: u8>(p: &Co
 
 /// Whether [`pointwise_fixed`] runs as [`pointwise_dots`]: on RISC-V, which has no SIMD but
 /// registers enough for a whole pixel, where the loop over the transposed filter keeps `CO`
-/// accumulators and spills them (8.8 instructions a multiply-accumulate at 16 → 16).
+/// accumulators and spills them (8.8 instructions a multiply-accumulate at 16 → 16). The
+/// Cortex-M4 takes it too for input depths the lane pairs do not (TinyAgri's 3 → 4: 1 KB
+/// less flash, 0.3 % fewer instructions).
 #[cfg(feature = "fast-paths")]
 const DOTS: bool = cfg!(target_arch = "riscv32");
 
