@@ -254,7 +254,8 @@ pub fn per_channel_multipliers(
 }
 
 /// One lane of [`ChannelRequant::store_byte_floored_quad`] in assembly: the lane's nudge,
-/// multiplier and shift at `{s}` + `$at`, accumulator `$acc`, result in `{hi}`.
+/// multiplier and shift at `{s}` + `$at`, accumulator `$acc`, replaced by the result plus 128
+/// (0..=255).
 #[cfg(nanou_dsp)]
 macro_rules! floored_lane {
     ($at:literal, $acc:literal) => {
@@ -264,8 +265,7 @@ macro_rules! floored_lane {
             "ldr {sh}, [{s}, #{shift}", $at, "]\n",
             "smlal {lo}, {hi}, ", $acc, ", {m}\n",
             "asr {hi}, {hi}, {sh}\n",
-            "usat {hi}, #8, {hi}\n",
-            "eor {hi}, {hi}, #128"
+            "usat ", $acc, ", #8, {hi}"
         )
     };
 }
@@ -371,9 +371,10 @@ impl<const C: usize> ChannelRequant<C> {
     /// Requantizes lanes `g..g + 4` into `out` in the byte-floored form
     /// ([`Self::byte_floored`] must hold; `g + 4 <= C`).
     ///
-    /// On the DSP extension this is nine instructions a value with every parameter read
-    /// straight from the lane table; left to itself, LLVM hoists the 16 parameters of a
-    /// four-lane group into stack slots and reloads them anyway.
+    /// On the DSP extension this is 29 instructions for the four values, every parameter read
+    /// straight from the lane table and the four bytes stored as one word (three ORRs and one
+    /// EOR of 0x80808080 instead of four EORs and four STRBs); left to itself, LLVM hoists the
+    /// 16 parameters of a four-lane group into stack slots and reloads them anyway.
     #[inline(always)]
     pub fn store_byte_floored_quad(&self, g: usize, acc: [i32; 4], out: &mut [i8]) {
         let out = &mut out[..4];
@@ -385,19 +386,21 @@ impl<const C: usize> ChannelRequant<C> {
         unsafe {
             core::arch::asm!(
                 floored_lane!("", "{a0}"),
-                "strb {hi}, [{o}]",
                 floored_lane!(" + {size}", "{a1}"),
-                "strb {hi}, [{o}, #1]",
                 floored_lane!(" + 2 * {size}", "{a2}"),
-                "strb {hi}, [{o}, #2]",
                 floored_lane!(" + 3 * {size}", "{a3}"),
-                "strb {hi}, [{o}, #3]",
+                "orr {a0}, {a0}, {a1}, lsl #8",
+                "orr {a0}, {a0}, {a2}, lsl #16",
+                "orr {a0}, {a0}, {a3}, lsl #24",
+                "eor {a0}, {a0}, #0x80808080",
+                // Unaligned word stores are allowed on ARMv7E-M.
+                "str {a0}, [{o}]",
                 s = in(reg) lanes.as_ptr(),
                 o = in(reg) out.as_mut_ptr(),
-                a0 = in(reg) acc[0],
-                a1 = in(reg) acc[1],
-                a2 = in(reg) acc[2],
-                a3 = in(reg) acc[3],
+                a0 = inout(reg) acc[0] => _,
+                a1 = inout(reg) acc[1] => _,
+                a2 = inout(reg) acc[2] => _,
+                a3 = inout(reg) acc[3] => _,
                 nudge = const core::mem::offset_of!(LaneScale, nudge),
                 mult = const core::mem::offset_of!(LaneScale, multiplier),
                 shift = const core::mem::offset_of!(LaneScale, high_shift),
