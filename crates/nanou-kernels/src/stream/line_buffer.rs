@@ -55,7 +55,7 @@ impl<'a> LineBuffer<'a> {
     /// `k²` multiply-adds per element of the consumer.
     pub fn push_with(&mut self, fill: impl FnOnce(&mut [i8])) {
         if self.len == self.capacity {
-            self.storage.copy_within(self.row_len..self.capacity * self.row_len, 0);
+            super::shift_down::shift_down(&mut self.storage[..self.capacity * self.row_len], self.row_len);
             self.first += 1;
             self.len -= 1;
         }

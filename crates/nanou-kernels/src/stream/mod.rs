@@ -19,6 +19,7 @@
 mod fixed;
 mod line_buffer;
 mod per_op;
+mod shift_down;
 mod rows;
 mod upsample;
 
