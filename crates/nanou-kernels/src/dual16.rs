@@ -273,6 +273,43 @@ pub(crate) fn pointwise_pixel_byte_floored<const CI: usize, const CO: usize>(xp:
     }
 }
 
+/// The lane-wise maximum of the four signed bytes of `a` and `b` (SSUB8 sets one GE flag per
+/// byte, SEL picks by them: two instructions).
+#[inline(always)]
+pub(crate) fn max_bytes(a: u32, b: u32) -> u32 {
+    #[cfg(nanou_dsp)]
+    {
+        let r: u32;
+        // SAFETY: SSUB8 and SEL only read and write registers (and the GE flags, which nothing
+        // else reads; flags are not preserved).
+        unsafe { core::arch::asm!("ssub8 {r}, {a}, {b}", "sel {r}, {a}, {b}", r = out(reg) r, a = in(reg) a, b = in(reg) b, options(pure, nomem, nostack)) };
+        r
+    }
+    #[cfg(not(nanou_dsp))]
+    {
+        let (a, b) = (a.to_le_bytes(), b.to_le_bytes());
+        u32::from_le_bytes(core::array::from_fn(|k| (a[k] as i8).max(b[k] as i8) as u8))
+    }
+}
+
+/// The lane-wise minimum of the four signed bytes of `a` and `b` ([`max_bytes`] with the
+/// selection reversed).
+#[inline(always)]
+pub(crate) fn min_bytes(a: u32, b: u32) -> u32 {
+    #[cfg(nanou_dsp)]
+    {
+        let r: u32;
+        // SAFETY: as `max_bytes`.
+        unsafe { core::arch::asm!("ssub8 {r}, {a}, {b}", "sel {r}, {b}, {a}", r = out(reg) r, a = in(reg) a, b = in(reg) b, options(pure, nomem, nostack)) };
+        r
+    }
+    #[cfg(not(nanou_dsp))]
+    {
+        let (a, b) = (a.to_le_bytes(), b.to_le_bytes());
+        u32::from_le_bytes(core::array::from_fn(|k| (a[k] as i8).min(b[k] as i8) as u8))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -285,5 +322,8 @@ mod tests {
         assert_eq!(mac_low(10, pack(-128, 3), pack(-127, 9)), 10 + 128 * 127);
         assert_eq!(mac_high(10, pack(-128, -3), pack(-127, 9)), 10 - 27);
         assert_eq!(dot2(-5, pack(-128, -128), pack(-128, -128)), -5 + 2 * 16384);
+        let (a, b) = (word(&[-128, 127, -1, 5]), word(&[127, -128, 0, 5]));
+        assert_eq!(max_bytes(a, b), word(&[127, 127, 0, 5]));
+        assert_eq!(min_bytes(a, b), word(&[-128, -128, -1, 5]));
     }
 }

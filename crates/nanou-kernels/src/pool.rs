@@ -126,6 +126,9 @@ pub(crate) fn max_pool_2d_fixed<const C: usize>(p: &PoolParams, input_shape: Sha
 #[cfg(feature = "fast-paths")]
 fn max_pool_fixed<const C: usize>(p: &PoolParams, input_shape: Shape4, input: &[i8], output: &mut [i8]) -> Result<(), KernelError> {
     let (lo, hi) = (p.activation.min.clamp(-128, 127) as i8, p.activation.max.clamp(-128, 127) as i8);
+    if WORDS && C.is_multiple_of(4) && C <= 4 * MAX_WORDS {
+        return max_pool_words::<C>(p, input_shape, input, output, lo, hi);
+    }
     for_each_window(p, input_shape, output, |b, iy0, ix0, (fy0, fy1, fx0, fx1), out| {
         let mut acc = [i8::MIN; C];
         for fy in fy0..fy1 {
@@ -139,6 +142,39 @@ fn max_pool_fixed<const C: usize>(p: &PoolParams, input_shape: Shape4, input: &[
         }
         for (o, &a) in out.iter_mut().zip(acc.iter()) {
             *o = a.max(lo).min(hi);
+        }
+        Ok(())
+    })
+}
+
+/// Whether [`max_pool_fixed`] takes four channels a word ([`max_pool_words`]): with the Arm DSP
+/// extension a lane-wise byte maximum is two instructions.
+#[cfg(feature = "fast-paths")]
+const WORDS: bool = cfg!(nanou_dsp);
+
+/// Deepest layer (in words of four channels) that [`max_pool_words`] takes.
+#[cfg(feature = "fast-paths")]
+const MAX_WORDS: usize = 16;
+
+/// [`max_pool_fixed`] four channels a word (`C.is_multiple_of(4)`): the same maxima, the
+/// activation clamp `lo..=hi` applied lane-wise.
+#[cfg(feature = "fast-paths")]
+fn max_pool_words<const C: usize>(p: &PoolParams, input_shape: Shape4, input: &[i8], output: &mut [i8], lo: i8, hi: i8) -> Result<(), KernelError> {
+    use crate::dual16::{max_bytes, min_bytes, word};
+    let (lo, hi) = (u32::from_le_bytes([lo as u8; 4]), u32::from_le_bytes([hi as u8; 4]));
+    for_each_window(p, input_shape, output, |b, iy0, ix0, (fy0, fy1, fx0, fx1), out| {
+        let mut acc = [0x8080_8080_u32; MAX_WORDS];
+        for fy in fy0..fy1 {
+            let row = input_shape.offset(b, (iy0 + fy as isize) as usize, 0, 0);
+            for fx in fx0..fx1 {
+                let x = &input[row + (ix0 + fx as isize) as usize * C..][..C];
+                for (q, a) in acc.iter_mut().enumerate().take(C / 4) {
+                    *a = max_bytes(*a, word(&x[4 * q..]));
+                }
+            }
+        }
+        for (o, &a) in out.chunks_exact_mut(4).zip(&acc) {
+            o.copy_from_slice(&min_bytes(max_bytes(a, lo), hi).to_le_bytes().map(|v| v as i8));
         }
         Ok(())
     })
@@ -242,5 +278,25 @@ mod tests {
         let mut out = [0_i8; 4];
         let e = max_pool_2d(&p, s, &[0; 4], s, &mut out).unwrap_err();
         assert!(matches!(e, KernelError::SizeMismatch { field: "output.h", .. }));
+    }
+
+    /// Four channels a word (what Cortex-M4 runs) equals the byte-wise maxima, padded windows
+    /// and a clamp on both sides (ReLU6 on a zero point of -100) included.
+    #[cfg(feature = "fast-paths")]
+    #[test]
+    fn words_equal_the_byte_maxima() {
+        let s = Shape4::new(1, 5, 7, 8);
+        let x = crate::test_bytes::bytes(21, s.len());
+        let q = QuantParams { scale: 0.05, zero_point: -100 };
+        for act in [FusedActivation::None, FusedActivation::Relu6] {
+            let p = PoolParams::new("MAX_POOL_2D", WindowSpec::new(Padding::Same, 3, 3, 2, 2), s, q, act).unwrap();
+            let out_len = p.window.out_h * p.window.out_w * 8;
+            let (mut want, mut got) = ([0_i8; 256], [0x55_i8; 256]);
+            max_pool_fixed::<8>(&p, s, &x, &mut want[..out_len]).unwrap();
+            let (lo, hi) = (p.activation.min.clamp(-128, 127) as i8, p.activation.max.clamp(-128, 127) as i8);
+            max_pool_words::<8>(&p, s, &x, &mut got[..out_len], lo, hi).unwrap();
+            assert_eq!(got[..out_len], want[..out_len], "{act:?}");
+            assert!(act == FusedActivation::None || (lo > -128 && hi < 127), "the clamp is exercised");
+        }
     }
 }
