@@ -254,7 +254,8 @@ pub fn per_channel_multipliers(
 }
 
 /// One lane of [`ChannelRequant::store_byte_floored_quad`] in assembly: the lane's nudge,
-/// multiplier and shift at `{s}` + `$at`, accumulator `$acc`, result in `{hi}`.
+/// multiplier and shift at `{s}` + `$at`, accumulator `$acc`, replaced by the result plus 128
+/// (0..=255).
 #[cfg(nanou_dsp)]
 macro_rules! floored_lane {
     ($at:literal, $acc:literal) => {
@@ -264,10 +265,22 @@ macro_rules! floored_lane {
             "ldr {sh}, [{s}, #{shift}", $at, "]\n",
             "smlal {lo}, {hi}, ", $acc, ", {m}\n",
             "asr {hi}, {hi}, {sh}\n",
-            "usat {hi}, #8, {hi}\n",
-            "eor {hi}, {hi}, #128"
+            "usat ", $acc, ", #8, {hi}"
         )
     };
+}
+
+/// Where the floored form's parameters lie in each lane of [`ChannelRequant::lanes_ptr`], and
+/// the lane size, for assembly elsewhere in the crate.
+#[cfg(nanou_dsp)]
+pub(crate) mod lane_layout {
+    use super::LaneScale;
+    use core::mem::{offset_of, size_of};
+
+    pub(crate) const NUDGE: usize = offset_of!(LaneScale, nudge);
+    pub(crate) const MULTIPLIER: usize = offset_of!(LaneScale, multiplier);
+    pub(crate) const HIGH_SHIFT: usize = offset_of!(LaneScale, high_shift);
+    pub(crate) const SIZE: usize = size_of::<LaneScale>();
 }
 
 /// Requantization of `C` channel accumulators at once (bias already added): the same
@@ -310,6 +323,18 @@ impl<const C: usize> ChannelRequant<C> {
         }
     }
 
+    /// [`Self::apply`] with the form fixed at compile time (as [`Self::apply_lane_as`]).
+    #[inline(always)]
+    pub fn apply_as<const BYTE_FLOORED: bool>(&self, acc: &[i32; C], out: &mut [i8]) {
+        let out: &mut [i8; C] = match out.try_into() {
+            Ok(o) => o,
+            Err(_) => return,
+        };
+        for c in 0..C {
+            out[c] = self.apply_lane_as::<BYTE_FLOORED>(c, acc[c]);
+        }
+    }
+
     /// Requantizes one accumulator of lane `c` (`c < C`).
     #[inline(always)]
     pub fn apply_lane(&self, c: usize, acc: i32) -> i8 {
@@ -346,9 +371,10 @@ impl<const C: usize> ChannelRequant<C> {
     /// Requantizes lanes `g..g + 4` into `out` in the byte-floored form
     /// ([`Self::byte_floored`] must hold; `g + 4 <= C`).
     ///
-    /// On the DSP extension this is nine instructions a value with every parameter read
-    /// straight from the lane table; left to itself, LLVM hoists the 16 parameters of a
-    /// four-lane group into stack slots and reloads them anyway.
+    /// On the DSP extension this is 29 instructions for the four values, every parameter read
+    /// straight from the lane table and the four bytes stored as one word (three ORRs and one
+    /// EOR of 0x80808080 instead of four EORs and four STRBs); left to itself, LLVM hoists the
+    /// 16 parameters of a four-lane group into stack slots and reloads them anyway.
     #[inline(always)]
     pub fn store_byte_floored_quad(&self, g: usize, acc: [i32; 4], out: &mut [i8]) {
         let out = &mut out[..4];
@@ -360,19 +386,21 @@ impl<const C: usize> ChannelRequant<C> {
         unsafe {
             core::arch::asm!(
                 floored_lane!("", "{a0}"),
-                "strb {hi}, [{o}]",
                 floored_lane!(" + {size}", "{a1}"),
-                "strb {hi}, [{o}, #1]",
                 floored_lane!(" + 2 * {size}", "{a2}"),
-                "strb {hi}, [{o}, #2]",
                 floored_lane!(" + 3 * {size}", "{a3}"),
-                "strb {hi}, [{o}, #3]",
+                "orr {a0}, {a0}, {a1}, lsl #8",
+                "orr {a0}, {a0}, {a2}, lsl #16",
+                "orr {a0}, {a0}, {a3}, lsl #24",
+                "eor {a0}, {a0}, #0x80808080",
+                // Unaligned word stores are allowed on ARMv7E-M.
+                "str {a0}, [{o}]",
                 s = in(reg) lanes.as_ptr(),
                 o = in(reg) out.as_mut_ptr(),
-                a0 = in(reg) acc[0],
-                a1 = in(reg) acc[1],
-                a2 = in(reg) acc[2],
-                a3 = in(reg) acc[3],
+                a0 = inout(reg) acc[0] => _,
+                a1 = inout(reg) acc[1] => _,
+                a2 = inout(reg) acc[2] => _,
+                a3 = inout(reg) acc[3] => _,
                 nudge = const core::mem::offset_of!(LaneScale, nudge),
                 mult = const core::mem::offset_of!(LaneScale, multiplier),
                 shift = const core::mem::offset_of!(LaneScale, high_shift),
@@ -388,6 +416,13 @@ impl<const C: usize> ChannelRequant<C> {
         for (k, o) in out.iter_mut().enumerate() {
             *o = self.apply_lane_as::<true>(g + k, acc[k]);
         }
+    }
+
+    /// The lane table for assembly that walks it ([`lane_layout`] gives the field offsets).
+    #[cfg(nanou_dsp)]
+    #[inline(always)]
+    pub(crate) fn lanes_ptr(&self) -> *const u8 {
+        self.scales.as_ptr().cast()
     }
 
     /// Lane `c`'s parameters on their own, for loops that requantize one channel many times
@@ -438,6 +473,14 @@ impl LaneRequant {
     #[inline(always)]
     pub fn apply(&self, acc: i32) -> i8 {
         self.clamp.apply(self.scale.rescale(acc))
+    }
+
+    /// [`Self::apply`], in the byte-floored form when `BYTE_FLOORED` (as
+    /// [`ChannelRequant::apply_lane_as`]: only for a lane of a [`ChannelRequant::byte_floored`]
+    /// layer).
+    #[inline(always)]
+    pub fn apply_as<const BYTE_FLOORED: bool>(&self, acc: i32) -> i8 {
+        if BYTE_FLOORED { (self.scale.floored(acc).clamp(0, 255) - 128) as i8 } else { self.apply(acc) }
     }
 }
 

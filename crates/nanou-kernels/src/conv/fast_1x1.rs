@@ -115,12 +115,59 @@ fn pointwise_fixed_impl<const CI: usize, const CO: usize, const FORM: u8>(p: &Co
         }
         return;
     }
+    if DOTS || (DUAL && !CI.is_multiple_of(4)) {
+        if requant.takes_byte_floored::<FORM>() {
+            pointwise_dots::<CI, CO, true>(input, filter, &folded_bias, &requant, output);
+        } else {
+            pointwise_dots::<CI, CO, false>(input, filter, &folded_bias, &requant, output);
+        }
+        return;
+    }
+    if requant.takes_byte_floored::<FORM>() {
+        pointwise_channels::<CI, CO, true>(input, &wt, &folded_bias, &requant, output);
+    } else {
+        pointwise_channels::<CI, CO, false>(input, &wt, &folded_bias, &requant, output);
+    }
+}
+
+/// Whether [`pointwise_fixed`] runs as [`pointwise_dots`]: on RISC-V, which has no SIMD but
+/// registers enough for a whole pixel, where the loop over the transposed filter keeps `CO`
+/// accumulators and spills them (8.8 instructions a multiply-accumulate at 16 → 16). The
+/// Cortex-M4 takes it too for input depths the lane pairs do not (TinyAgri's 3 → 4: 1 KB
+/// less flash, 0.3 % fewer instructions).
+#[cfg(feature = "fast-paths")]
+const DOTS: bool = cfg!(target_arch = "riscv32");
+
+/// [`pointwise_fixed`] as one dot product per output channel: the pixel's `CI` values are read
+/// once into registers, each channel's weights straight from `filter` (`CO × CI`).
+/// `BYTE_FLOORED` as in [`pointwise_channels`].
+#[inline(always)]
+#[cfg(feature = "fast-paths")]
+fn pointwise_dots<const CI: usize, const CO: usize, const BYTE_FLOORED: bool>(input: &[i8], filter: &[i8], folded_bias: &[i32; CO], requant: &ChannelRequant<CO>, output: &mut [i8]) {
+    let filter = &filter[..CI * CO];
+    for (x, out) in input.chunks_exact(CI).zip(output.chunks_exact_mut(CO)) {
+        let x: [i32; CI] = core::array::from_fn(|i| x[i] as i32);
+        for (oc, (o, w)) in out.iter_mut().zip(filter.chunks_exact(CI)).enumerate() {
+            let mut acc = folded_bias[oc];
+            for i in 0..CI {
+                acc = acc.wrapping_add(x[i] * w[i] as i32);
+            }
+            *o = requant.apply_lane_as::<BYTE_FLOORED>(oc, acc);
+        }
+    }
+}
+
+/// [`pointwise_fixed`]'s portable loop over the transposed filter `wt`, requantizing in the
+/// byte-floored form when `BYTE_FLOORED` ([`ChannelRequant::byte_floored`] must hold then).
+#[inline(always)]
+#[cfg(feature = "fast-paths")]
+fn pointwise_channels<const CI: usize, const CO: usize, const BYTE_FLOORED: bool>(input: &[i8], wt: &[[i16; CO]; CI], folded_bias: &[i32; CO], requant: &ChannelRequant<CO>, output: &mut [i8]) {
     for (x, out) in input.chunks_exact(CI).zip(output.chunks_exact_mut(CO)) {
         let x: &[i8; CI] = match x.try_into() {
             Ok(x) => x,
             Err(_) => return,
         };
-        let mut acc = folded_bias;
+        let mut acc = *folded_bias;
         for ic in 0..CI {
             // |x · w| <= 128 · 127 fits i16 (the offset is folded into the bias).
             let xv = x[ic] as i16;
@@ -128,7 +175,7 @@ fn pointwise_fixed_impl<const CI: usize, const CO: usize, const FORM: u8>(p: &Co
                 acc[oc] = acc[oc].wrapping_add((xv * wt[ic][oc]) as i32);
             }
         }
-        requant.apply(&acc, out);
+        requant.apply_as::<BYTE_FLOORED>(&acc, out);
     }
 }
 
@@ -160,6 +207,13 @@ fn pointwise_pairs<const CI: usize, const CO: usize, const BYTE_FLOORED: bool>(i
         for k in 0..CI / 4 {
             let v = word(&x[4 * k..]);
             (xp[2 * k], xp[2 * k + 1]) = (even_bytes(v), odd_bytes(v));
+        }
+        // Measured on TinyAgri: a win from 8 → 8 up; at four output channels (or four input
+        // channels), the loop's set-up per pixel costs more than LLVM's spills.
+        #[cfg(nanou_dsp)]
+        if BYTE_FLOORED && CI >= 8 && CO >= 8 {
+            crate::dual16::pointwise_pixel_byte_floored::<CI, CO>(&xp, wp, folded_bias, requant, out);
+            continue;
         }
         for (oc, o) in out.iter_mut().enumerate() {
             let mut acc = folded_bias[oc];
@@ -232,8 +286,8 @@ mod tests {
     use crate::shape::{Padding, Shape4, WindowSpec};
 
 
-    /// The lane-pair form (what Cortex-M4 runs) equals the plain dot product per output channel,
-    /// for both requantization forms (ReLU at zero point -128: byte-floored; otherwise general).
+    /// The lane-pair form (what Cortex-M4 runs) and the dot products (RISC-V) equal the plain
+    /// dot product per output channel, for both requantization forms (ReLU at zero point -128: byte-floored; otherwise general).
     fn check<const CI: usize, const CO: usize>(seed: u32) {
         let pixels = 7;
         let s = Shape4::new(1, 1, pixels, CI);
@@ -254,23 +308,35 @@ mod tests {
                 .collect();
             let folded: [i32; CO] = core::array::from_fn(|oc| bias[oc] + p.input_offset * filter[oc * CI..][..CI].iter().map(|&w| w as i32).sum::<i32>());
             let requant = ChannelRequant::<CO>::new(p.multipliers, p.output_offset, p.activation);
-            let mut got = vec![0_i8; pixels * CO];
+            let mut got = vec![0x55_i8; pixels * CO];
             assert_eq!(requant.byte_floored(), act == FusedActivation::Relu, "both forms are covered");
-            if requant.byte_floored() {
-                pointwise_pairs::<CI, CO, true>(&x, &filter, &folded, &requant, &mut got);
-            } else {
-                pointwise_pairs::<CI, CO, false>(&x, &filter, &folded, &requant, &mut got);
+            // The lane pairs take whole words of four channels.
+            if CI.is_multiple_of(4) {
+                if requant.byte_floored() {
+                    pointwise_pairs::<CI, CO, true>(&x, &filter, &folded, &requant, &mut got);
+                } else {
+                    pointwise_pairs::<CI, CO, false>(&x, &filter, &folded, &requant, &mut got);
+                }
+                assert_eq!(got, want, "{CI}→{CO} {act:?}");
+                got.fill(0x55);
             }
-            assert_eq!(got, want, "{CI}→{CO} {act:?}");
+            if requant.byte_floored() {
+                pointwise_dots::<CI, CO, true>(&x, &filter, &folded, &requant, &mut got);
+            } else {
+                pointwise_dots::<CI, CO, false>(&x, &filter, &folded, &requant, &mut got);
+            }
+            assert_eq!(got, want, "dots {CI}→{CO} {act:?}");
         }
     }
 
     #[test]
-    fn lane_pairs_equal_the_dot_product() {
+    fn lane_pairs_and_dots_equal_the_dot_product() {
         check::<4, 1>(1);
         check::<4, 8>(2);
         check::<8, 16>(3);
         check::<16, 16>(4);
         check::<16, 4>(5);
+        check::<3, 4>(6);
+        check::<3, 8>(7);
     }
 }
