@@ -1,6 +1,7 @@
-//! Why a long command ends early: Ctrl-C, or its progress output closing (`… 2>&1 | head`).
-//! Either way training checkpoints at the next batch boundary, and the command exits with the
-//! Unix status of that signal: 130 (128 + SIGINT) or 141 (128 + SIGPIPE). Never 0, so
+//! Why a long command ends early: Ctrl-C, SIGTERM (`kill`, Slurm's `scancel` and time limit),
+//! or its progress output closing (`… 2>&1 | head`). Each way training checkpoints at the next
+//! batch boundary, and the command exits with the Unix status of that signal: 130 (128 +
+//! SIGINT), 143 (128 + SIGTERM) or 141 (128 + SIGPIPE). Never 0, so
 //! `nanou train … && nanou export …` does not carry on with an unfinished model.
 
 use std::fmt::Arguments;
@@ -14,9 +15,10 @@ use crate::console::Closed;
 
 static STOP: OnceLock<Arc<AtomicBool>> = OnceLock::new();
 static OUTPUT_CLOSED: AtomicBool = AtomicBool::new(false);
+static TERMINATED: AtomicBool = AtomicBool::new(false);
 
-/// The process-wide stop flag. The first call installs the Ctrl-C handler: a first Ctrl-C
-/// sets the flag, a second one exits at once (130).
+/// The process-wide stop flag. The first call installs the signal handlers: a first Ctrl-C or
+/// SIGTERM sets the flag, a second one exits at once (130 or 143).
 pub fn flag() -> anyhow::Result<Arc<AtomicBool>> {
     if let Some(f) = STOP.get() {
         return Ok(f.clone());
@@ -30,7 +32,46 @@ pub fn flag() -> anyhow::Result<Arc<AtomicBool>> {
         let _ = crate::console::err(format_args!("\ninterrupt: saving a checkpoint at the next batch boundary (Ctrl-C again to abort)"));
     })
     .context("installing the Ctrl-C handler")?;
-    Ok(STOP.get_or_init(|| f).clone())
+    let f = STOP.get_or_init(|| f).clone();
+    #[cfg(unix)]
+    sigterm::install()?;
+    Ok(f)
+}
+
+/// SIGTERM, handled like Ctrl-C (ctrlc cannot say which signal came, and the exit status must).
+#[cfg(unix)]
+mod sigterm {
+    use super::{STOP, TERMINATED};
+    use std::sync::atomic::Ordering;
+
+    const NOTICE: &[u8] = b"\nterminated: saving a checkpoint at the next batch boundary (a second SIGTERM aborts)\n";
+
+    /// Only async-signal-safe work: atomics, `write(2)` and `_exit(2)`.
+    extern "C" fn on_term(_: libc::c_int) {
+        if TERMINATED.swap(true, Ordering::SeqCst) {
+            // SAFETY: `_exit` is async-signal-safe.
+            unsafe { libc::_exit(143) };
+        }
+        if let Some(flag) = STOP.get() {
+            flag.store(true, Ordering::SeqCst);
+        }
+        // SAFETY: `write` is async-signal-safe; the buffer is a static.
+        let _ = unsafe { libc::write(2, NOTICE.as_ptr().cast(), NOTICE.len()) };
+    }
+
+    pub(super) fn install() -> anyhow::Result<()> {
+        // SAFETY: a zeroed sigaction is a valid empty one; the handler only does
+        // async-signal-safe work.
+        let ok = unsafe {
+            let mut action: libc::sigaction = std::mem::zeroed();
+            action.sa_sigaction = on_term as extern "C" fn(libc::c_int) as libc::sighandler_t;
+            action.sa_flags = libc::SA_RESTART;
+            libc::sigemptyset(&mut action.sa_mask);
+            libc::sigaction(libc::SIGTERM, &action, std::ptr::null_mut()) == 0
+        };
+        anyhow::ensure!(ok, "installing the SIGTERM handler: {}", std::io::Error::last_os_error());
+        Ok(())
+    }
 }
 
 /// Writes a progress line to stderr; if stderr is gone, asks the run to stop (it checkpoints
@@ -47,7 +88,7 @@ pub fn output_closed(flag: &AtomicBool) {
     flag.store(true, Ordering::SeqCst);
 }
 
-/// Ctrl-C stopped the command; the message says how to continue.
+/// Ctrl-C or SIGTERM stopped the command; the message says how to continue.
 #[derive(Debug)]
 pub struct Interrupted(pub String);
 
@@ -66,12 +107,12 @@ pub fn stopped(how_to_continue: String) -> anyhow::Error {
 }
 
 /// The exit status of a failed command: 141 after a closed output (and nothing printed),
-/// 130 after Ctrl-C, 1 otherwise.
+/// 143 after SIGTERM, 130 after Ctrl-C, 1 otherwise.
 pub fn exit_status(err: &anyhow::Error) -> u8 {
     if err.chain().any(|e| e.is::<Closed>()) {
         141
     } else if err.chain().any(|e| e.is::<Interrupted>()) {
-        130
+        if TERMINATED.load(Ordering::SeqCst) { 143 } else { 130 }
     } else {
         1
     }
