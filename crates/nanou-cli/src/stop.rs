@@ -16,6 +16,18 @@ use crate::console::Closed;
 static STOP: OnceLock<Arc<AtomicBool>> = OnceLock::new();
 static OUTPUT_CLOSED: AtomicBool = AtomicBool::new(false);
 static TERMINATED: AtomicBool = AtomicBool::new(false);
+/// Set while a training loop runs, which can checkpoint and stop at a batch boundary.
+static TRAINING: AtomicBool = AtomicBool::new(false);
+
+/// Marks the training loop's span: inside it SIGTERM asks for a checkpoint and a stop;
+/// outside it (loading, scoring, writing reports) SIGTERM ends the process at once, as a
+/// scheduler's cancel expects.
+pub fn while_training<T>(train: impl FnOnce() -> T) -> T {
+    TRAINING.store(true, Ordering::SeqCst);
+    let out = train();
+    TRAINING.store(false, Ordering::SeqCst);
+    out
+}
 
 /// The process-wide stop flag. The first call installs the signal handlers: a first Ctrl-C or
 /// SIGTERM sets the flag, a second one exits at once (130 or 143).
@@ -38,17 +50,18 @@ pub fn flag() -> anyhow::Result<Arc<AtomicBool>> {
     Ok(f)
 }
 
-/// SIGTERM, handled like Ctrl-C (ctrlc cannot say which signal came, and the exit status must).
+/// SIGTERM, handled like Ctrl-C while training (ctrlc cannot say which signal came, and the
+/// exit status must).
 #[cfg(unix)]
 mod sigterm {
-    use super::{STOP, TERMINATED};
+    use super::{STOP, TERMINATED, TRAINING};
     use std::sync::atomic::Ordering;
 
     const NOTICE: &[u8] = b"\nterminated: saving a checkpoint at the next batch boundary (a second SIGTERM aborts)\n";
 
     /// Only async-signal-safe work: atomics, `write(2)` and `_exit(2)`.
     extern "C" fn on_term(_: libc::c_int) {
-        if TERMINATED.swap(true, Ordering::SeqCst) {
+        if TERMINATED.swap(true, Ordering::SeqCst) || !TRAINING.load(Ordering::SeqCst) {
             // SAFETY: `_exit` is async-signal-safe.
             unsafe { libc::_exit(143) };
         }

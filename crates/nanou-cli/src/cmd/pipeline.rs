@@ -268,10 +268,10 @@ fn train_phase(
         }
         Event::Batch { .. } => {}
     };
-    let summary = match teacher {
-        None => train_teacher(&spec, &mut on_event)?,
-        Some(t) => train_student(&spec, t, &mut on_event)?,
-    };
+    let summary = stop::while_training(|| match teacher {
+        None => train_teacher(&spec, &mut on_event),
+        Some(t) => train_student(&spec, t, &mut on_event),
+    })?;
     if let Some(err) = unfinished(&summary, "rerun the pipeline to resume") {
         return Err(err.context(format!("{name} training")));
     }

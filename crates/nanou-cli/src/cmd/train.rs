@@ -187,10 +187,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         Phase::Student => config.student.epochs,
     });
     let mut on_event = |e: &Event| report(&bar, &stop, e);
-    let summary = match args.phase {
+    let summary = stop::while_training(|| match args.phase {
         Phase::Teacher => train_teacher(&spec, &mut on_event),
         Phase::Student => train_student_from(&spec, teacher_ckpt.as_deref().expect("checked above"), init.as_ref(), &mut on_event),
-    }?;
+    })?;
     bar.finish_and_clear();
     write_curves(&args.out, args.phase)?;
     if let Some(err) = unfinished(&summary, "resume with --resume") {
