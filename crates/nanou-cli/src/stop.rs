@@ -135,7 +135,10 @@ pub fn exit_status(err: &anyhow::Error) -> u8 {
 /// a closed output; its checkpoint is saved), or no epoch finished, so there is no
 /// `best.ckpt` to report as done.
 pub fn unfinished(summary: &TrainSummary, how_to_continue: &str) -> Option<anyhow::Error> {
-    if summary.interrupted {
+    // A stop that came during the last batch finds the loop already done: it still stops the
+    // command, before scoring or the next phase.
+    let stop_requested = STOP.get().is_some_and(|f| f.load(Ordering::SeqCst));
+    if summary.interrupted || stop_requested {
         return Some(stopped(format!("checkpoint saved in {}; {how_to_continue}", summary.last_checkpoint.display())));
     }
     if !summary.best_checkpoint.is_file() {
