@@ -43,18 +43,8 @@ fn main() -> std::process::ExitCode {
     let cli = Cli::parse();
     // Before any worker thread starts: training frees and reallocates large tensors constantly.
     nanou_flex_ops::allocator::keep_freed_memory();
-    let result: anyhow::Result<()> = match cli.command {
-        Command::Synth(a) => cmd::synth::run(a),
-        Command::Prepare(a) => cmd::prepare::run(a),
-        Command::Train(a) => cmd::train::run(a),
-        Command::Export(a) => cmd::export::run(a),
-        Command::Eval(a) => cmd::eval::run(a),
-        Command::Predict(a) => cmd::predict::run(a),
-        Command::Pipeline(a) => cmd::pipeline::run(a),
-        Command::Run(a) => cmd::run::run(a),
-        Command::Inspect(a) => cmd::inspect::run(a),
-        Command::Cv(a) => cmd::cv::run(a),
-    };
+    // NANOU_SIMD forces the kernels' SIMD build; a bad value stops every verb, not just some.
+    let result = nanou_engine::apply_simd_env().map_err(anyhow::Error::from).and_then(|_| dispatch(cli.command));
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(err) => {
@@ -65,5 +55,21 @@ fn main() -> std::process::ExitCode {
             }
             std::process::ExitCode::from(status)
         }
+    }
+}
+
+/// Runs the verb.
+fn dispatch(command: Command) -> anyhow::Result<()> {
+    match command {
+        Command::Synth(a) => cmd::synth::run(a),
+        Command::Prepare(a) => cmd::prepare::run(a),
+        Command::Train(a) => cmd::train::run(a),
+        Command::Export(a) => cmd::export::run(a),
+        Command::Eval(a) => cmd::eval::run(a),
+        Command::Predict(a) => cmd::predict::run(a),
+        Command::Pipeline(a) => cmd::pipeline::run(a),
+        Command::Run(a) => cmd::run::run(a),
+        Command::Inspect(a) => cmd::inspect::run(a),
+        Command::Cv(a) => cmd::cv::run(a),
     }
 }

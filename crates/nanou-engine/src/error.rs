@@ -35,6 +35,9 @@ pub enum EngineError {
     /// Reading or parsing the model file failed.
     #[error("{path}: {reason}")]
     Load { path: String, reason: String },
+    /// `NANOU_SIMD` names no level, or one this CPU lacks.
+    #[error("{0}")]
+    Simd(String),
 }
 
 /// The op rules' verdict ([`nanou_tflite::validate_with`]) in the engine's terms: the same

@@ -14,6 +14,7 @@ pub mod plan;
 pub mod program;
 pub mod random_model;
 pub mod runtime;
+pub mod simd_env;
 pub mod stream_plan;
 
 pub use error::{EngineError, Result};
@@ -21,3 +22,4 @@ pub use lower::lower;
 pub use plan::{ArenaPlan, plan};
 pub use program::{Buffer, BufferId, Program, Step, StepKind};
 pub use runtime::{Model, TensorInfo};
+pub use simd_env::apply_simd_env;

@@ -1,6 +1,6 @@
 //! Differential op coverage: ≥500 seeded random one-op and small multi-op models, written with
 //! `nanou_tflite::write`, run by the engine and by LiteRT BUILTIN_REF (and TFLM) in ONE Python
-//! process; every output byte must match.
+//! process; every output byte must match, on every SIMD build of the kernels the CPU has.
 
 mod model_gen;
 mod oracle_harness;
@@ -9,7 +9,7 @@ use model_gen::{Act, Builder};
 use nanou_engine::Model;
 use nanou_engine::npy::{NpyArray, NpyDType};
 use nanou_tflite::{DType, OpKind, Quantization, Tensor};
-use oracle_harness::{Job, Rng, diff, oracle_python, run_oracle, scratch_dir};
+use oracle_harness::{Job, Rng, diff, on_every_simd_level, oracle_python, run_oracle, scratch_dir};
 
 const CASES: u64 = 612;
 const BATCH: usize = 3;
@@ -227,10 +227,21 @@ fn random_models_match_litert_builtin_ref_and_tflm() {
         };
         let x = batch_input(&mut rng, &model);
         let (isz, osz) = (model.input().byte_len(), model.output().byte_len());
-        let mut y = vec![0u8; BATCH * osz];
-        for (xi, yi) in x.data.chunks_exact(isz).zip(y.chunks_exact_mut(osz)) {
-            model.run_bytes(xi, yi).unwrap();
-        }
+        // Every SIMD build must give the same bytes; the common output meets the oracles below.
+        let y = on_every_simd_level(|| {
+            let mut y = vec![0u8; BATCH * osz];
+            for (xi, yi) in x.data.chunks_exact(isz).zip(y.chunks_exact_mut(osz)) {
+                model.run_bytes(xi, yi).unwrap();
+            }
+            y
+        });
+        let y = match y {
+            Ok(y) => y,
+            Err(e) => {
+                failures.push(format!("case {case} ({desc}): {e}"));
+                continue;
+            }
+        };
         let input = dir.join(format!("case{case}.x.npy"));
         x.write(&input).unwrap();
         jobs.push(Job {

@@ -1,11 +1,11 @@
 //! Both published reference models, ≥100 inputs each: every output byte of the engine equals
-//! LiteRT BUILTIN_REF and TFLM.
+//! LiteRT BUILTIN_REF and TFLM, on every SIMD build of the kernels the CPU has.
 
 mod oracle_harness;
 
 use nanou_engine::Model;
 use nanou_engine::npy::NpyArray;
-use oracle_harness::{Job, Rng, diff, oracle_python, run_oracle, scratch_dir};
+use oracle_harness::{Job, Rng, diff, on_every_simd_level, oracle_python, run_oracle, scratch_dir};
 
 const MODELS: [&str; 2] = ["TinyAgri", "BotanicGarden"];
 
@@ -52,8 +52,12 @@ fn reference_models_match_litert_and_tflm_bit_exactly() {
         let s = model.input().shape.clone();
         let xs = inputs(s[1], s[2], s[3]);
         let flat: Vec<i8> = xs.concat();
-        let mut y = vec![0i8; xs.len() * model.output().byte_len()];
-        model.run_batch(&flat, &mut y).unwrap();
+        let y = on_every_simd_level(|| {
+            let mut y = vec![0i8; xs.len() * model.output().byte_len()];
+            model.run_batch(&flat, &mut y).unwrap();
+            y
+        })
+        .unwrap_or_else(|e| panic!("{name}: {e}"));
         let input = dir.join(format!("{name}.x.npy"));
         NpyArray::from_i8(vec![xs.len(), s[1], s[2], s[3]], &flat)
             .write(&input)

@@ -1,116 +1,157 @@
-//! Run-time CPU feature detection for the fast paths, without `std`.
+//! Run-time choice of the SIMD build the fast paths run, without `std`.
 //!
 //! The kernels are portable Rust; on x86-64 the baseline target only has SSE2, which lacks
 //! the 32-bit lane multiplies and per-lane shifts that the requantization needs. So the fast
-//! paths also get an AVX2 build, chosen at run time (as XNNPACK does). Builds that enable
-//! AVX2 at compile time (`-C target-cpu=...`) use it everywhere and skip the check; other
-//! architectures only have the portable build.
+//! paths also get an AVX2 and an AVX-512 (F/DQ/BW/VL) build of the same code, chosen at run
+//! time by CPUID (as XNNPACK does). They compute the same integers as the portable build:
+//! only the instruction selection differs. Other architectures only have the portable build.
 
-#[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
-mod detect {
-    use core::sync::atomic::{AtomicU8, Ordering};
+#[cfg(target_arch = "x86_64")]
+use core::sync::atomic::{AtomicU8, Ordering};
 
-    /// 0: not checked yet, 1: no AVX2, 2: AVX2.
-    static STATE: AtomicU8 = AtomicU8::new(0);
+/// A build of the fast paths.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub enum SimdLevel {
+    /// The baseline target's instructions (SSE2 on x86-64; what MCUs run).
+    Portable,
+    /// x86-64 AVX2 (256-bit integer lanes).
+    Avx2,
+    /// x86-64 AVX-512 F, DQ, BW and VL (512-bit lanes, byte and word ops).
+    Avx512,
+}
 
-    /// Reads XCR0, the register in which the OS declares which vector state it saves.
-    #[target_feature(enable = "xsave")]
-    fn xcr0() -> u64 {
-        // SAFETY: only called after CPUID reported OSXSAVE, so XGETBV exists and is enabled.
-        unsafe { core::arch::x86_64::_xgetbv(0) }
-    }
+impl SimdLevel {
+    /// Every level, lowest first.
+    pub const ALL: [SimdLevel; 3] = [SimdLevel::Portable, SimdLevel::Avx2, SimdLevel::Avx512];
 
-    /// CPUID says AVX + AVX2 and the OS saves the YMM registers (XCR0 bits 1 and 2).
-    #[allow(unused_unsafe)] // `__cpuid` is a safe fn in newer toolchains
-    fn probe() -> bool {
-        use core::arch::x86_64::{__cpuid, __cpuid_count};
-        // SAFETY: CPUID exists on every x86-64 CPU.
-        let leaf1 = unsafe { __cpuid(1) };
-        let (osxsave, avx) = (leaf1.ecx & (1 << 27) != 0, leaf1.ecx & (1 << 28) != 0);
-        if !osxsave || !avx {
-            return false;
+    /// The name `NANOU_SIMD` and [`SimdLevel::parse`] use: `portable`, `avx2`, `avx512`.
+    pub fn name(self) -> &'static str {
+        match self {
+            SimdLevel::Portable => "portable",
+            SimdLevel::Avx2 => "avx2",
+            SimdLevel::Avx512 => "avx512",
         }
-        // SAFETY: OSXSAVE is set, so the xsave feature (XGETBV) is available.
-        if unsafe { xcr0() } & 0b110 != 0b110 {
-            return false;
-        }
-        // SAFETY: as above.
-        let max_leaf = unsafe { __cpuid(0) }.eax;
-        // SAFETY: leaf 7 exists when the maximum leaf is at least 7.
-        max_leaf >= 7 && unsafe { __cpuid_count(7, 0) }.ebx & (1 << 5) != 0
     }
 
-    /// Forces the portable builds (`false`) or returns to detection (`true`).
-    pub(crate) fn set_enabled(enabled: bool) {
-        STATE.store(if enabled { 0 } else { 1 }, Ordering::Relaxed);
+    /// The level named `name` ([`SimdLevel::name`]), or `None`.
+    pub fn parse(name: &str) -> Option<SimdLevel> {
+        SimdLevel::ALL.into_iter().find(|l| l.name() == name)
     }
+}
 
-    /// Cached result of [`probe`].
-    #[inline]
-    pub(crate) fn has_avx2() -> bool {
-        match STATE.load(Ordering::Relaxed) {
-            2 => true,
-            1 => false,
-            _ => {
-                let yes = probe();
-                STATE.store(if yes { 2 } else { 1 }, Ordering::Relaxed);
-                yes
+/// The best level this CPU supports (cached after the first probe).
+pub fn best_simd_level() -> SimdLevel {
+    #[cfg(target_arch = "x86_64")]
+    {
+        static BEST: AtomicU8 = AtomicU8::new(UNSET);
+        match BEST.load(Ordering::Relaxed) {
+            UNSET => {
+                let best = crate::x86::detect::best_level();
+                BEST.store(best as u8, Ordering::Relaxed);
+                best
             }
+            v => from_u8(v),
         }
     }
+    #[cfg(not(target_arch = "x86_64"))]
+    SimdLevel::Portable
 }
 
-/// True when the separately compiled AVX2 builds exist and the running CPU supports them.
+/// The levels this CPU supports, lowest first (always at least [`SimdLevel::Portable`]).
+pub fn simd_levels() -> impl Iterator<Item = SimdLevel> {
+    let best = best_simd_level();
+    SimdLevel::ALL.into_iter().filter(move |&l| l <= best)
+}
+
+/// Error of [`set_simd_level`]: the CPU lacks the level.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct UnsupportedSimd {
+    /// The level asked for.
+    pub wanted: SimdLevel,
+    /// The best the CPU has.
+    pub best: SimdLevel,
+}
+
+impl core::fmt::Display for UnsupportedSimd {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        write!(f, "SIMD level {} is not supported by this CPU (best: {})", self.wanted.name(), self.best.name())
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+const UNSET: u8 = u8::MAX;
+
+/// The level chosen with [`set_simd_level`], or `UNSET` for the best one. Process-global.
+#[cfg(target_arch = "x86_64")]
+static CHOSEN: AtomicU8 = AtomicU8::new(UNSET);
+
+#[cfg(target_arch = "x86_64")]
+fn from_u8(v: u8) -> SimdLevel {
+    SimdLevel::ALL[(v as usize).min(SimdLevel::ALL.len() - 1)]
+}
+
+/// Makes every later kernel call (all threads) run the `level` build; the default is
+/// [`best_simd_level`]. Errors when the CPU lacks `level`, so it never runs an unsupported
+/// instruction.
+pub fn set_simd_level(level: SimdLevel) -> Result<(), UnsupportedSimd> {
+    let best = best_simd_level();
+    if level > best {
+        return Err(UnsupportedSimd { wanted: level, best });
+    }
+    #[cfg(target_arch = "x86_64")]
+    CHOSEN.store(level as u8, Ordering::Relaxed);
+    Ok(())
+}
+
+/// The level the fast paths run now.
 #[inline]
-pub(crate) fn has_avx2() -> bool {
-    #[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
-    {
-        detect::has_avx2()
+pub fn simd_level() -> SimdLevel {
+    #[cfg(target_arch = "x86_64")]
+    match CHOSEN.load(Ordering::Relaxed) {
+        UNSET => best_simd_level(),
+        v => from_u8(v),
     }
-    #[cfg(not(all(target_arch = "x86_64", not(target_feature = "avx2"))))]
-    {
-        false
-    }
+    #[cfg(not(target_arch = "x86_64"))]
+    SimdLevel::Portable
 }
 
-/// Test hook: `false` makes the fast paths use their portable build even on AVX2 CPUs, so
-/// both builds can be checked on one machine; `true` restores detection. Not for production.
+/// Test hook kept for older callers: `false` is `set_simd_level(Portable)`, `true` returns to
+/// the best level.
 #[doc(hidden)]
 pub fn set_avx2_enabled(enabled: bool) {
-    #[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
-    detect::set_enabled(enabled);
-    let _ = enabled;
+    let level = if enabled { best_simd_level() } else { SimdLevel::Portable };
+    set_simd_level(level).expect("levels up to the best are supported");
 }
 
-/// Which build of the fast paths runs on this CPU: `"avx2"`, `"portable"`, or `"general"`
-/// when the `fast-paths` feature is off.
+/// Which build of the fast paths runs on this CPU: [`SimdLevel::name`] of [`simd_level`], or
+/// `"general"` when the `fast-paths` feature is off.
 pub fn fast_path_isa() -> &'static str {
-    if !cfg!(feature = "fast-paths") {
-        "general"
-    } else if cfg!(all(target_arch = "x86_64", target_feature = "avx2")) || has_avx2() {
-        "avx2"
-    } else {
-        "portable"
-    }
+    if !cfg!(feature = "fast-paths") { "general" } else { simd_level().name() }
 }
 
-/// Defines `$name` dispatching to an AVX2 build of the `#[inline(always)]` function `$imp`
-/// when the CPU has it, else to the portable build.
+/// Defines `$name` dispatching to the AVX-512 or AVX2 build of the `#[inline(always)]`
+/// function `$imp` (the level [`simd_level`] says), else to the portable build.
 #[cfg(feature = "fast-paths")]
-macro_rules! dispatch_avx2 {
+macro_rules! dispatch_simd {
     ($(#[$m:meta])* $vis:vis fn $name:ident<$(const $n:ident: $t:ty),+>($($arg:ident: $ty:ty),* $(,)?) => $imp:ident;) => {
         $(#[$m])*
         $vis fn $name<$(const $n: $t),+>($($arg: $ty),*) {
-            #[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
+            #[cfg(target_arch = "x86_64")]
             {
                 #[target_feature(enable = "avx2")]
                 fn avx2<$(const $n: $t),+>($($arg: $ty),*) {
                     $imp::<$($n),+>($($arg),*)
                 }
-                if crate::cpu::has_avx2() {
-                    // SAFETY: the CPU supports AVX2 (checked just above).
-                    unsafe { avx2::<$($n),+>($($arg),*) };
-                    return;
+                #[target_feature(enable = "avx2,avx512f,avx512dq,avx512bw,avx512vl")]
+                fn avx512<$(const $n: $t),+>($($arg: $ty),*) {
+                    $imp::<$($n),+>($($arg),*)
+                }
+                match crate::cpu::simd_level() {
+                    // SAFETY: `simd_level` only returns levels the CPU supports.
+                    crate::cpu::SimdLevel::Avx512 => return unsafe { avx512::<$($n),+>($($arg),*) },
+                    // SAFETY: as above.
+                    crate::cpu::SimdLevel::Avx2 => return unsafe { avx2::<$($n),+>($($arg),*) },
+                    crate::cpu::SimdLevel::Portable => {}
                 }
             }
             $imp::<$($n),+>($($arg),*)
@@ -118,4 +159,4 @@ macro_rules! dispatch_avx2 {
     };
 }
 #[cfg(feature = "fast-paths")]
-pub(crate) use dispatch_avx2;
+pub(crate) use dispatch_simd;

@@ -29,8 +29,8 @@
 //! | [`input`] | the model's RGB8 → int8 input rule | [`input::quantize_rgb8`] |
 //!
 //! Performance: 1×1 convs, 3×3 stride-1 depthwise convs and max pooling take const-generic fast paths
-//! (channel counts 1, 2, 3, 4, 8, 16, 32). On x86-64 they also have an AVX2 build chosen
-//! at run time by CPUID (no `std` needed; [`fast_path_isa`] says which runs). The fast paths sit behind the
+//! (channel counts 1, 2, 3, 4, 8, 16, 32). On x86-64 they also have AVX2 and AVX-512 builds chosen
+//! at run time by CPUID (no `std` needed; [`simd_level`] says which runs, [`set_simd_level`] forces one). The fast paths sit behind the
 //! default `fast-paths` feature (about 80 KB of Cortex-M4 code); without it every op runs
 //! its general kernel, with identical results.
 //!
@@ -89,7 +89,9 @@ pub mod softmax;
 pub mod stream;
 #[cfg(test)]
 mod test_bytes;
+#[cfg(target_arch = "x86_64")]
+mod x86;
 
-pub use cpu::{fast_path_isa, set_avx2_enabled};
+pub use cpu::{SimdLevel, UnsupportedSimd, best_simd_level, fast_path_isa, set_avx2_enabled, set_simd_level, simd_level, simd_levels};
 pub use error::KernelError;
 pub use shape::{Padding, Shape4, Window, WindowSpec};

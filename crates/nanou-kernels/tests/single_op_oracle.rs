@@ -98,18 +98,19 @@ fn window(c: &Value) -> WindowSpec {
     }
 }
 
-/// Runs one int8-output case with the portable and (where the CPU has it) the AVX2 build of
-/// the fast paths; both must agree, and the result is returned.
+/// Runs one int8-output case on every SIMD build of the fast paths the CPU has (portable,
+/// AVX2, AVX-512); all must agree, and the result is returned.
 fn run_case(c: &Value) -> Vec<i8> {
-    // The build switch is process-global: keep the two runs of a case together.
+    // The build switch is process-global: keep the runs of a case together.
     static SWITCH: std::sync::Mutex<()> = std::sync::Mutex::new(());
     let _guard = SWITCH.lock().unwrap_or_else(|e| e.into_inner());
-    nanou_kernels::set_avx2_enabled(false);
+    nanou_kernels::set_simd_level(nanou_kernels::SimdLevel::Portable).unwrap();
     let portable = run_case_once(c);
-    nanou_kernels::set_avx2_enabled(true);
-    let detected = run_case_once(c);
-    assert_eq!(portable, detected, "portable and {} fast paths disagree on {c}", nanou_kernels::fast_path_isa());
-    detected
+    for level in nanou_kernels::simd_levels().skip(1) {
+        nanou_kernels::set_simd_level(level).unwrap();
+        assert_eq!(portable, run_case_once(c), "portable and {} fast paths disagree on {c}", level.name());
+    }
+    portable
 }
 
 fn run_case_once(c: &Value) -> Vec<i8> {

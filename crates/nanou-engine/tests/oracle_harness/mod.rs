@@ -96,3 +96,23 @@ pub fn diff(ours: &[u8], theirs: &[u8]) -> (usize, i32) {
             (n + 1, m.max(((a as i8) as i32 - (b as i8) as i32).abs()))
         })
 }
+
+/// Runs `f` once on every SIMD build of the kernels this CPU has (portable first) and returns
+/// the common output, or which level differed from the portable build. The level is
+/// process-global: each test binary using this has a single test. Leaves the best level set.
+pub fn on_every_simd_level<T: PartialEq>(mut f: impl FnMut() -> T) -> Result<T, String> {
+    let mut first: Option<T> = None;
+    for level in nanou_kernels::simd_levels() {
+        nanou_kernels::set_simd_level(level).expect("a listed level");
+        let y = f();
+        match &first {
+            None => first = Some(y),
+            Some(want) if *want != y => {
+                nanou_kernels::set_simd_level(nanou_kernels::best_simd_level()).expect("best level");
+                return Err(format!("the {} build differs from the portable build", level.name()));
+            }
+            Some(_) => {}
+        }
+    }
+    Ok(first.expect("the portable level is always listed"))
+}

@@ -72,25 +72,13 @@ fn fixed_depth(p: &ConvParams<'_>, in_c: usize, out_c: usize, input: &[i8], filt
     true
 }
 
-/// The pointwise conv for exactly `CI → CO` channels (any depths; the stream stages call it
-/// directly for the shapes a compiled model has), with the requantization variants `FORM`
-/// ([`requant_form`]; the caller has checked that the parameters take a fixed one). The filter is transposed onto the stack:
-/// `CI · CO · 2` bytes.
 #[cfg(feature = "fast-paths")]
-pub(crate) fn pointwise_fixed<const CI: usize, const CO: usize, const FORM: u8>(p: &ConvParams<'_>, input: &[i8], filter: &[i8], bias: Option<&[i32]>, output: &mut [i8]) {
-    #[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
-    {
-        #[target_feature(enable = "avx2")]
-        fn avx2<const CI: usize, const CO: usize, const FORM: u8>(p: &ConvParams<'_>, input: &[i8], filter: &[i8], bias: Option<&[i32]>, output: &mut [i8]) {
-            pointwise_fixed_impl::<CI, CO, FORM>(p, input, filter, bias, output)
-        }
-        if crate::cpu::has_avx2() {
-            // SAFETY: the CPU supports AVX2 (checked just above).
-            unsafe { avx2::<CI, CO, FORM>(p, input, filter, bias, output) };
-            return;
-        }
-    }
-    pointwise_fixed_impl::<CI, CO, FORM>(p, input, filter, bias, output)
+crate::cpu::dispatch_simd! {
+    /// The pointwise conv for exactly `CI → CO` channels (any depths; the stream stages call it
+    /// directly for the shapes a compiled model has), with the requantization variants `FORM`
+    /// ([`requant_form`]; the caller has checked that the parameters take a fixed one). The filter is transposed onto the stack:
+    /// `CI · CO · 2` bytes.
+    pub(crate) fn pointwise_fixed<const CI: usize, const CO: usize, const FORM: u8>(p: &ConvParams<'_>, input: &[i8], filter: &[i8], bias: Option<&[i32]>, output: &mut [i8]) => pointwise_fixed_impl;
 }
 
 #[inline(always)]
@@ -172,7 +160,7 @@ fn pointwise_pairs<const CI: usize, const CO: usize, const BYTE_FLOORED: bool>(i
 }
 
 #[cfg(feature = "fast-paths")]
-crate::cpu::dispatch_avx2! {
+crate::cpu::dispatch_simd! {
     fn pointwise_co<const CO: usize>(p: &ConvParams<'_>, in_c: usize, input: &[i8], filter: &[i8], bias: Option<&[i32]>, output: &mut [i8]) => pointwise_impl;
 }
 

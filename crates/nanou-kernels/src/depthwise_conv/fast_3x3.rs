@@ -38,7 +38,7 @@ pub(crate) fn try_depthwise_3x3(p: &DepthwiseParams<'_>, s: Shape4, input: &[i8]
     true
 }
 
-crate::cpu::dispatch_avx2! {
+crate::cpu::dispatch_simd! {
     /// The 3×3 kernel for exactly `C` channels (any `C`; the stream stages call it directly),
     /// with the requantization variants `FORM` ([`requant_form`]; the caller has checked that
     /// the parameters take a fixed one).
