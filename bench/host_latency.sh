@@ -49,7 +49,7 @@ for r in $(seq 1 "$ROUNDS"); do
     lib=$("${PIN[@]}" "$LATENCY" "$MODEL" "$WORK/one.npy" "$N")
     lite=$("${PIN[@]}" "$PY" "$ROOT/bench/litert_bench.py" "$MODEL" --input "$WORK/one.npy" --iters "$N" \
         --configs xnnpack,builtin_optimized --json)
-    echo "{\"cli_us\": $(( (all - one) / (N - 1) )e-3, \"lib\": $lib, \"litert\": $lite}" >> "$WORK/rounds.jsonl"
+    echo "{\"cli_us\": $(( (all - one) / (N - 1) ))e-3, \"lib\": $lib, \"litert\": $lite}" >> "$WORK/rounds.jsonl"
     echo "round $r: $(tail -1 "$WORK/rounds.jsonl")"
 done
 
