@@ -5,7 +5,7 @@
 #
 # Usage: bench/host_latency.sh [MODEL.tflite]   (default tests/fixtures/models/TinyAgri.tflite)
 # Env: N (batch size and invokes per measurement, default 2000), ROUNDS (3), CORE (1),
-#      NANOU_SIMD (passed to nanou: scalar | avx2 | avx512; unset = best the CPU has).
+#      NANOU_SIMD (passed to nanou: portable | avx2 | avx512 | avx512vnni; unset = the best the CPU has).
 #
 # `nanou run` per sample = (wall of an N-sample run - wall of a 1-sample run) / (N - 1): both
 # runs pay the same process start, model load and file opening once, so the difference is

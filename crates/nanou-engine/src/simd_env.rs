@@ -7,7 +7,7 @@ use crate::error::{EngineError, Result};
 /// The environment variable [`apply_simd_env`] reads.
 pub const SIMD_ENV: &str = "NANOU_SIMD";
 
-/// Sets the kernels' SIMD level from `NANOU_SIMD` (`portable`, `avx2`, `avx512`; unset or
+/// Sets the kernels' SIMD level from `NANOU_SIMD` (`portable`, `avx2`, `avx512`, `avx512vnni`; unset or
 /// empty: the best the CPU has) and returns the level that runs. A name that is not a level,
 /// or a level this CPU lacks, is an error rather than a silent fallback.
 pub fn apply_simd_env() -> Result<SimdLevel> {
@@ -34,7 +34,7 @@ mod tests {
     #[test]
     fn unknown_and_unsupported_levels_are_errors() {
         let e = apply_simd_name("sse9").unwrap_err().to_string();
-        assert!(e.contains("\"sse9\" is not one of portable, avx2, avx512"), "{e}");
+        assert!(e.contains("\"sse9\" is not one of portable, avx2, avx512, avx512vnni"), "{e}");
         let best = nanou_kernels::best_simd_level();
         for level in SimdLevel::ALL {
             let r = apply_simd_name(level.name());

@@ -3,8 +3,9 @@
 //! The kernels are portable Rust; on x86-64 the baseline target only has SSE2, which lacks
 //! the 32-bit lane multiplies and per-lane shifts that the requantization needs. So the fast
 //! paths also get an AVX2 and an AVX-512 (F/DQ/BW/VL) build of the same code, chosen at run
-//! time by CPUID (as XNNPACK does). They compute the same integers as the portable build:
-//! only the instruction selection differs. Other architectures only have the portable build.
+//! time by CPUID (as XNNPACK does), and with VNNI a hand-written pointwise conv (`crate::x86`).
+//! They compute the same integers as the portable build. Other architectures only have the
+//! portable build.
 
 #[cfg(target_arch = "x86_64")]
 use core::sync::atomic::{AtomicU8, Ordering};
@@ -18,18 +19,22 @@ pub enum SimdLevel {
     Avx2,
     /// x86-64 AVX-512 F, DQ, BW and VL (512-bit lanes, byte and word ops).
     Avx512,
+    /// [`SimdLevel::Avx512`] plus VNNI: the pointwise conv as 4-byte dot products (VPDPBUSD).
+    Avx512Vnni,
 }
 
 impl SimdLevel {
     /// Every level, lowest first.
-    pub const ALL: [SimdLevel; 3] = [SimdLevel::Portable, SimdLevel::Avx2, SimdLevel::Avx512];
+    pub const ALL: [SimdLevel; 4] = [SimdLevel::Portable, SimdLevel::Avx2, SimdLevel::Avx512, SimdLevel::Avx512Vnni];
 
-    /// The name `NANOU_SIMD` and [`SimdLevel::parse`] use: `portable`, `avx2`, `avx512`.
+    /// The name `NANOU_SIMD` and [`SimdLevel::parse`] use: `portable`, `avx2`, `avx512`,
+    /// `avx512vnni`.
     pub fn name(self) -> &'static str {
         match self {
             SimdLevel::Portable => "portable",
             SimdLevel::Avx2 => "avx2",
             SimdLevel::Avx512 => "avx512",
+            SimdLevel::Avx512Vnni => "avx512vnni",
         }
     }
 
@@ -148,7 +153,7 @@ macro_rules! dispatch_simd {
                 }
                 match crate::cpu::simd_level() {
                     // SAFETY: `simd_level` only returns levels the CPU supports.
-                    crate::cpu::SimdLevel::Avx512 => return unsafe { avx512::<$($n),+>($($arg),*) },
+                    crate::cpu::SimdLevel::Avx512 | crate::cpu::SimdLevel::Avx512Vnni => return unsafe { avx512::<$($n),+>($($arg),*) },
                     // SAFETY: as above.
                     crate::cpu::SimdLevel::Avx2 => return unsafe { avx2::<$($n),+>($($arg),*) },
                     crate::cpu::SimdLevel::Portable => {}

@@ -103,6 +103,10 @@ fn pointwise_fixed_impl<const CI: usize, const CO: usize, const FORM: u8>(p: &Co
         }
         return;
     }
+    #[cfg(target_arch = "x86_64")]
+    if crate::x86::pointwise_vnni::try_pointwise::<CI, CO>(input, filter, &folded_bias, &requant, requant.takes_byte_floored::<FORM>(), output) {
+        return;
+    }
     for (x, out) in input.chunks_exact(CI).zip(output.chunks_exact_mut(CO)) {
         let x: &[i8; CI] = match x.try_into() {
             Ok(x) => x,

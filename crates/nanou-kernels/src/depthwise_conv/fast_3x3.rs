@@ -340,6 +340,9 @@ fn depthwise_3x3_impl<const C: usize, const FORM: u8>(p: &DepthwiseParams<'_>, s
     // Output columns whose 3 taps all lie inside the input.
     let x_lo = win.pad_left.min(win.out_w);
     let x_hi = (s.w + win.pad_left).saturating_sub(2).clamp(x_lo, win.out_w);
+    // x86-64: byte-floored layers run their interiors over the flattened row (`crate::x86`).
+    #[cfg(target_arch = "x86_64")]
+    let row_pattern = if requant.takes_byte_floored::<FORM>() { crate::x86::depthwise_3x3::RowPattern::new::<C>(&w, &folded_bias, &requant) } else { None };
     for r in rows {
         let (b, oy) = (r / win.out_h, r % win.out_h);
         {
@@ -376,6 +379,14 @@ fn depthwise_3x3_impl<const C: usize, const FORM: u8>(p: &DepthwiseParams<'_>, s
                     border_pixel::<C>(&taps, &w, &wq, &folded_bias, &requant, &mut out_row[ox * C..][..C]);
                     ox += 1;
                     continue;
+                }
+                #[cfg(target_arch = "x86_64")]
+                if let (true, true, Some(pat)) = (full_rows, ox == x_lo, &row_pattern) {
+                    let base = s.offset(b, iy0 as usize, 0, 0);
+                    if crate::x86::depthwise_3x3::interior_row::<C>(pat, &input[base..base + 3 * row_len], row_len, x_lo..x_hi, win.pad_left, out_row) {
+                        ox = x_hi;
+                        continue;
+                    }
                 }
                 if full_rows && ox >= x_lo && ox + PIXELS <= x_hi {
                     // PIXELS interior pixels: one contiguous input run per tap.

@@ -32,7 +32,8 @@ pub(crate) fn best_level() -> SimdLevel {
     let bit = |b: u32| leaf7.ebx & (1 << b) != 0;
     // AVX-512 F (16), DQ (17), BW (30), VL (31): what the AVX-512 build is compiled for.
     if xcr0 & XCR0_ZMM == XCR0_ZMM && bit(16) && bit(17) && bit(30) && bit(31) {
-        SimdLevel::Avx512
+        // AVX512_VNNI: leaf 7 ECX bit 11.
+        if leaf7.ecx & (1 << 11) != 0 { SimdLevel::Avx512Vnni } else { SimdLevel::Avx512 }
     } else if xcr0 & XCR0_YMM == XCR0_YMM && bit(5) {
         SimdLevel::Avx2
     } else {
