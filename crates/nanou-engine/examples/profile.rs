@@ -11,6 +11,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .into()
     });
     let iters: usize = args.next().map_or(Ok(500), |s| s.parse())?;
+    nanou_engine::apply_simd_env()?;
     let mut model = nanou_engine::Model::load(&path)?;
     let x: Vec<u8> = (0..model.input().byte_len())
         .map(|i| ((i * 2_654_435_761usize) >> 13) as u8)

@@ -381,9 +381,8 @@ fn depthwise_3x3_impl<const C: usize, const FORM: u8>(p: &DepthwiseParams<'_>, s
                     continue;
                 }
                 #[cfg(target_arch = "x86_64")]
-                if let (true, true, Some(pat)) = (full_rows, ox == x_lo, &row_pattern) {
-                    let base = s.offset(b, iy0 as usize, 0, 0);
-                    if crate::x86::depthwise_3x3::interior_row::<C>(pat, &input[base..base + 3 * row_len], row_len, x_lo..x_hi, win.pad_left, out_row) {
+                if let (true, Some(pat)) = (ox == x_lo, &row_pattern) {
+                    if crate::x86::depthwise_3x3::row::<C>(pat, input, s, b, iy0, (-p.input_offset) as i8, x_lo..x_hi, win.pad_left, out_row) {
                         ox = x_hi;
                         continue;
                     }

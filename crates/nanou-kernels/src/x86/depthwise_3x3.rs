@@ -8,8 +8,11 @@
 //! (Nano-U's 4 and 8 channels fill only a quarter of a vector in the per-pixel form). The sums
 //! and the byte-floored requantization are the portable kernel's, lane for lane.
 
+use core::arch::x86_64::*;
 use core::ops::Range;
 
+use super::floored16::Floored16;
+use crate::cpu::SimdLevel;
 use crate::quant::ChannelRequant;
 
 /// Output bytes computed together: two 512-bit vectors of i32 accumulators.
@@ -27,10 +30,12 @@ pub(crate) struct RowPattern {
 
 impl RowPattern {
     /// The pattern of a layer whose requantization is byte-floored (the caller checks), or
-    /// `None` when `C` does not divide [`LANES`].
+    /// `None` when no build takes `C`: the portable blocks need `C` to divide [`LANES`], the
+    /// AVX-512 ones store the first [`step`] lanes of each block (`C <= LANES`).
     #[inline(always)]
     pub(crate) fn new<const C: usize>(w: &[[i16; C]; 9], folded_bias: &[i32; C], requant: &ChannelRequant<C>) -> Option<Self> {
-        if C == 0 || !LANES.is_multiple_of(C) {
+        let avx512 = crate::cpu::simd_level() >= SimdLevel::Avx512;
+        if C == 0 || C > LANES || !(avx512 || LANES.is_multiple_of(C)) {
             return None;
         }
         let params: [(i32, i64, u32); LANES] = core::array::from_fn(|l| requant.floored_params(l % C));
@@ -44,19 +49,66 @@ impl RowPattern {
     }
 }
 
-/// Output pixels `cols` of one row, all of whose taps lie inside the image: `taps` holds the
-/// three input rows (`row_len` bytes each) and input pixel `ox - pad_left + tx` feeds tap
-/// `tx` of output pixel `ox`. Returns `false` (nothing written) when `cols` holds fewer than
-/// [`LANES`] bytes; the last block overlaps the one before instead of running short.
+/// Output bytes a block stores: the most whole pixels in [`LANES`] lanes, so that every block
+/// starts at a multiple of `C` and lane `l` holds channel `l % C`.
+const fn step(c: usize) -> usize {
+    LANES - LANES % c
+}
+
+/// Largest row (`w · C` bytes) for which [`row`] stands a stack row of zero points in for a
+/// window row outside the image.
+const MAX_ROW: usize = 4096;
+
+/// Output row `oy` of image `b` (`s` the input shape, `pad_top` the window's), pixels `cols`,
+/// whose taps lie inside the image horizontally: window rows outside the image read a row of
+/// the input zero point, for which `x + input_offset` is 0, exactly TFLite's skipped tap (the
+/// bias has the offset folded in for all 9 taps). Returns `false` (nothing written) when no
+/// build takes the row.
+#[allow(clippy::too_many_arguments)]
 #[inline(always)]
-pub(crate) fn interior_row<const C: usize>(pat: &RowPattern, taps: &[i8], row_len: usize, cols: Range<usize>, pad_left: usize, out_row: &mut [i8]) -> bool {
+pub(crate) fn row<const C: usize>(pat: &RowPattern, input: &[i8], s: crate::shape::Shape4, b: usize, iy0: isize, zero_point: i8, cols: Range<usize>, pad_left: usize, out_row: &mut [i8]) -> bool {
+    let row_len = s.w * C;
+    let inside = |iy: isize| (0..s.h as isize).contains(&iy);
+    if inside(iy0) && inside(iy0 + 2) {
+        let at = s.offset(b, iy0 as usize, 0, 0);
+        let rows = [&input[at..at + row_len], &input[at + row_len..at + 2 * row_len], &input[at + 2 * row_len..at + 3 * row_len]];
+        return interior_row::<C>(pat, &rows, cols, pad_left, out_row);
+    }
+    // The first and last rows only.
+    let zeros = [zero_point; MAX_ROW];
+    let rows: [&[i8]; 3] = core::array::from_fn(|ty| {
+        let iy = iy0 + ty as isize;
+        if inside(iy) {
+            let at = s.offset(b, iy as usize, 0, 0);
+            &input[at..at + row_len]
+        } else {
+            &zeros[..row_len.min(MAX_ROW)]
+        }
+    });
+    if row_len > MAX_ROW && rows.iter().any(|r| r.len() != row_len) {
+        return false;
+    }
+    interior_row::<C>(pat, &rows, cols, pad_left, out_row)
+}
+
+/// Output pixels `cols` of one row from the three window rows `rows` (`w · C` bytes each),
+/// all of whose taps lie inside them: input pixel `ox - pad_left + tx` feeds tap `tx` of
+/// output pixel `ox`. Returns `false` (nothing written) when `cols` holds less than one block;
+/// the last block overlaps the one before instead of running short.
+#[inline(always)]
+pub(crate) fn interior_row<const C: usize>(pat: &RowPattern, rows: &[&[i8]; 3], cols: Range<usize>, pad_left: usize, out_row: &mut [i8]) -> bool {
     let (lo, hi) = (cols.start * C, cols.end * C);
     if hi < lo + LANES || cols.start < pad_left {
         return false;
     }
-    let (r0, rest) = taps.split_at(row_len);
-    let (r1, r2) = rest.split_at(row_len);
-    let rows = [r0, r1, r2];
+    if crate::cpu::simd_level() >= SimdLevel::Avx512 {
+        // SAFETY: the level is only selectable on CPUs with AVX-512 F/BW/VL.
+        unsafe { interior_row_avx512::<C>(pat, rows, lo, hi, pad_left, out_row) };
+        return true;
+    }
+    if !LANES.is_multiple_of(C) {
+        return false;
+    }
     let mut j = lo;
     while j < hi {
         // Every block start is a multiple of C (lo, hi and LANES are).
@@ -65,10 +117,48 @@ pub(crate) fn interior_row<const C: usize>(pat: &RowPattern, taps: &[i8], row_le
             Ok(o) => o,
             Err(_) => return false,
         };
-        block::<C>(pat, &rows, j0 - pad_left * C, out);
+        block::<C>(pat, rows, j0 - pad_left * C, out);
         j = j0 + LANES;
     }
     true
+}
+
+/// [`interior_row`]'s blocks with AVX-512 BW: per tap, one sign-extending load of 32 bytes to
+/// i16, one 16-bit multiply by the tap's weight pattern and two widening adds; then
+/// [`Floored16`] on each half. Blocks advance by [`step`] bytes and store that many; loads
+/// are masked at the row's end (the lanes past `step` are never stored). The same integers as
+/// [`block`], lane for lane.
+#[target_feature(enable = "avx512f,avx512bw,avx512vl")]
+fn interior_row_avx512<const C: usize>(pat: &RowPattern, rows: &[&[i8]; 3], lo: usize, hi: usize, pad_left: usize, out_row: &mut [i8]) {
+    let step = step(C);
+    // SAFETY (these loads): each array is read whole, unaligned.
+    let w: [__m512i; 9] = core::array::from_fn(|t| unsafe { _mm512_loadu_si512(pat.w[t].as_ptr().cast()) });
+    let bias = [0, 16].map(|h| unsafe { _mm512_loadu_si512(pat.bias[h..].as_ptr().cast()) });
+    let requant = [0, 16].map(|h| Floored16::from_params(core::array::from_fn(|l| (pat.mult[h + l], pat.nudge[h + l], pat.shift[h + l]))));
+    let store_mask: __mmask32 = if step == 32 { !0 } else { (1 << step) - 1 };
+    let mut j = lo;
+    while j < hi {
+        let j0 = j.min(hi - step);
+        let at = j0 - pad_left * C;
+        let (mut acc0, mut acc1) = (bias[0], bias[1]);
+        for (ty, row) in rows.iter().enumerate() {
+            for tx in 0..3 {
+                let x = &row[at + tx * C..];
+                let mask: __mmask32 = if x.len() >= LANES { !0 } else { (1 << x.len()) - 1 };
+                // SAFETY: the mask covers only bytes of `x`.
+                let x = _mm512_cvtepi8_epi16(unsafe { _mm256_maskz_loadu_epi8(mask, x.as_ptr()) });
+                // |x · w| <= 128 · 127 fits i16 (the input offset is folded into the bias).
+                let p = _mm512_mullo_epi16(x, w[ty * 3 + tx]);
+                acc0 = _mm512_add_epi32(acc0, _mm512_cvtepi16_epi32(_mm512_castsi512_si256(p)));
+                acc1 = _mm512_add_epi32(acc1, _mm512_cvtepi16_epi32(_mm512_extracti64x4_epi64::<1>(p)));
+            }
+        }
+        let bytes = _mm256_inserti128_si256::<1>(_mm256_castsi128_si256(requant[0].apply(acc0)), requant[1].apply(acc1));
+        let out = &mut out_row[j0..j0 + step];
+        // SAFETY: the mask covers the `step` bytes of `out`.
+        unsafe { _mm256_mask_storeu_epi8(out.as_mut_ptr(), store_mask, bytes) };
+        j = j0 + step;
+    }
 }
 
 /// One block: output bytes whose tap (0, 0) is input byte `at` of the first row.
@@ -116,9 +206,13 @@ mod tests {
         assert!(requant.byte_floored());
         let wt: [[i16; C]; 9] = core::array::from_fn(|t| core::array::from_fn(|c| filter[t * C + c] as i16));
         let folded: [i32; C] = core::array::from_fn(|c| bias[c] + input_offset * (0..9).map(|t| filter[t * C + c] as i32).sum::<i32>());
-        let pat = RowPattern::new::<C>(&wt, &folded, &requant).expect("C divides LANES");
+        let Some(pat) = RowPattern::new::<C>(&wt, &folded, &requant) else {
+            assert!(!LANES.is_multiple_of(C), "C={C} divides LANES and has a pattern at every level");
+            return;
+        };
         let mut got = std::vec![0x55_i8; row_len];
-        assert!(interior_row::<C>(&pat, &x, row_len, 1..w - 1, 1, &mut got));
+        let rows = [&x[..row_len], &x[row_len..2 * row_len], &x[2 * row_len..]];
+        assert!(interior_row::<C>(&pat, &rows, 1..w - 1, 1, &mut got));
         for ox in 1..w - 1 {
             for c in 0..C {
                 let mut acc = bias[c];
@@ -135,8 +229,20 @@ mod tests {
 
     #[test]
     fn interior_rows_equal_the_reference_sum() {
+        // Every level this CPU has: the portable blocks and the AVX-512 ones. (The level is
+        // process-global; other tests racing on it still get the same bytes from every level.)
+        for level in crate::cpu::simd_levels() {
+            crate::cpu::set_simd_level(level).unwrap();
+            widths();
+        }
+        crate::cpu::set_simd_level(crate::cpu::best_simd_level()).unwrap();
+    }
+
+    fn widths() {
         // Widths whose interiors are a multiple of 32 bytes and ones that need an overlapping last block.
         check::<1>(34, 1);
+        check::<3>(13, 10);
+        check::<3>(40, 11);
         check::<1>(45, 2);
         check::<2>(19, 3);
         check::<4>(10, 4);
@@ -148,13 +254,11 @@ mod tests {
     }
 
     #[test]
-    fn narrow_rows_and_depths_off_the_pattern_are_declined() {
-        let requant = ChannelRequant::<3>::new(&[FixedMultiplier::from_real(0.01); 3], -128, ActivationRange { min: -128, max: 127 });
-        assert!(RowPattern::new::<3>(&[[0; 3]; 9], &[0; 3], &requant).is_none());
+    fn narrow_rows_are_declined() {
         let requant = ChannelRequant::<4>::new(&[FixedMultiplier::from_real(0.01); 4], -128, ActivationRange { min: -128, max: 127 });
         let pat = RowPattern::new::<4>(&[[0; 4]; 9], &[0; 4], &requant).unwrap();
-        let x = [0_i8; 3 * 9 * 4];
+        let x = [0_i8; 9 * 4];
         let mut out = [0_i8; 9 * 4];
-        assert!(!interior_row::<4>(&pat, &x, 9 * 4, 1..8, 1, &mut out), "7 pixels × 4 channels < 32 bytes");
+        assert!(!interior_row::<4>(&pat, &[&x, &x, &x], 1..8, 1, &mut out), "7 pixels × 4 channels < 32 bytes");
     }
 }

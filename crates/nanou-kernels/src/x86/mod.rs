@@ -6,3 +6,5 @@ pub(crate) mod detect;
 pub(crate) mod depthwise_3x3;
 #[cfg(feature = "fast-paths")]
 pub(crate) mod pointwise_vnni;
+#[cfg(feature = "fast-paths")]
+pub(crate) mod floored16;

@@ -6,11 +6,12 @@
 //! with output channel `l % CO`'s 4 weights. VPDPBUSD multiplies unsigned by signed bytes, so
 //! the input goes in as `x + 128` (a sign-bit flip) and `128 · Σ w` comes off the bias: the
 //! sum is the portable kernel's `Σ x·w` exactly (no intermediate saturates: 4 products of
-//! at most 255 · 128 fit i32). The requantization is the byte-floored form
-//! ([`ChannelRequant::floored_params`]) on 16 lanes; partial blocks use masked loads and stores.
+//! at most 255 · 128 fit i32). The requantization is the byte-floored form on 16 lanes
+//! ([`Floored16`]); partial blocks use masked loads and stores.
 
 use core::arch::x86_64::*;
 
+use super::floored16::Floored16;
 use crate::cpu::SimdLevel;
 use crate::quant::ChannelRequant;
 
@@ -36,22 +37,18 @@ pub(crate) fn try_pointwise<const CI: usize, const CO: usize>(input: &[i8], filt
 }
 
 /// Lane patterns of one layer: per input group the weight dwords and the input permutation,
-/// and the bias and requantization parameters per lane.
+/// and the bias and requantization per lane.
 struct Layer {
     weights: [__m512i; 16],
     gather: [__m512i; 16],
     bias: __m512i,
-    mult: __m512i,
-    nudge_even: __m512i,
-    nudge_odd: __m512i,
-    shift: __m512i,
+    requant: Floored16,
 }
 
 #[target_feature(enable = "avx512f,avx512bw,avx512vl,avx512vnni")]
 fn layer<const CI: usize, const CO: usize>(filter: &[i8], folded_bias: &[i32; CO], requant: &ChannelRequant<CO>) -> Layer {
     let groups = CI / 4;
     let load = |v: [i32; 16]| unsafe { _mm512_loadu_si512(v.as_ptr().cast()) };
-    let load64 = |v: [i64; 8]| unsafe { _mm512_loadu_si512(v.as_ptr().cast()) };
     let mut weights = [_mm512_setzero_si512(); 16];
     let mut gather = [_mm512_setzero_si512(); 16];
     for g in 0..groups {
@@ -61,7 +58,6 @@ fn layer<const CI: usize, const CO: usize>(filter: &[i8], folded_bias: &[i32; CO
         }));
         gather[g] = load(core::array::from_fn(|l| ((l / CO) * groups + g) as i32));
     }
-    let params: [(i32, i64, u32); 16] = core::array::from_fn(|l| requant.floored_params(l % CO));
     Layer {
         weights,
         gather,
@@ -70,24 +66,8 @@ fn layer<const CI: usize, const CO: usize>(filter: &[i8], folded_bias: &[i32; CO
             let sum: i32 = filter[oc * CI..][..CI].iter().map(|&w| w as i32).sum();
             folded_bias[oc].wrapping_sub(128 * sum)
         })),
-        mult: load(params.map(|p| p.0)),
-        nudge_even: load64(core::array::from_fn(|k| params[2 * k].1)),
-        nudge_odd: load64(core::array::from_fn(|k| params[2 * k + 1].1)),
-        shift: load(params.map(|p| p.2 as i32)),
+        requant: Floored16::new(requant, |l| l % CO),
     }
-}
-
-/// `((acc · m + nudge) >> 32 >> shift).clamp(0, 255) - 128` on 16 lanes, as bytes.
-#[target_feature(enable = "avx512f,avx512bw,avx512vl")]
-fn requantize(l: &Layer, acc: __m512i) -> __m128i {
-    // VPMULDQ multiplies the even (low) dword of each qword: even lanes directly, odd lanes
-    // after a shift down; the high dword of each 64-bit sum is the result.
-    let even = _mm512_add_epi64(_mm512_mul_epi32(acc, l.mult), l.nudge_even);
-    let odd = _mm512_add_epi64(_mm512_mul_epi32(_mm512_srli_epi64::<32>(acc), _mm512_srli_epi64::<32>(l.mult)), l.nudge_odd);
-    let high = _mm512_mask_blend_epi32(0xAAAA, _mm512_srli_epi64::<32>(even), odd);
-    let v = _mm512_srav_epi32(high, l.shift);
-    let v = _mm512_min_epi32(_mm512_max_epi32(v, _mm512_setzero_si512()), _mm512_set1_epi32(255));
-    _mm512_cvtepi32_epi8(_mm512_sub_epi32(v, _mm512_set1_epi32(128)))
 }
 
 /// The kernel; `input` holds whole pixels and `output` exactly as many.
@@ -109,7 +89,7 @@ unsafe fn pointwise<const CI: usize, const CO: usize>(input: &[i8], filter: &[i8
         for g in 0..CI / 4 {
             acc = _mm512_dpbusd_epi32(acc, _mm512_permutexvar_epi32(l.gather[g], x), l.weights[g]);
         }
-        let bytes = requantize(&l, acc);
+        let bytes = l.requant.apply(acc);
         // SAFETY: the mask covers `out_bytes` (<= 16) bytes from pixel `px`, inside `output`.
         unsafe { _mm_mask_storeu_epi8(output.as_mut_ptr().add(px * CO), ((1_u32 << out_bytes) - 1) as __mmask16, bytes) };
         px += n;
