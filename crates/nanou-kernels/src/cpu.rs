@@ -165,3 +165,11 @@ macro_rules! dispatch_simd {
 }
 #[cfg(feature = "fast-paths")]
 pub(crate) use dispatch_simd;
+
+/// Unit tests that change or rely on the process-global level hold this lock.
+#[cfg(test)]
+pub(crate) mod test_lock {
+    extern crate std;
+    /// The lock ([`std::sync::Mutex`] poisoning ignored by the holders).
+    pub(crate) static LEVEL: std::sync::Mutex<()> = std::sync::Mutex::new(());
+}

@@ -230,7 +230,8 @@ mod tests {
     #[test]
     fn interior_rows_equal_the_reference_sum() {
         // Every level this CPU has: the portable blocks and the AVX-512 ones. (The level is
-        // process-global; other tests racing on it still get the same bytes from every level.)
+        // process-global: tests that need a given one hold the lock.)
+        let _level = crate::cpu::test_lock::LEVEL.lock().unwrap_or_else(|e| e.into_inner());
         for level in crate::cpu::simd_levels() {
             crate::cpu::set_simd_level(level).unwrap();
             widths();

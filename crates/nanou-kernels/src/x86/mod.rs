@@ -8,3 +8,5 @@ pub(crate) mod depthwise_3x3;
 pub(crate) mod pointwise_vnni;
 #[cfg(feature = "fast-paths")]
 pub(crate) mod floored16;
+#[cfg(feature = "fast-paths")]
+pub(crate) mod max_pool_2x2;

@@ -1,0 +1,108 @@
+//! x86-64 AVX-512 BW: MAX_POOL_2D with a 2×2 window, stride 2 and no padding (Nano-U's
+//! encoder pools), over the flattened rows: 32 output bytes from 64 input bytes of each of the
+//! two window rows per step. The vertical maximum is one byte-wise max; the horizontal one
+//! picks the even and the odd pixels with word permutes (`C` even, so pixels are whole words)
+//! and takes their max. Then the activation clamp, as the portable kernel.
+
+use core::arch::x86_64::*;
+
+use crate::cpu::SimdLevel;
+use crate::pool::PoolParams;
+use crate::shape::Shape4;
+
+/// Runs the pool when the level is AVX-512, the window is 2×2 / stride 2 without padding
+/// inside the input, and `C` is even and divides 32; returns `false` (nothing written)
+/// otherwise. `output` holds `n · out_h · out_w · C` bytes (checked by the caller).
+#[inline(always)]
+pub(crate) fn try_max_pool<const C: usize>(p: &PoolParams, s: Shape4, input: &[i8], output: &mut [i8]) -> bool {
+    let w = &p.window;
+    let shape_fits = C.is_multiple_of(2) && C > 0 && 32 % C == 0;
+    let window_fits = (w.kernel_h, w.kernel_w, w.stride_h, w.stride_w, w.pad_top, w.pad_left) == (2, 2, 2, 2, 0, 0);
+    if !shape_fits || !window_fits || 2 * w.out_h > s.h || 2 * w.out_w > s.w || crate::cpu::simd_level() < SimdLevel::Avx512 {
+        return false;
+    }
+    if input.len() < s.len() || output.len() < s.n * w.out_h * w.out_w * C {
+        return false;
+    }
+    let (lo, hi) = (p.activation.min.clamp(-128, 127) as i8, p.activation.max.clamp(-128, 127) as i8);
+    // SAFETY: the level is only selectable on CPUs with AVX-512 F/BW/VL; sizes checked above.
+    unsafe { max_pool::<C>(s, w.out_h, w.out_w, lo, hi, input, output) };
+    true
+}
+
+#[target_feature(enable = "avx512f,avx512bw,avx512vl")]
+fn max_pool<const C: usize>(s: Shape4, out_h: usize, out_w: usize, lo: i8, hi: i8, input: &[i8], output: &mut [i8]) {
+    // Output word k of a step is word `within` of output pixel `pixel`; its two inputs are the
+    // same word of input pixels 2·pixel and 2·pixel + 1.
+    let pw = C / 2;
+    let even: [i16; 32] = core::array::from_fn(|k| if k < 16 { (2 * (k / pw) * pw + k % pw) as i16 } else { 0 });
+    let odd: [i16; 32] = core::array::from_fn(|k| if k < 16 { (2 * (k / pw) * pw + k % pw + pw) as i16 } else { 0 });
+    // SAFETY: 64-byte arrays, read unaligned.
+    let (even, odd) = unsafe { (_mm512_loadu_si512(even.as_ptr().cast()), _mm512_loadu_si512(odd.as_ptr().cast())) };
+    let (lo, hi) = (_mm256_set1_epi8(lo), _mm256_set1_epi8(hi));
+    let out_row = out_w * C;
+    for b in 0..s.n {
+        for oy in 0..out_h {
+            let r0 = &input[s.offset(b, 2 * oy, 0, 0)..][..2 * out_row];
+            let r1 = &input[s.offset(b, 2 * oy + 1, 0, 0)..][..2 * out_row];
+            let out = &mut output[(b * out_h + oy) * out_row..][..out_row];
+            let mut j = 0;
+            while j < out_row {
+                let n = 32.min(out_row - j);
+                let in_mask: __mmask64 = if n == 32 { !0 } else { (1 << (2 * n)) - 1 };
+                // SAFETY: the masks cover `2n` bytes of each input row from `2j` and `n` bytes of
+                // the output row from `j`, all inside the slices.
+                unsafe {
+                    let v = _mm512_max_epi8(_mm512_maskz_loadu_epi8(in_mask, r0.as_ptr().add(2 * j)), _mm512_maskz_loadu_epi8(in_mask, r1.as_ptr().add(2 * j)));
+                    let m = _mm512_max_epi8(_mm512_permutexvar_epi16(even, v), _mm512_permutexvar_epi16(odd, v));
+                    let m = _mm256_min_epi8(_mm256_max_epi8(_mm512_castsi512_si256(m), lo), hi);
+                    let out_mask: __mmask32 = if n == 32 { !0 } else { (1 << n) - 1 };
+                    _mm256_mask_storeu_epi8(out.as_mut_ptr().add(j), out_mask, m);
+                }
+                j += n;
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    extern crate std;
+    use std::vec;
+
+    use super::*;
+    use crate::quant::ActivationRange;
+    use crate::shape::{Padding, Window, WindowSpec};
+    use crate::test_bytes::bytes;
+
+    /// Every output equals the clamped maximum of its 2×2 window, computed directly; odd input
+    /// sizes (VALID drops the last row and column) and rows whose last step is partial.
+    fn check<const C: usize>(n: usize, h: usize, w: usize, seed: u32) {
+        let s = Shape4::new(n, h, w, C);
+        let x = bytes(seed, s.len());
+        let window = Window::plan("MAX_POOL_2D", WindowSpec::new(Padding::Valid, 2, 2, 2, 2), h, w).unwrap();
+        let p = PoolParams { window, activation: ActivationRange { min: -100, max: 90 } };
+        let (oh, ow) = (h / 2, w / 2);
+        let mut got = vec![0x55_i8; n * oh * ow * C];
+        assert!(try_max_pool::<C>(&p, s, &x, &mut got), "AVX-512 takes C={C}");
+        for (i, &g) in got.iter().enumerate() {
+            let (b, oy, ox, c) = (i / (oh * ow * C), i / (ow * C) % oh, i / C % ow, i % C);
+            let m = (0..4).map(|t| x[s.offset(b, 2 * oy + t / 2, 2 * ox + t % 2, c)]).max().unwrap();
+            assert_eq!(g, m.clamp(-100, 90), "C={C} {h}×{w} output {i}");
+        }
+    }
+
+    #[test]
+    fn pools_equal_the_window_maximum() {
+        if crate::cpu::best_simd_level() < SimdLevel::Avx512 {
+            return; // the portable kernel runs instead (covered by pool.rs and the oracle tests)
+        }
+        let _level = crate::cpu::test_lock::LEVEL.lock().unwrap_or_else(|e| e.into_inner());
+        check::<2>(1, 4, 70, 1);
+        check::<4>(2, 6, 80, 2);
+        check::<4>(1, 5, 9, 3);
+        check::<8>(1, 4, 40, 4);
+        check::<16>(1, 3, 21, 5);
+        check::<32>(1, 2, 6, 6);
+    }
+}
