@@ -23,9 +23,10 @@ const LANES: usize = 32;
 pub(crate) struct RowPattern {
     w: [[i16; LANES]; 9],
     bias: [i32; LANES],
-    mult: [i32; LANES],
-    nudge: [i64; LANES],
-    shift: [u32; LANES],
+    /// Requantization of lanes `0..16` and `16..32`.
+    mult: [[i32; 16]; 2],
+    nudge: [[i64; 16]; 2],
+    shift: [[u32; 16]; 2],
 }
 
 impl RowPattern {
@@ -42,9 +43,9 @@ impl RowPattern {
         Some(Self {
             w: core::array::from_fn(|t| core::array::from_fn(|l| w[t][l % C])),
             bias: core::array::from_fn(|l| folded_bias[l % C]),
-            mult: params.map(|p| p.0),
-            nudge: params.map(|p| p.1),
-            shift: params.map(|p| p.2),
+            mult: core::array::from_fn(|h| core::array::from_fn(|l| params[16 * h + l].0)),
+            nudge: core::array::from_fn(|h| core::array::from_fn(|l| params[16 * h + l].1)),
+            shift: core::array::from_fn(|h| core::array::from_fn(|l| params[16 * h + l].2)),
         })
     }
 }
@@ -131,10 +132,16 @@ pub(crate) fn interior_row<const C: usize>(pat: &RowPattern, rows: &[&[i8]; 3], 
 #[target_feature(enable = "avx512f,avx512bw,avx512vl")]
 fn interior_row_avx512<const C: usize>(pat: &RowPattern, rows: &[&[i8]; 3], lo: usize, hi: usize, pad_left: usize, out_row: &mut [i8]) {
     let step = step(C);
-    // SAFETY (these loads): each array is read whole, unaligned.
-    let w: [__m512i; 9] = core::array::from_fn(|t| unsafe { _mm512_loadu_si512(pat.w[t].as_ptr().cast()) });
-    let bias = [0, 16].map(|h| unsafe { _mm512_loadu_si512(pat.bias[h..].as_ptr().cast()) });
-    let requant = [0, 16].map(|h| Floored16::from_params(core::array::from_fn(|l| (pat.mult[h + l], pat.nudge[h + l], pat.shift[h + l]))));
+    // Plain loops, no closures: a closure would not inherit the target features, and its
+    // vectors would go through memory once per row.
+    let mut w = [_mm512_setzero_si512(); 9];
+    for (v, wt) in w.iter_mut().zip(&pat.w) {
+        // SAFETY: 32 i16 = 64 bytes, read unaligned.
+        *v = unsafe { _mm512_loadu_si512(wt.as_ptr().cast()) };
+    }
+    // SAFETY: 16 i32 = 64 bytes from lanes 0 and 16 of the 32.
+    let bias = unsafe { [_mm512_loadu_si512(pat.bias.as_ptr().cast()), _mm512_loadu_si512(pat.bias[16..].as_ptr().cast())] };
+    let requant = [Floored16::from_lanes(&pat.mult[0], &pat.nudge[0], &pat.shift[0]), Floored16::from_lanes(&pat.mult[1], &pat.nudge[1], &pat.shift[1])];
     let store_mask: __mmask32 = if step == 32 { !0 } else { (1 << step) - 1 };
     let mut j = lo;
     while j < hi {
@@ -177,8 +184,9 @@ fn block<const C: usize>(pat: &RowPattern, rows: &[&[i8]; 3], at: usize, out: &m
         }
     }
     for l in 0..LANES {
-        let high = ((acc[l] as i64 * pat.mult[l] as i64 + pat.nudge[l]) >> 32) as i32;
-        out[l] = ((high >> pat.shift[l]).clamp(0, 255) - 128) as i8;
+        let (h, k) = (l / 16, l % 16);
+        let high = ((acc[l] as i64 * pat.mult[h][k] as i64 + pat.nudge[h][k]) >> 32) as i32;
+        out[l] = ((high >> pat.shift[h][k]).clamp(0, 255) - 128) as i8;
     }
 }
 

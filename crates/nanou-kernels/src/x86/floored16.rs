@@ -17,16 +17,22 @@ impl Floored16 {
     /// The lanes of channels `channel(0..16)` of a byte-floored layer (the caller checks).
     #[target_feature(enable = "avx512f")]
     pub(crate) fn new<const C: usize>(requant: &ChannelRequant<C>, channel: impl Fn(usize) -> usize) -> Self {
-        Self::from_params(core::array::from_fn(|l| requant.floored_params(channel(l))))
+        let (mut mult, mut nudge, mut shift) = ([0; 16], [0; 16], [0; 16]);
+        for l in 0..16 {
+            (mult[l], nudge[l], shift[l]) = requant.floored_params(channel(l));
+        }
+        Self::from_lanes(&mult, &nudge, &shift)
     }
 
-    /// The lanes of `(multiplier, nudge, shift)` triples ([`ChannelRequant::floored_params`]).
+    /// Lane `l` from `(mult[l], nudge[l], shift[l])` ([`ChannelRequant::floored_params`]).
+    /// Plain loops and loads: per output row of the depthwise kernel, it must stay cheap.
     #[target_feature(enable = "avx512f")]
-    pub(crate) fn from_params(params: [(i32, i64, u32); 16]) -> Self {
-        let mult = params.map(|p| p.0);
-        let shift = params.map(|p| p.2 as i32);
-        let nudge_even: [i64; 8] = core::array::from_fn(|k| params[2 * k].1);
-        let nudge_odd: [i64; 8] = core::array::from_fn(|k| params[2 * k + 1].1);
+    #[inline]
+    pub(crate) fn from_lanes(mult: &[i32; 16], nudge: &[i64; 16], shift: &[u32; 16]) -> Self {
+        let (mut nudge_even, mut nudge_odd) = ([0_i64; 8], [0_i64; 8]);
+        for k in 0..8 {
+            (nudge_even[k], nudge_odd[k]) = (nudge[2 * k], nudge[2 * k + 1]);
+        }
         // SAFETY: each array is 64 bytes, read unaligned.
         unsafe {
             Self {
