@@ -44,8 +44,8 @@ echo "CPU: $(lscpu | sed -n 's/^Model name: *//p'), $(nproc) cores; SIMD flags:"
 echo "nanou SIMD: ${NANOU_SIMD:-auto} → $("${PIN[@]}" "$LATENCY" "$MODEL" "$WORK/one.npy" 1 | sed 's/.*"isa": "\([a-z0-9]*\)".*/\1/')"
 : > "$WORK/rounds.jsonl"
 for r in $(seq 1 "$ROUNDS"); do
-    one=$(wall_ns "${PIN[@]}" "$NANOU" run "$MODEL" --input "$WORK/one.npy" --output "$WORK/y1.npy")
-    all=$(wall_ns "${PIN[@]}" "$NANOU" run "$MODEL" --input "$WORK/batch.npy" --output "$WORK/y.npy")
+    one=$(wall_ns "${PIN[@]}" "$NANOU" run "$MODEL" --input "$WORK/one.npy" --output "$WORK/y1.npy" --threads 1)
+    all=$(wall_ns "${PIN[@]}" "$NANOU" run "$MODEL" --input "$WORK/batch.npy" --output "$WORK/y.npy" --threads 1)
     lib=$("${PIN[@]}" "$LATENCY" "$MODEL" "$WORK/one.npy" "$N")
     lite=$("${PIN[@]}" "$PY" "$ROOT/bench/litert_bench.py" "$MODEL" --input "$WORK/one.npy" --iters "$N" \
         --configs xnnpack,builtin_optimized --json)

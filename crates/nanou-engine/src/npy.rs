@@ -68,6 +68,27 @@ impl NpyArray {
         (self.dtype == NpyDType::Int8).then(|| self.data.iter().map(|&b| b as i8).collect())
     }
 
+    /// The elements as int8 without copying them (requires dtype int8; else the array comes
+    /// back): a batch of inputs can be as large as the memory.
+    pub fn into_i8(self) -> Result<Vec<i8>, Self> {
+        if self.dtype != NpyDType::Int8 {
+            return Err(self);
+        }
+        let mut data = std::mem::ManuallyDrop::new(self.data);
+        // SAFETY: i8 and u8 have the same size, alignment and validity, so the allocation
+        // (pointer, length, capacity) is a valid Vec<i8>; `data` is never dropped as Vec<u8>.
+        Ok(unsafe { Vec::from_raw_parts(data.as_mut_ptr().cast::<i8>(), data.len(), data.capacity()) })
+    }
+
+    /// `.npy` bytes of an int8 array of `shape` (`values.len()` elements), copying `values`
+    /// once, straight after the header.
+    pub fn i8_file_bytes(shape: &[usize], values: &[i8]) -> Vec<u8> {
+        let mut out = header_bytes(NpyDType::Int8, shape, values.len());
+        // SAFETY: i8 and u8 have the same size, alignment and validity.
+        out.extend_from_slice(unsafe { std::slice::from_raw_parts(values.as_ptr().cast::<u8>(), values.len()) });
+        out
+    }
+
     /// The elements as f32 (requires dtype float32).
     pub fn as_f32(&self) -> Option<Vec<f32>> {
         (self.dtype == NpyDType::Float32).then(|| {
@@ -90,44 +111,30 @@ impl NpyArray {
 
     /// Serialises to `.npy` v1.0 bytes.
     pub fn to_bytes(&self) -> Vec<u8> {
-        let shape = match self.shape.len() {
-            1 => format!("({},)", self.shape[0]),
-            _ => format!(
-                "({})",
-                self.shape
-                    .iter()
-                    .map(|d| d.to_string())
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            ),
-        };
-        let mut header = format!(
-            "{{'descr': '{}', 'fortran_order': False, 'shape': {shape}, }}",
-            self.dtype.descr()
-        );
-        // The header (with the preamble and trailing newline) pads to a multiple of 64. Version
-        // 1.0 has a 10-byte preamble with a u16 length; a longer header (thousands of
-        // dimensions) needs version 2.0: 12 bytes with a u32 length.
-        let v1 = 10 + header.len() + 1 <= usize::from(u16::MAX);
-        let preamble = if v1 { 10 } else { 12 };
-        let total = (preamble + header.len() + 1).div_ceil(64) * 64;
-        header.push_str(&" ".repeat(total - preamble - header.len() - 1));
-        header.push('\n');
-        let mut out = b"\x93NUMPY".to_vec();
-        if v1 {
-            out.extend_from_slice(&[1, 0]);
-            out.extend_from_slice(&(header.len() as u16).to_le_bytes());
-        } else {
-            out.extend_from_slice(&[2, 0]);
-            out.extend_from_slice(&(header.len() as u32).to_le_bytes());
-        }
-        out.extend_from_slice(header.as_bytes());
+        let mut out = header_bytes(self.dtype, &self.shape, self.data.len());
         out.extend_from_slice(&self.data);
         out
     }
 
     /// Parses `.npy` bytes; `path` only names the source in errors.
     pub fn from_bytes(bytes: &[u8], path: &str) -> Result<Self, NpyError> {
+        let (dtype, shape, start) = Self::parse(bytes, path)?;
+        Ok(Self {
+            dtype,
+            shape,
+            data: bytes[start..].to_vec(),
+        })
+    }
+
+    /// [`Self::from_bytes`] keeping the file's buffer (the header is cut off in place).
+    pub fn from_vec(mut bytes: Vec<u8>, path: &str) -> Result<Self, NpyError> {
+        let (dtype, shape, start) = Self::parse(&bytes, path)?;
+        bytes.drain(..start);
+        Ok(Self { dtype, shape, data: bytes })
+    }
+
+    /// The dtype, the shape and where the data starts in `.npy` bytes, checked against the size.
+    fn parse(bytes: &[u8], path: &str) -> Result<(NpyDType, Vec<usize>, usize), NpyError> {
         let fail = |reason: String| NpyError::Format {
             path: path.to_string(),
             reason,
@@ -177,11 +184,7 @@ impl NpyArray {
                 data.len()
             )));
         }
-        Ok(Self {
-            dtype,
-            shape,
-            data: data.to_vec(),
-        })
+        Ok((dtype, shape, start + hlen))
     }
 
     /// Reads a `.npy` file.
@@ -190,7 +193,7 @@ impl NpyArray {
             path: path.display().to_string(),
             error,
         })?;
-        Self::from_bytes(&bytes, &path.display().to_string())
+        Self::from_vec(bytes, &path.display().to_string())
     }
 
     /// Writes a `.npy` file.
@@ -210,6 +213,44 @@ struct Header {
     descr: String,
     fortran_order: bool,
     shape: Vec<usize>,
+}
+
+/// The `.npy` preamble and header for `shape`, with room reserved for `data_len` data bytes.
+fn header_bytes(dtype: NpyDType, shape: &[usize], data_len: usize) -> Vec<u8> {
+    let shape = match shape.len() {
+        1 => format!("({},)", shape[0]),
+        _ => format!(
+            "({})",
+            shape
+                .iter()
+                .map(|d| d.to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+    };
+    let mut header = format!(
+        "{{'descr': '{}', 'fortran_order': False, 'shape': {shape}, }}",
+        dtype.descr()
+    );
+    // The header (with the preamble and trailing newline) pads to a multiple of 64. Version
+    // 1.0 has a 10-byte preamble with a u16 length; a longer header (thousands of
+    // dimensions) needs version 2.0: 12 bytes with a u32 length.
+    let v1 = 10 + header.len() + 1 <= usize::from(u16::MAX);
+    let preamble = if v1 { 10 } else { 12 };
+    let total = (preamble + header.len() + 1).div_ceil(64) * 64;
+    header.push_str(&" ".repeat(total - preamble - header.len() - 1));
+    header.push('\n');
+    let mut out = Vec::with_capacity(total + data_len);
+    out.extend_from_slice(b"\x93NUMPY");
+    if v1 {
+        out.extend_from_slice(&[1, 0]);
+        out.extend_from_slice(&(header.len() as u16).to_le_bytes());
+    } else {
+        out.extend_from_slice(&[2, 0]);
+        out.extend_from_slice(&(header.len() as u32).to_le_bytes());
+    }
+    out.extend_from_slice(header.as_bytes());
+    out
 }
 
 /// A cursor over header text.

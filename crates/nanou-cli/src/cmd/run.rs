@@ -26,6 +26,9 @@ pub struct Args {
     /// Print the summary as JSON.
     #[arg(long)]
     pub json: bool,
+    /// Threads the batch is split over (default: every core); 1 runs it on the calling thread.
+    #[arg(long)]
+    pub threads: Option<usize>,
 }
 
 /// Runs the verb.
@@ -37,7 +40,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         }
     }
     refuse_overlap(Role::new("--output", &args.output), &inputs)?;
-    let mut model = Model::load(&args.model)?;
+    let model = Model::load(&args.model)?;
     let info = model.input().clone();
     if info.dtype != DType::Int8 || model.output().dtype != DType::Int8 {
         bail!(
@@ -62,16 +65,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         .with_context(|| format!("cannot allocate {out_len} output bytes for {n} samples"))?;
     y.resize(out_len, 0i8);
     let start = std::time::Instant::now();
-    model.run_batch(&x, &mut y)?;
+    super::batch::run_batch(&model, &x, &mut y, args.threads)?;
     let elapsed = start.elapsed();
     let mut shape = model.output().shape.clone();
     shape[0] *= n;
     // Atomically: a full disk or a kill never leaves a truncated .npy under its final name.
-    nanou_io::write_atomic(&args.output, &NpyArray::from_i8(shape.clone(), &y).to_bytes())?;
-    let positive = y
-        .iter()
-        .filter(|&&v| dequantized_positive(v, model.output()))
-        .count();
+    nanou_io::write_atomic(&args.output, &NpyArray::i8_file_bytes(&shape, &y))?;
+    let zero = zero_level(model.output());
+    let positive = y.iter().filter(|&&v| i32::from(v) > zero).count();
     let us = elapsed.as_secs_f64() * 1e6 / n as f64;
     if args.json {
         let j = serde_json::json!({
@@ -90,9 +91,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
 }
 
-/// Whether a quantized output is a positive real value (a logit > 0: traversable).
-fn dequantized_positive(v: i8, info: &nanou_engine::TensorInfo) -> bool {
-    info.quant.map_or(v > 0, |q| v as i32 > q.zero_point)
+/// The quantized value of real 0: outputs above it are positive (a logit > 0: traversable).
+fn zero_level(info: &nanou_engine::TensorInfo) -> i32 {
+    info.quant.map_or(0, |q| q.zero_point)
 }
 
 /// Checks an `.npy` against the model input and returns int8 samples back to back.
@@ -114,7 +115,7 @@ fn input_from_npy(
         );
     }
     match a.dtype {
-        NpyDType::Int8 => Ok(a.as_i8().expect("int8")),
+        NpyDType::Int8 => Ok(a.into_i8().expect("int8")),
         NpyDType::UInt8 => {
             let q = info
                 .quant
