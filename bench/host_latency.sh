@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Host latency, one thread, one run: nanou through `nanou run` over a batch (timed from outside)
-# and through the library (examples/latency), LiteRT + XNNPACK and LiteRT builtin (litert_bench.py)
-# on the same model and input, ROUNDS alternations, all pinned to one core.
+# and through the library (examples/latency: min/median of N invokes on the batch's first sample,
+# and the mean per sample of one run_batch over the whole batch), LiteRT + XNNPACK and LiteRT
+# builtin (litert_bench.py, same first sample), ROUNDS alternations, all pinned to one core.
 #
 # Usage: bench/host_latency.sh [MODEL.tflite]   (default tests/fixtures/models/TinyAgri.tflite)
 # Env: N (batch size and invokes per measurement, default 2000), ROUNDS (3), CORE (1),
@@ -46,7 +47,7 @@ echo "nanou SIMD: ${NANOU_SIMD:-auto} → $("${PIN[@]}" "$LATENCY" "$MODEL" "$WO
 for r in $(seq 1 "$ROUNDS"); do
     one=$(wall_ns "${PIN[@]}" "$NANOU" run "$MODEL" --input "$WORK/one.npy" --output "$WORK/y1.npy" --threads 1)
     all=$(wall_ns "${PIN[@]}" "$NANOU" run "$MODEL" --input "$WORK/batch.npy" --output "$WORK/y.npy" --threads 1)
-    lib=$("${PIN[@]}" "$LATENCY" "$MODEL" "$WORK/one.npy" "$N")
+    lib=$("${PIN[@]}" "$LATENCY" "$MODEL" "$WORK/batch.npy" "$N")
     lite=$("${PIN[@]}" "$PY" "$ROOT/bench/litert_bench.py" "$MODEL" --input "$WORK/one.npy" --iters "$N" \
         --configs xnnpack,builtin_optimized --json)
     echo "{\"cli_us\": $(( (all - one) / (N - 1) ))e-3, \"lib\": $lib, \"litert\": $lite}" >> "$WORK/rounds.jsonl"
@@ -60,6 +61,7 @@ med = statistics.median
 rows = {
     "nanou run (per sample, wall)": ([r["cli_us"] for r in rs], [r["cli_us"] for r in rs]),
     "nanou library": ([r["lib"]["min_us"] for r in rs], [r["lib"]["median_us"] for r in rs]),
+    "nanou library run_batch (mean)": ([r["lib"]["batch_us_per_sample"] for r in rs], [r["lib"]["batch_us_per_sample"] for r in rs]),
     "LiteRT XNNPACK": ([r["litert"]["min_us"]["xnnpack"] for r in rs], [r["litert"]["median_us"]["xnnpack"] for r in rs]),
     "LiteRT builtin": ([r["litert"]["min_us"]["builtin_optimized"] for r in rs], [r["litert"]["median_us"]["builtin_optimized"] for r in rs]),
 }

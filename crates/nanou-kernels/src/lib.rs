@@ -85,6 +85,7 @@ pub mod quant;
 pub mod quantize;
 pub mod resize_nearest;
 pub mod shape;
+mod simd_level;
 pub mod softmax;
 pub mod stream;
 #[cfg(test)]

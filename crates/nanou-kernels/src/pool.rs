@@ -125,11 +125,11 @@ pub(crate) fn max_pool_2d_fixed<const C: usize>(p: &PoolParams, input_shape: Sha
 /// MAX_POOL_2D with `C` channels (sizes already checked).
 #[cfg(feature = "fast-paths")]
 fn max_pool_fixed<const C: usize>(p: &PoolParams, input_shape: Shape4, input: &[i8], output: &mut [i8]) -> Result<(), KernelError> {
+    let (lo, hi) = (p.activation.min.clamp(-128, 127) as i8, p.activation.max.clamp(-128, 127) as i8);
     #[cfg(target_arch = "x86_64")]
-    if crate::x86::max_pool_2x2::try_max_pool::<C>(p, input_shape, input, output) {
+    if crate::x86::max_pool_2x2::try_max_pool::<C>(&p.window, lo, hi, input_shape, input, output) {
         return Ok(());
     }
-    let (lo, hi) = (p.activation.min.clamp(-128, 127) as i8, p.activation.max.clamp(-128, 127) as i8);
     for_each_window(p, input_shape, output, |b, iy0, ix0, (fy0, fy1, fx0, fx1), out| {
         let mut acc = [i8::MIN; C];
         for fy in fy0..fy1 {

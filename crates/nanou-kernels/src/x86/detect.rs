@@ -1,6 +1,6 @@
 //! CPUID + XGETBV probe for the SIMD levels the fast paths have builds for, without `std`.
 
-use crate::cpu::SimdLevel;
+use crate::simd_level::SimdLevel;
 
 /// XCR0 bits the OS sets when it saves a register file: SSE (1) and AVX (2) for YMM; opmask
 /// (5), ZMM upper halves (6) and ZMM16–31 (7) for AVX-512.

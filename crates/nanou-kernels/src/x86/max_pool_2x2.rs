@@ -7,15 +7,14 @@
 use core::arch::x86_64::*;
 
 use crate::cpu::SimdLevel;
-use crate::pool::PoolParams;
-use crate::shape::Shape4;
+use crate::shape::{Shape4, Window};
 
-/// Runs the pool when the level is AVX-512, the window is 2×2 / stride 2 without padding
-/// inside the input, and `C` is even and divides 32; returns `false` (nothing written)
-/// otherwise. `output` holds `n · out_h · out_w · C` bytes (checked by the caller).
+/// Runs the pool (`window`, outputs clamped to `lo..=hi`) when the level is AVX-512, the
+/// window is 2×2 / stride 2 without padding inside the input, and `C` is even and divides
+/// 32; returns `false` (nothing written) otherwise.
 #[inline(always)]
-pub(crate) fn try_max_pool<const C: usize>(p: &PoolParams, s: Shape4, input: &[i8], output: &mut [i8]) -> bool {
-    let w = &p.window;
+pub(crate) fn try_max_pool<const C: usize>(window: &Window, lo: i8, hi: i8, s: Shape4, input: &[i8], output: &mut [i8]) -> bool {
+    let w = window;
     let shape_fits = C.is_multiple_of(2) && C > 0 && 32 % C == 0;
     let window_fits = (w.kernel_h, w.kernel_w, w.stride_h, w.stride_w, w.pad_top, w.pad_left) == (2, 2, 2, 2, 0, 0);
     if !shape_fits || !window_fits || 2 * w.out_h > s.h || 2 * w.out_w > s.w || crate::cpu::simd_level() < SimdLevel::Avx512 {
@@ -24,7 +23,6 @@ pub(crate) fn try_max_pool<const C: usize>(p: &PoolParams, s: Shape4, input: &[i
     if input.len() < s.len() || output.len() < s.n * w.out_h * w.out_w * C {
         return false;
     }
-    let (lo, hi) = (p.activation.min.clamp(-128, 127) as i8, p.activation.max.clamp(-128, 127) as i8);
     // SAFETY: the level is only selectable on CPUs with AVX-512 F/BW/VL; sizes checked above.
     unsafe { max_pool::<C>(s, w.out_h, w.out_w, lo, hi, input, output) };
     true
@@ -71,8 +69,7 @@ mod tests {
     use std::vec;
 
     use super::*;
-    use crate::quant::ActivationRange;
-    use crate::shape::{Padding, Window, WindowSpec};
+    use crate::shape::{Padding, WindowSpec};
     use crate::test_bytes::bytes;
 
     /// Every output equals the clamped maximum of its 2×2 window, computed directly; odd input
@@ -81,10 +78,9 @@ mod tests {
         let s = Shape4::new(n, h, w, C);
         let x = bytes(seed, s.len());
         let window = Window::plan("MAX_POOL_2D", WindowSpec::new(Padding::Valid, 2, 2, 2, 2), h, w).unwrap();
-        let p = PoolParams { window, activation: ActivationRange { min: -100, max: 90 } };
         let (oh, ow) = (h / 2, w / 2);
         let mut got = vec![0x55_i8; n * oh * ow * C];
-        assert!(try_max_pool::<C>(&p, s, &x, &mut got), "AVX-512 takes C={C}");
+        assert!(try_max_pool::<C>(&window, -100, 90, s, &x, &mut got), "AVX-512 takes C={C}");
         for (i, &g) in got.iter().enumerate() {
             let (b, oy, ox, c) = (i / (oh * ow * C), i / (ow * C) % oh, i / C % ow, i % C);
             let m = (0..4).map(|t| x[s.offset(b, 2 * oy + t / 2, 2 * ox + t % 2, c)]).max().unwrap();
