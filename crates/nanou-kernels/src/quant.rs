@@ -394,7 +394,7 @@ impl<const C: usize> ChannelRequant<C> {
     /// lay lanes out in their own order: when [`Self::byte_floored`] holds,
     /// `apply_lane_as::<true>(c, acc)` is
     /// `((((acc as i64 · multiplier + nudge) >> 32) as i32 >> shift).clamp(0, 255) - 128) as i8`.
-    #[cfg(target_arch = "x86_64")]
+    #[cfg(all(target_arch = "x86_64", feature = "fast-paths"))]
     pub(crate) fn floored_params(&self, c: usize) -> (i32, i64, u32) {
         let s = &self.scales[c];
         (s.multiplier, s.nudge, s.high_shift.max(0) as u32)
