@@ -135,7 +135,7 @@ macro_rules! dispatch_simd {
 pub(crate) use dispatch_simd;
 
 /// Unit tests that change or rely on the process-global level hold this lock.
-#[cfg(test)]
+#[cfg(all(test, target_arch = "x86_64", feature = "fast-paths"))]
 pub(crate) mod test_lock {
     extern crate std;
     /// The lock ([`std::sync::Mutex`] poisoning ignored by the holders).
