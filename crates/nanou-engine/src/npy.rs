@@ -380,6 +380,19 @@ mod tests {
     }
 
     #[test]
+    fn the_copy_free_paths_equal_the_array_ones() {
+        let values = [-128_i8, -1, 0, 1, 2, 127];
+        let bytes = NpyArray::i8_file_bytes(&[2, 3, 1], &values);
+        assert_eq!(bytes, NpyArray::from_i8(vec![2, 3, 1], &values).to_bytes());
+        let a = NpyArray::from_vec(bytes.clone(), "mem").unwrap();
+        assert_eq!(a, NpyArray::from_bytes(&bytes, "mem").unwrap());
+        assert_eq!(a.into_i8().unwrap(), values);
+        let u = NpyArray { dtype: NpyDType::UInt8, shape: vec![1], data: vec![200] };
+        assert_eq!(u.clone().into_i8().unwrap_err(), u, "not int8: the array comes back");
+        assert!(NpyArray::from_vec(b"\x93NUMPY".to_vec(), "short").is_err());
+    }
+
+    #[test]
     fn parses_numpy_written_header() {
         // What numpy 2 writes for np.zeros((2,), np.uint8).
         let mut bytes = b"\x93NUMPY\x01\x00".to_vec();

@@ -381,11 +381,11 @@ fn depthwise_3x3_impl<const C: usize, const FORM: u8>(p: &DepthwiseParams<'_>, s
                     continue;
                 }
                 #[cfg(target_arch = "x86_64")]
-                if let (true, Some(pat)) = (ox == x_lo, &row_pattern) {
-                    if crate::x86::depthwise_3x3::row::<C>(pat, input, s, b, iy0, (-p.input_offset) as i8, x_lo..x_hi, win.pad_left, out_row) {
-                        ox = x_hi;
-                        continue;
-                    }
+                if let (true, Some(pat)) = (ox == x_lo, &row_pattern)
+                    && crate::x86::depthwise_3x3::row::<C>(pat, input, s, b, iy0, (-p.input_offset) as i8, x_lo..x_hi, win.pad_left, out_row)
+                {
+                    ox = x_hi;
+                    continue;
                 }
                 if full_rows && ox >= x_lo && ox + PIXELS <= x_hi {
                     // PIXELS interior pixels: one contiguous input run per tap.
