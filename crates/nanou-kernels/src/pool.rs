@@ -126,6 +126,10 @@ pub(crate) fn max_pool_2d_fixed<const C: usize>(p: &PoolParams, input_shape: Sha
 #[cfg(feature = "fast-paths")]
 fn max_pool_fixed<const C: usize>(p: &PoolParams, input_shape: Shape4, input: &[i8], output: &mut [i8]) -> Result<(), KernelError> {
     let (lo, hi) = (p.activation.min.clamp(-128, 127) as i8, p.activation.max.clamp(-128, 127) as i8);
+    #[cfg(target_arch = "x86_64")]
+    if crate::x86::max_pool_2x2::try_max_pool::<C>(&p.window, lo, hi, input_shape, input, output) {
+        return Ok(());
+    }
     if WORDS && C.is_multiple_of(4) && C <= 4 * MAX_WORDS {
         return max_pool_words::<C>(p, input_shape, input, output, lo, hi);
     }

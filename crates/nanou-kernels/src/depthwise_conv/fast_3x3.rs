@@ -38,7 +38,7 @@ pub(crate) fn try_depthwise_3x3(p: &DepthwiseParams<'_>, s: Shape4, input: &[i8]
     true
 }
 
-crate::cpu::dispatch_avx2! {
+crate::cpu::dispatch_simd! {
     /// The 3×3 kernel for exactly `C` channels (any `C`; the stream stages call it directly),
     /// with the requantization variants `FORM` ([`requant_form`]; the caller has checked that
     /// the parameters take a fixed one).
@@ -376,6 +376,9 @@ fn depthwise_3x3_impl<const C: usize, const FORM: u8>(p: &DepthwiseParams<'_>, s
     // Output columns whose 3 taps all lie inside the input.
     let x_lo = win.pad_left.min(win.out_w);
     let x_hi = (s.w + win.pad_left).saturating_sub(2).clamp(x_lo, win.out_w);
+    // x86-64: byte-floored layers run their interiors over the flattened row (`crate::x86`).
+    #[cfg(target_arch = "x86_64")]
+    let row_pattern = if requant.takes_byte_floored::<FORM>() { crate::x86::depthwise_3x3::RowPattern::new::<C>(&w, &folded_bias, &requant) } else { None };
     for r in rows {
         let (b, oy) = (r / win.out_h, r % win.out_h);
         {
@@ -413,6 +416,13 @@ fn depthwise_3x3_impl<const C: usize, const FORM: u8>(p: &DepthwiseParams<'_>, s
                     }
                     border_pixel::<C>(&taps, &w, &wq, &folded_bias, &requant, &mut out_row[ox * C..][..C]);
                     ox += 1;
+                    continue;
+                }
+                #[cfg(target_arch = "x86_64")]
+                if let (true, Some(pat)) = (ox == x_lo, &row_pattern)
+                    && crate::x86::depthwise_3x3::row::<C>(pat, input, s, b, iy0, (-p.input_offset) as i8, x_lo..x_hi, win.pad_left, out_row)
+                {
+                    ox = x_hi;
                     continue;
                 }
                 if full_rows && ox >= x_lo && ox + PIXELS <= x_hi {
