@@ -333,3 +333,27 @@ fn device_cuda_without_the_feature_is_refused_before_out_is_touched() {
     assert!(!out.exists(), "--out was created");
     assert_eq!(snapshot(&data), before);
 }
+
+/// `--threads` only changes who does the work: `eval` on 1 and 2 threads prints the same
+/// result, `run` on 1 and 3 threads writes the same bytes, and 0 threads is an error.
+#[test]
+fn thread_count_changes_nothing_but_zero_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("data");
+    support::tiny_data(&data);
+    let model = model();
+    let eval = |t: &str| ok(&["eval", "--model", s(&model), "--data", s(&data), "--no-oracle", "--json", "--threads", t]);
+    assert_eq!(eval("1"), eval("2"));
+    let err = fails(1, &["eval", "--model", s(&model), "--data", s(&data), "--no-oracle", "--threads", "0"]);
+    assert!(err.contains("--threads"), "{err}");
+
+    let x = dir.path().join("x.npy");
+    let batch: Vec<i8> = (0..5 * 60 * 80 * 3).map(|i: i32| (i.wrapping_mul(2_654_435_761u32 as i32) >> 24) as i8).collect();
+    std::fs::write(&x, nanou_engine::npy::NpyArray::from_i8(vec![5, 60, 80, 3], &batch).to_bytes()).unwrap();
+    let run = |t: &str| {
+        let y = dir.path().join(format!("y{t}.npy"));
+        ok(&["run", s(&model), "--input", s(&x), "--output", s(&y), "--threads", t]);
+        std::fs::read(y).unwrap()
+    };
+    assert!(run("1") == run("3"), "run --threads 1 and 3 wrote different outputs");
+}

@@ -10,6 +10,8 @@ pub mod exec;
 pub mod lower;
 pub mod npy;
 pub mod ops;
+#[cfg(feature = "parallel")]
+mod parallel;
 pub mod plan;
 pub mod program;
 pub mod random_model;

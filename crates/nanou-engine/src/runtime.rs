@@ -205,6 +205,16 @@ impl Model {
 
     /// Runs a batch: `input` holds N samples back to back, `output` receives N outputs.
     pub fn run_batch(&mut self, input: &[i8], output: &mut [i8]) -> Result<usize> {
+        let n = self.batch_len(input, output)?;
+        let (isz, osz) = (self.input.byte_len(), self.output.byte_len());
+        for (x, y) in input.chunks_exact(isz).zip(output.chunks_exact_mut(osz)) {
+            self.run(x, y)?;
+        }
+        Ok(n)
+    }
+
+    /// The number of samples in a batch, after checking that `output` fits `input`.
+    pub(crate) fn batch_len(&self, input: &[i8], output: &[i8]) -> Result<usize> {
         let (isz, osz) = (self.input.byte_len(), self.output.byte_len());
         if isz == 0 || !input.len().is_multiple_of(isz) {
             return Err(EngineError::Size {
@@ -220,9 +230,6 @@ impl Model {
                 expected: n * osz,
                 got: output.len(),
             });
-        }
-        for (x, y) in input.chunks_exact(isz).zip(output.chunks_exact_mut(osz)) {
-            self.run(x, y)?;
         }
         Ok(n)
     }

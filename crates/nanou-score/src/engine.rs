@@ -31,9 +31,9 @@ fn params_of(info: &nanou_engine::TensorInfo) -> anyhow::Result<QuantParams> {
     info.quant.with_context(|| format!("tensor `{}` is not quantized", info.name))
 }
 
-/// Runs the host engine over all samples.
+/// Runs the host engine over all samples, spread over the current rayon pool.
 pub fn run_engine(model: &Path, samples: &[Sample]) -> anyhow::Result<EngineRun> {
-    let mut engine = Model::load(model).with_context(|| format!("loading {}", model.display()))?;
+    let engine = Model::load(model).with_context(|| format!("loading {}", model.display()))?;
     let (input, output) = (engine.input().clone(), engine.output().clone());
     if input.shape != INPUT_SHAPE {
         bail!("{}: input shape {:?} does not match the data ({INPUT_SHAPE:?}, NHWC)", model.display(), input.shape);
@@ -42,13 +42,11 @@ pub fn run_engine(model: &Path, samples: &[Sample]) -> anyhow::Result<EngineRun>
         bail!("{}: output shape {:?} is not a 60×80 one-channel mask ({OUTPUT_SHAPE:?}): wrong model type for this data", model.display(), output.shape);
     }
     let (in_q, output_q) = (params_of(&input)?, params_of(&output)?);
-    let mut xs = Vec::with_capacity(samples.len() * INPUT_H * INPUT_W * 3);
+    let xs: Vec<i8> = samples.iter().flat_map(|s| int8_input(s, in_q)).collect();
     let mut ys = vec![0i8; samples.len() * INPUT_H * INPUT_W];
-    for (s, y) in samples.iter().zip(ys.chunks_mut(INPUT_H * INPUT_W)) {
-        let x = int8_input(s, in_q);
-        engine.run(&x, y).with_context(|| format!("engine on `{}`", s.name))?;
-        xs.extend(x);
-    }
+    engine
+        .run_batch_parallel(&xs, &mut ys)
+        .with_context(|| format!("running {} over {} samples", model.display(), samples.len()))?;
     Ok(EngineRun { inputs: xs, outputs: ys, output_q })
 }
 

@@ -1,4 +1,4 @@
-//! `nanou eval --model (model.tflite | CKPT) --data DIR --split test [--json]`: pooled metrics,
+//! `nanou eval --model (model.tflite | CKPT) --data DIR --split test [--json] [--threads N]`: pooled metrics,
 //! image-wise mIoU, per-sequence breakdown, threshold sweep; for `.tflite` also the share of
 //! INT8 pixels identical to LiteRT BUILTIN_REF. The scoring is `nanou_score`.
 
@@ -27,13 +27,18 @@ pub struct Args {
     /// Print the full result as JSON.
     #[arg(long)]
     pub json: bool,
+    /// Threads that decode the split and run the engine over it (default: one per core).
+    #[arg(long)]
+    pub threads: Option<usize>,
 }
 
 /// Runs the verb.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let split = parse_split(&args.split)?;
-    let data = load_split(&args.data, split)?;
-    let outcome = evaluate(&args.model, data.samples(), args.threshold, !args.no_oracle)?;
+    let outcome = super::threads::with_threads(args.threads, || {
+        let data = load_split(&args.data, split)?;
+        evaluate(&args.model, data.samples(), args.threshold, !args.no_oracle)
+    })?;
     if args.json {
         outln!("{}", serde_json::to_string_pretty(&outcome)?)
     } else {

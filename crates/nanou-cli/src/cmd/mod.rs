@@ -1,8 +1,8 @@
 //! One module per verb; each exposes `Args` (clap) and `run(args) -> anyhow::Result<()>`
-//! (`batch` is the threaded batch that `run` uses).
+//! (`threads` is the `--threads` pool that `run` and `eval` use).
 pub mod inspect;
 pub mod run;
-pub mod batch;
+pub mod threads;
 pub mod cv;
 pub mod eval;
 pub mod export;

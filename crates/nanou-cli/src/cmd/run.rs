@@ -26,7 +26,7 @@ pub struct Args {
     /// Print the summary as JSON.
     #[arg(long)]
     pub json: bool,
-    /// Threads the batch is split over (default: every core); 1 runs it on the calling thread.
+    /// Threads the batch is split over (default: one per core).
     #[arg(long)]
     pub threads: Option<usize>,
 }
@@ -65,7 +65,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         .with_context(|| format!("cannot allocate {out_len} output bytes for {n} samples"))?;
     y.resize(out_len, 0i8);
     let start = std::time::Instant::now();
-    super::batch::run_batch(&model, &x, &mut y, args.threads)?;
+    super::threads::with_threads(args.threads, || Ok(model.run_batch_parallel(&x, &mut y)?))?;
     let elapsed = start.elapsed();
     let mut shape = model.output().shape.clone();
     shape[0] *= n;
