@@ -58,11 +58,31 @@ mod sigterm {
     use std::sync::atomic::Ordering;
 
     const NOTICE: &[u8] = b"\nterminated: saving a checkpoint at the next batch boundary (a second SIGTERM aborts)\n";
+    /// A second SIGTERM this soon after the first is the same request delivered twice (Slurm
+    /// signals every process of a job, and `nanou cv` forwards its own), not an abort.
+    const SAME_REQUEST_SECS: i64 = 2;
+    static FIRST_AT: std::sync::atomic::AtomicI64 = std::sync::atomic::AtomicI64::new(0);
 
-    /// Only async-signal-safe work: atomics, `write(2)` and `_exit(2)`.
+    fn monotonic_secs() -> i64 {
+        let mut t = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+        // SAFETY: `clock_gettime` is async-signal-safe and writes only `t`.
+        unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut t) };
+        t.tv_sec
+    }
+
+    /// Only async-signal-safe work: atomics, `clock_gettime(2)`, `write(2)` and `_exit(2)`.
     extern "C" fn on_term(_: libc::c_int) {
-        if TERMINATED.swap(true, Ordering::SeqCst) || !TRAINING.load(Ordering::SeqCst) {
+        let now = monotonic_secs();
+        if TERMINATED.swap(true, Ordering::SeqCst) {
+            if now - FIRST_AT.load(Ordering::SeqCst) < SAME_REQUEST_SECS {
+                return;
+            }
             // SAFETY: `_exit` is async-signal-safe.
+            unsafe { libc::_exit(143) };
+        }
+        FIRST_AT.store(now, Ordering::SeqCst);
+        if !TRAINING.load(Ordering::SeqCst) {
+            // SAFETY: as above.
             unsafe { libc::_exit(143) };
         }
         if let Some(flag) = STOP.get() {
@@ -85,6 +105,12 @@ mod sigterm {
         anyhow::ensure!(ok, "installing the SIGTERM handler: {}", std::io::Error::last_os_error());
         Ok(())
     }
+}
+
+/// Whether the stop came from SIGTERM (which, unlike a terminal's Ctrl-C, reaches only the
+/// process it was sent to).
+pub fn terminated() -> bool {
+    TERMINATED.load(Ordering::SeqCst)
 }
 
 /// Writes a progress line to stderr; if stderr is gone, asks the run to stop (it checkpoints
@@ -125,7 +151,7 @@ pub fn exit_status(err: &anyhow::Error) -> u8 {
     if err.chain().any(|e| e.is::<Closed>()) {
         141
     } else if err.chain().any(|e| e.is::<Interrupted>()) {
-        if TERMINATED.load(Ordering::SeqCst) { 143 } else { 130 }
+        if terminated() { 143 } else { 130 }
     } else {
         1
     }

@@ -249,3 +249,62 @@ fn check_scheduler_plans(args: &[&str], out: &Path, ranking: &serde_json::Value)
     assert_eq!(results(out).len(), 3, "--rank-only ran a job");
     std::fs::rename(out.join("aside.json"), out.join("results/T2_a0.5_fold0.json")).unwrap();
 }
+
+/// A SIGTERM sent to `nanou cv` alone (`kill PID`, a scheduler cancelling it) reaches its jobs:
+/// each checkpoints and stops, cv exits 143 once they have, and no job is left running.
+#[test]
+fn sigterm_to_cv_alone_stops_every_job_with_a_checkpoint() {
+    let tmp = tempfile::tempdir().unwrap();
+    let data = tmp.path().join("data");
+    let cfg = nanou_data::synth::SynthConfig { sequences: 6, frames: 3, jpeg: false, ..Default::default() };
+    nanou_data::synth::generate(&data, &cfg, &|| {}).unwrap();
+    let config = tmp.path().join("cv.toml");
+    std::fs::write(&config, CONFIG).unwrap();
+    let out = tmp.path().join("cv");
+    let (d, o, c) = (data.to_str().unwrap(), out.to_str().unwrap(), config.to_str().unwrap());
+    let args = ["cv", "--data", d, "--out", o, "--k", "2", "--temperatures", "2", "--alphas", "0.5", "--jobs", "2", "--config", c, "--epochs", "500"];
+    let mut cv = Command::new(env!("CARGO_BIN_EXE_nanou"))
+        .args(args)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .process_group(0)
+        .spawn()
+        .unwrap();
+    let group = format!("-{}", cv.id());
+    let kill_group = || Command::new("kill").args(["-KILL", "--", &group]).status();
+    let teachers = [out.join("teachers/fold0/last.ckpt"), out.join("teachers/fold1/last.ckpt")];
+    let deadline = Instant::now() + Duration::from_secs(300);
+    while !teachers.iter().all(|t| t.is_file()) {
+        if Instant::now() > deadline || cv.try_wait().unwrap().is_some() {
+            let _ = kill_group();
+            panic!("the two teacher jobs did not both checkpoint");
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let _ = Command::new("kill").args(["-TERM", &cv.id().to_string()]).status();
+    let deadline = Instant::now() + Duration::from_secs(120);
+    let status = loop {
+        if let Some(s) = cv.try_wait().unwrap() {
+            break s;
+        }
+        if Instant::now() > deadline {
+            let _ = kill_group();
+            panic!("nanou cv did not stop within 120 s of SIGTERM");
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    let mut log = String::new();
+    std::io::Read::read_to_string(&mut cv.stderr.take().unwrap(), &mut log).unwrap();
+    // Nothing of the group is left: `kill -0` finds no process.
+    let alive = Command::new("kill").args(["-0", "--", &group]).stderr(Stdio::null()).status().unwrap().success();
+    if alive {
+        let _ = kill_group();
+    }
+    assert!(!alive, "jobs were left running after cv exited:\n{log}");
+    assert_eq!(status.code(), Some(143), "{log}");
+    for (fold, t) in teachers.iter().enumerate() {
+        assert!(log.contains(&format!("[teacher_fold{fold}] terminated: saving a checkpoint")), "{log}");
+        assert!(!nanou_train::Checkpoint::load(t).unwrap().state.finished, "{}", t.display());
+    }
+    assert!(log.contains("[stopped] teacher_fold0") && !log.contains("[start 3/"), "{log}");
+}

@@ -196,18 +196,26 @@ fn zero_epochs_is_not_reported_as_done() {
 /// Case 8: Ctrl-C saves a checkpoint and exits 130, so `train && export` stops.
 #[test]
 fn ctrl_c_saves_a_checkpoint_and_exits_130() {
-    a_signal_saves_a_checkpoint_and_stops_the_chain("INT", 130, "interrupt: saving a checkpoint");
+    a_signal_saves_a_checkpoint_and_stops_the_chain("INT", 1, 130, "interrupt: saving a checkpoint");
 }
 
 /// Case 8: SIGTERM (`kill`, Slurm's `scancel` and time limit) does the same and exits 143.
 #[test]
 fn sigterm_saves_a_checkpoint_and_exits_143() {
-    a_signal_saves_a_checkpoint_and_stops_the_chain("TERM", 143, "terminated: saving a checkpoint");
+    a_signal_saves_a_checkpoint_and_stops_the_chain("TERM", 1, 143, "terminated: saving a checkpoint");
 }
 
-/// Sends `sig` to a `train && touch` chain after its first checkpoint: the run must save a
-/// loadable, unfinished checkpoint, say so, exit `code` and keep the chain from going on.
-fn a_signal_saves_a_checkpoint_and_stops_the_chain(sig: &str, code: i32, notice: &str) {
+/// Slurm signals every process of a job and `nanou cv` forwards its own SIGTERM, so a job can
+/// get two at once: that is one request (checkpoint, then stop), not the abort of a second one.
+#[test]
+fn two_sigterms_at_once_still_save_a_checkpoint() {
+    a_signal_saves_a_checkpoint_and_stops_the_chain("TERM", 2, 143, "terminated: saving a checkpoint");
+}
+
+/// Sends `sig` `times` times to a `train && touch` chain after its first checkpoint: the run
+/// must save a loadable, unfinished checkpoint, say so, exit `code` and keep the chain from
+/// going on.
+fn a_signal_saves_a_checkpoint_and_stops_the_chain(sig: &str, times: usize, code: i32, notice: &str) {
     let t = trained();
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("run");
@@ -224,7 +232,9 @@ fn a_signal_saves_a_checkpoint_and_stops_the_chain(sig: &str, code: i32, notice:
     let lock = out.join(nanou_io::LOCK_FILE);
     wait_for(&mut shell, "a first checkpoint", || out.join("last.ckpt").is_file() && std::fs::read_to_string(&lock).is_ok_and(|s| !s.trim().is_empty()));
     let pid: u32 = std::fs::read_to_string(&lock).unwrap().trim().parse().unwrap();
-    signal(pid, sig);
+    for _ in 0..times {
+        signal(pid, sig);
+    }
     let o = shell.output();
     let (so, se) = text(&o);
     assert_eq!(o.status.code(), Some(code), "SIG{sig}: {so}{se}");

@@ -141,7 +141,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     let started = Instant::now();
     if !args.rank_only {
-        run_jobs(&jobs, args.jobs)?;
+        // SIGTERM then stops the jobs gracefully (forwarded to each), not this process alone.
+        stop::while_training(|| run_jobs(&jobs, args.jobs))?;
     }
     let ranked = rank_results(&layout, &grid, args.k)
         .with_context(|| if args.rank_only { "--rank-only ranks finished jobs only" } else { "ranking" })?;
@@ -324,6 +325,25 @@ struct Running<'a> {
     child: Child,
     relays: Vec<std::thread::JoinHandle<()>>,
     started: Instant,
+    /// SIGTERM has been passed on to it.
+    terminated: bool,
+}
+
+/// Passes a SIGTERM that this process received on to its running jobs, once each: a terminal's
+/// Ctrl-C reaches every job itself, but `kill PID` or a scheduler's cancel of this process
+/// would leave them training on with no one waiting for them.
+fn forward_sigterm(running: &mut [Running]) {
+    if !stop::terminated() {
+        return;
+    }
+    for r in running.iter_mut().filter(|r| !r.terminated) {
+        r.terminated = true;
+        #[cfg(unix)]
+        if let Ok(pid) = libc::pid_t::try_from(r.child.id()) {
+            // SAFETY: kill(2) on our own child's pid; it has not been reaped, so the pid is its.
+            unsafe { libc::kill(pid, libc::SIGTERM) };
+        }
+    }
 }
 
 /// Runs the pending jobs, at most `parallel` at once, each after its dependencies.
@@ -333,7 +353,8 @@ fn run_jobs(jobs: &[Job], parallel: usize) -> anyhow::Result<()> {
     if skipped > 0 {
         errln!("{skipped} of {} jobs already done, skipped", jobs.len())?;
     }
-    // Children get the same Ctrl-C and checkpoint themselves; this process stops starting jobs.
+    // Children get the same Ctrl-C (SIGTERM is forwarded) and checkpoint themselves; this
+    // process stops starting jobs.
     let stop = stop::flag()?;
     let ids: Vec<&str> = todo.iter().map(|j| j.id.as_str()).collect();
     let mut state: BTreeMap<&str, &str> = BTreeMap::new(); // id → "done" | "failed"
@@ -351,7 +372,7 @@ fn run_jobs(jobs: &[Job], parallel: usize) -> anyhow::Result<()> {
             let resuming = continue_flag(&job.out_dir)? == Some("--resume");
             stop::progress(&stop, format_args!("[start {}/{total}] {}{}", total - queue.len(), job.id, if resuming { " (resuming)" } else { "" }));
             let (child, relays) = spawn(job, &stop)?;
-            running.push(Running { job, child, relays, started: Instant::now() });
+            running.push(Running { job, child, relays, started: Instant::now(), terminated: false });
         }
         // Jobs whose dependency failed can never start.
         queue.retain(|j| {
@@ -369,6 +390,7 @@ fn run_jobs(jobs: &[Job], parallel: usize) -> anyhow::Result<()> {
             bail!("jobs {:?} wait on dependencies that never run", queue.iter().map(|j| &j.id).collect::<Vec<_>>());
         }
         std::thread::sleep(Duration::from_millis(100));
+        forward_sigterm(&mut running);
         let mut i = 0;
         while i < running.len() {
             match running[i].child.try_wait()? {
@@ -382,6 +404,9 @@ fn run_jobs(jobs: &[Job], parallel: usize) -> anyhow::Result<()> {
                     if status.success() && is_done(r.job)? {
                         stop::progress(&stop, format_args!("[done] {} in {secs:.1} s", r.job.id));
                         state.insert(&r.job.id, "done");
+                    } else if stop.load(Ordering::SeqCst) {
+                        stop::progress(&stop, format_args!("[stopped] {} after {secs:.1} s ({status})", r.job.id));
+                        state.insert(&r.job.id, "failed");
                     } else {
                         stop::progress(&stop, format_args!("[failed] {} after {secs:.1} s ({status})", r.job.id));
                         state.insert(&r.job.id, "failed");
