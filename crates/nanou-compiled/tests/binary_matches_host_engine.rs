@@ -8,10 +8,9 @@ use nanou_engine::npy::NpyArray;
 
 const MODEL: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../tests/fixtures/models/TinyAgri.tflite");
 
-fn scratch(name: &str) -> std::path::PathBuf {
-    let dir = std::env::temp_dir().join(format!("nanou-compiled-{name}-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+/// A scratch folder, removed when the test ends (passing or not).
+fn scratch(name: &str) -> tempfile::TempDir {
+    tempfile::Builder::new().prefix(&format!("nanou-compiled-{name}-")).tempdir().unwrap()
 }
 
 #[test]
@@ -29,7 +28,7 @@ fn batch_output_equals_host_runtime() {
         })
         .collect();
     let dir = scratch("batch");
-    let (input, output) = (dir.join("x.npy"), dir.join("y.npy"));
+    let (input, output) = (dir.path().join("x.npy"), dir.path().join("y.npy"));
     NpyArray::from_i8(vec![3, n_in], &xs).write(&input).unwrap();
     let status = Command::new(env!("CARGO_BIN_EXE_nanou-compiled")).arg(&input).arg(&output).status().unwrap();
     assert!(status.success());
@@ -44,9 +43,9 @@ fn batch_output_equals_host_runtime() {
 #[test]
 fn wrong_input_size_is_a_clear_error() {
     let dir = scratch("bad");
-    let input = dir.join("x.npy");
+    let input = dir.path().join("x.npy");
     NpyArray::from_i8(vec![7], &[0; 7]).write(&input).unwrap();
-    let out = Command::new(env!("CARGO_BIN_EXE_nanou-compiled")).arg(&input).arg(dir.join("y.npy")).output().unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_nanou-compiled")).arg(&input).arg(dir.path().join("y.npy")).output().unwrap();
     assert!(!out.status.success());
     let msg = String::from_utf8_lossy(&out.stderr);
     assert!(msg.contains("x.npy") && msg.contains("7 values"), "{msg}");

@@ -22,9 +22,12 @@ pub fn run_compiled(model: &Path, xs: &[i8], n: usize) -> anyhow::Result<Result<
         return Ok(Err(format!("no source checkout at {} to compile the model into", workspace_root().display())));
     }
     let model = model.canonicalize().with_context(|| format!("resolving {}", model.display()))?;
-    let dir = std::env::temp_dir().join(format!("nanou-compiled-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
-    let (input, output) = (dir.join("x.npy"), dir.join("y.npy"));
+    // Removed when dropped, on every return and error path.
+    let dir = tempfile::Builder::new()
+        .prefix("nanou-compiled-")
+        .tempdir()
+        .context("creating a scratch folder for the compiled engine's input and output")?;
+    let (input, output) = (dir.path().join("x.npy"), dir.path().join("y.npy"));
     NpyArray::from_i8(vec![n, xs.len() / n.max(1)], xs).write(&input)?;
     // `cargo run` recompiles only the small crate whose macro expansion changed.
     let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
@@ -43,7 +46,6 @@ pub fn run_compiled(model: &Path, xs: &[i8], n: usize) -> anyhow::Result<Result<
         bail!("building or running the compiled engine for {} failed ({status})", model.display());
     }
     let ys = NpyArray::read(&output)?.as_i8().context("compiled engine output is not int8")?;
-    let _ = std::fs::remove_dir_all(&dir);
     Ok(Ok(ys))
 }
 
