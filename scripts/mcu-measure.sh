@@ -2,7 +2,7 @@
 # Measures the nanou firmware on an emulated MCU: instructions per inference (QEMU insn plugin,
 # N vs 2N inferences so start-up cost cancels), stack high-water (painting), arena and flash.
 #
-# Usage: scripts/mcu-measure.sh MODEL.tflite [--target cortex-m|riscv] [--inferences N] [--fuse-upsampling] [--per-op]
+# Usage: scripts/mcu-measure.sh MODEL.tflite [--target cortex-m|riscv] [--inferences N] [--fuse-upsampling] [--optimize speed|size] [--per-op]
 # Prints key=value lines, then the firmware's own `nanou-report` line (of the 2N run).
 # --per-op builds with `--cfg nanou_per_op` (every generated op keeps a function of its own,
 # `opI_NAME`; v0 symbol names carry the kernels' const generics), so its numbers are of that
@@ -13,14 +13,21 @@
 set -euo pipefail
 
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-usage() { echo "usage: $0 MODEL.tflite [--target cortex-m|riscv] [--inferences N] [--fuse-upsampling] [--per-op]" >&2; exit 2; }
+usage() { echo "usage: $0 MODEL.tflite [--target cortex-m|riscv] [--inferences N] [--fuse-upsampling] [--optimize speed|size] [--per-op]" >&2; exit 2; }
 
 model="" target="cortex-m" n=2 features=() per_op=0
 while [[ $# -gt 0 ]]; do
     case "$1" in
         --target) target="${2:?--target needs a value}"; shift 2 ;;
         --inferences) n="${2:?--inferences needs a value}"; shift 2 ;;
-        --fuse-upsampling) features=(--features fuse-upsampling); shift ;;
+        --fuse-upsampling) features+=(--features fuse-upsampling); shift ;;
+        --optimize)
+            case "${2:?--optimize needs speed or size}" in
+                speed) ;;
+                size) features+=(--features optimize-size) ;;
+                *) echo "mcu-measure: --optimize takes speed or size, got '$2'" >&2; exit 2 ;;
+            esac
+            shift 2 ;;
         --per-op) per_op=1; shift ;;
         -h|--help) usage ;;
         -*) echo "mcu-measure: unknown option $1" >&2; usage ;;

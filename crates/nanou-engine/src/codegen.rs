@@ -43,6 +43,20 @@ pub struct CodegenOptions {
     pub model_path: Option<String>,
     /// How the row pipeline trades speed and flash for RAM.
     pub pipeline: PipelineOptions,
+    /// How the row pipeline trades instructions for flash.
+    pub optimize: Optimize,
+}
+
+/// Which kernel instances the row pipeline's stages call (`model!(…, optimize = speed|size)`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Optimize {
+    /// One instance per layer shape, depths as const generics (`nanou_kernels::stream`'s fixed
+    /// stages): the fewest instructions.
+    #[default]
+    Speed,
+    /// One out-of-line instance per kernel kind, depths at run time
+    /// (`nanou_kernels::stream::*_compact`): the least flash.
+    Size,
 }
 
 /// Generates the inference module's items (no surrounding `mod`) for `graph`.
@@ -103,7 +117,7 @@ fn emit(
     }
     match pipeline {
         Some(rp) => {
-            rows::pipeline(&mut s, program, rp);
+            rows::pipeline(&mut s, program, rp, options.optimize);
             entry_points_streamed(&mut s);
         }
         None => predict(&mut s, program, plan, input, output),

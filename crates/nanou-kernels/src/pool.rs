@@ -35,7 +35,8 @@ impl PoolParams {
     }
 }
 
-fn check_pool_sizes(op: &'static str, p: &PoolParams, input_shape: Shape4, input: &[i8], output_shape: Shape4, output: &[i8]) -> Result<(), KernelError> {
+/// The size checks of a pooling call (also made by the stream stages built for flash).
+pub(crate) fn check_pool_sizes(op: &'static str, p: &PoolParams, input_shape: Shape4, input: &[i8], output_shape: Shape4, output: &[i8]) -> Result<(), KernelError> {
     check_size(op, "input", input_shape.len(), input.len())?;
     check_size(op, "output", output_shape.len(), output.len())?;
     check_size(op, "output.n", input_shape.n, output_shape.n)?;
@@ -89,6 +90,12 @@ pub fn max_pool_2d(p: &PoolParams, input_shape: Shape4, input: &[i8], output_sha
             _ => {}
         }
     }
+    max_pool_2d_general(p, input_shape, input, output)
+}
+
+/// MAX_POOL_2D for any channel count, one instance (sizes already checked): channel counts
+/// without a specialisation, and the stream stages built for flash (`stream::compact`).
+pub(crate) fn max_pool_2d_general(p: &PoolParams, input_shape: Shape4, input: &[i8], output: &mut [i8]) -> Result<(), KernelError> {
     let c = input_shape.c;
     for_each_window(p, input_shape, output, |b, iy0, ix0, (fy0, fy1, fx0, fx1), out| {
         for c0 in (0..c).step_by(CHANNEL_BLOCK) {

@@ -43,7 +43,7 @@ fn tiny_graph() -> Graph {
 /// A chain: expands to the row-pipeline form.
 #[test]
 fn tiny_model_expansion_snapshot() {
-    let src = generate(&tiny_graph(), &CodegenOptions { model_path: None, pipeline: Default::default() });
+    let src = generate(&tiny_graph(), &CodegenOptions { model_path: None, pipeline: Default::default(), optimize: Default::default() });
     // The source must parse as Rust items before it is worth snapshotting.
     syn::parse_str::<syn::File>(&src).expect("generated code parses");
     assert!(src.contains("pub const STREAMED: bool = true;"), "{src}");
@@ -56,7 +56,7 @@ fn tiny_whole_tensor_model_expansion_snapshot() {
     let mut g = tiny_graph();
     let OpKind::MaxPool2D(o) = g.operators[1].kind else { unreachable!() };
     g.operators[1].kind = OpKind::AveragePool2D(o);
-    let src = generate(&g, &CodegenOptions { model_path: None, pipeline: Default::default() });
+    let src = generate(&g, &CodegenOptions { model_path: None, pipeline: Default::default(), optimize: Default::default() });
     syn::parse_str::<syn::File>(&src).expect("generated code parses");
     assert!(src.contains("pub const STREAMED: bool = false;"), "{src}");
     insta::assert_snapshot!(src);
@@ -69,7 +69,7 @@ fn unsupported_op_is_a_compile_error_naming_op_and_index() {
     let sig = g.push_tensor(act("sig", &[1, 2, 2, 3], 1.0 / 256.0, -128));
     g.push_op(OpKind::Logistic, vec![Some(4)], vec![sig]);
     g.outputs = vec![sig];
-    let src = generate(&g, &CodegenOptions { model_path: None, pipeline: Default::default() });
+    let src = generate(&g, &CodegenOptions { model_path: None, pipeline: Default::default(), optimize: Default::default() });
     assert!(src.starts_with("::core::compile_error!"), "{src}");
     assert!(src.contains("op 2 (LOGISTIC)"), "{src}");
 }

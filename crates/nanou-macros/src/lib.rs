@@ -14,7 +14,11 @@
 //!   (e.g. set by a build script with `cargo:rustc-env`), else `"path"`;
 //! - either form followed by `, fuse_upsampling = true`: 3×3 depthwise convs read nearest
 //!   upsamplings through instead of holding upsampled rows (less RAM, a little more code and
-//!   time; `nanou_engine::stream_plan::PipelineOptions`).
+//!   time; `nanou_engine::stream_plan::PipelineOptions`);
+//! - `, optimize = speed|size` (after the path, in any order with `fuse_upsampling`): `speed`
+//!   (the default) gives each layer shape its own const-generic kernel instance; `size` calls
+//!   one run-time-parametrised instance per kernel kind, for the least flash
+//!   (`nanou_engine::codegen::Optimize`).
 //!
 //! Expands to `ARENA_BYTES`, `STREAMED`, `INPUT_LEN`, `OUTPUT_LEN`, `OUTPUT_ROW_LEN`,
 //! `OUTPUT_ROWS`, `INPUT_QUANT`, `OUTPUT_QUANT`, `STEPS`, `MODEL_TFLITE` (`include_bytes!`, so
@@ -42,6 +46,7 @@ struct ModelArgs {
     env: Option<LitStr>,
     path: LitStr,
     fuse_upsampling: bool,
+    optimize: codegen::Optimize,
 }
 
 impl Parse for ModelArgs {
@@ -62,20 +67,28 @@ impl Parse for ModelArgs {
             None
         };
         let path = input.parse()?;
-        let mut fuse_upsampling = false;
-        if input.peek(Token![,]) {
+        let (mut fuse_upsampling, mut optimize) = (false, codegen::Optimize::Speed);
+        while input.peek(Token![,]) {
             input.parse::<Token![,]>()?;
             let key: syn::Ident = input.parse()?;
-            if key != "fuse_upsampling" {
-                return Err(syn::Error::new(key.span(), "expected `fuse_upsampling = true|false` after the model path"));
-            }
             input.parse::<Token![=]>()?;
-            fuse_upsampling = input.parse::<syn::LitBool>()?.value;
+            if key == "fuse_upsampling" {
+                fuse_upsampling = input.parse::<syn::LitBool>()?.value;
+            } else if key == "optimize" {
+                let how: syn::Ident = input.parse()?;
+                optimize = match how.to_string().as_str() {
+                    "speed" => codegen::Optimize::Speed,
+                    "size" => codegen::Optimize::Size,
+                    _ => return Err(syn::Error::new(how.span(), "expected `optimize = speed|size`")),
+                };
+            } else {
+                return Err(syn::Error::new(key.span(), "expected `fuse_upsampling = true|false` or `optimize = speed|size` after the model path"));
+            }
         }
         if !input.is_empty() {
             return Err(input.error("unexpected tokens after the model path"));
         }
-        Ok(ModelArgs { env, path, fuse_upsampling })
+        Ok(ModelArgs { env, path, fuse_upsampling, optimize })
     }
 }
 
@@ -88,7 +101,7 @@ pub fn model(input: TokenStream) -> TokenStream {
         Ok(p) => p,
         Err(msg) => return syn::Error::new(span, msg).to_compile_error().into(),
     };
-    let src = match expand(&path, args.fuse_upsampling) {
+    let src = match expand(&path, args.fuse_upsampling, args.optimize) {
         Ok(s) => s,
         Err(msg) => return syn::Error::new(span, msg).to_compile_error().into(),
     };
@@ -118,7 +131,7 @@ fn resolve(args: &ModelArgs) -> Result<PathBuf, String> {
 }
 
 /// Reads, parses and generates the module source for `path`.
-fn expand(path: &std::path::Path, fuse_upsampling: bool) -> Result<String, String> {
+fn expand(path: &std::path::Path, fuse_upsampling: bool, optimize: codegen::Optimize) -> Result<String, String> {
     let bytes = std::fs::read(path)
         .map_err(|e| format!("nanou: cannot read model {}: {e}", path.display()))?;
     let graph =
@@ -126,6 +139,7 @@ fn expand(path: &std::path::Path, fuse_upsampling: bool) -> Result<String, Strin
     let options = codegen::CodegenOptions {
         model_path: Some(path.display().to_string()),
         pipeline: nanou_engine::stream_plan::PipelineOptions { fuse_upsampling },
+        optimize,
     };
     Ok(codegen::generate(&graph, &options))
 }

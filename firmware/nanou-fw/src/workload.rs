@@ -4,17 +4,20 @@
 
 /// The compiled model: constants in flash, code unrolled per op, arena owned by the caller.
 pub mod compiled {
-    #[cfg(not(feature = "fuse-upsampling"))]
-    nanou_macros::model!(
-        env = "NANOU_MODEL",
-        "../../tests/fixtures/models/TinyAgri.tflite"
-    );
-    #[cfg(feature = "fuse-upsampling")]
-    nanou_macros::model!(
-        env = "NANOU_MODEL",
-        "../../tests/fixtures/models/TinyAgri.tflite",
-        fuse_upsampling = true
-    );
+    /// `model!` for the firmware's model with the options the features pick.
+    macro_rules! compiled_model {
+        ($($option:tt)*) => {
+            nanou_macros::model!(env = "NANOU_MODEL", "../../tests/fixtures/models/TinyAgri.tflite" $($option)*);
+        };
+    }
+    #[cfg(all(not(feature = "fuse-upsampling"), not(feature = "optimize-size")))]
+    compiled_model!();
+    #[cfg(all(feature = "fuse-upsampling", not(feature = "optimize-size")))]
+    compiled_model!(, fuse_upsampling = true);
+    #[cfg(all(not(feature = "fuse-upsampling"), feature = "optimize-size"))]
+    compiled_model!(, optimize = size);
+    #[cfg(all(feature = "fuse-upsampling", feature = "optimize-size"))]
+    compiled_model!(, fuse_upsampling = true, optimize = size);
 }
 
 /// Name printed in the report line (file stem of the model).

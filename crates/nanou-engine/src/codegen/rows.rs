@@ -18,6 +18,7 @@ use std::fmt::Write as _;
 use nanou_kernels::quant::{ActivationRange, FixedMultiplier, requant_form};
 use nanou_kernels::resize_nearest::nearest_index;
 
+use super::Optimize;
 use super::literal::{nhwc, shape_src};
 use crate::program::{Program, Step, StepKind};
 use crate::stream_plan::{PipelineBuffer, RowPipeline};
@@ -42,7 +43,7 @@ fn is_pointwise(filter: [usize; 2], stride: [usize; 2]) -> bool {
 }
 
 /// Emits `Source`, `Pipe`, one `fill` function per tensor and `run_rows`.
-pub(super) fn pipeline(s: &mut String, program: &Program, rp: &RowPipeline) {
+pub(super) fn pipeline(s: &mut String, program: &Program, rp: &RowPipeline, optimize: Optimize) {
     let (first, last) = (&rp.buffers[0], &rp.buffers[rp.buffers.len() - 1]);
     let _ = write!(
         s,
@@ -78,7 +79,7 @@ pub(super) fn pipeline(s: &mut String, program: &Program, rp: &RowPipeline) {
         // upsampling fused into its consumer has no fill at all.
         let out = &rp.buffers[k + 1];
         if !out.scratch && !out.upsampled {
-            fill_step(s, program, rp, k);
+            fill_step(s, program, rp, k, optimize);
         }
     }
     let n = rp.buffers.len() - 1;
@@ -173,13 +174,13 @@ fn fill_input(s: &mut String) {
 
 /// `fill{k+1}`: computes rows of step `k`'s output until row `end - 1` is held, pulling the
 /// input rows each needs through `fill{k}` first.
-fn fill_step(s: &mut String, program: &Program, rp: &RowPipeline, k: usize) {
+fn fill_step(s: &mut String, program: &Program, rp: &RowPipeline, k: usize, optimize: Optimize) {
     let step = &program.steps[k];
     let o = k + 1;
     if rp.buffers[k].scratch {
-        return fill_from_scratch(s, program, rp, k);
+        return fill_from_scratch(s, program, rp, k, optimize);
     }
-    let (need, call) = stage(program, rp, k);
+    let (need, call) = stage(program, rp, k, optimize);
     let call = stage_fn(s, step, &call);
     let x = source_of(rp, k);
     let _ = write!(
@@ -205,20 +206,22 @@ fn fill_step(s: &mut String, program: &Program, rp: &RowPipeline, k: usize) {
 /// `fill{k+1}` for a pointwise conv `k` whose input lives in the scratch row: each output row
 /// first runs the producer (step `k - 1`, reading its own line buffer) into the scratch row,
 /// then the conv from it.
-fn fill_from_scratch(s: &mut String, program: &Program, rp: &RowPipeline, k: usize) {
+fn fill_from_scratch(s: &mut String, program: &Program, rp: &RowPipeline, k: usize, optimize: Optimize) {
     let (producer, step) = (&program.steps[k - 1], &program.steps[k]);
     let StepKind::Conv2D(c) = &step.kind else {
         unreachable!("row_pipeline puts only pointwise conv inputs in the scratch row")
     };
     let (ci, co) = (c.win.input[3], c.win.output[3]);
-    let conv = if ci * co <= MAX_FIXED_FILTER {
+    let conv = if optimize == Optimize::Size {
+        format!("{K}::stream::pointwise_row_compact(&P{k}, {ci}, {co}, row, &W{k}, Some(&B{k}), y)")
+    } else if ci * co <= MAX_FIXED_FILTER {
         let form = form_src(&c.filter.multipliers, c.filter.output_offset, c.filter.range);
         format!("{K}::stream::pointwise_row_fixed::<{ci}, {co}, {form}>(&P{k}, row, &W{k}, Some(&B{k}), y)")
     } else {
         format!("{K}::stream::pointwise_row(&P{k}, {ci}, {co}, row, &W{k}, Some(&B{k}), y)")
     };
     let conv = op_fn(s, step, "row: &[i8], y: &mut [i8]", "row, y", &conv);
-    let (need, call) = stage(program, rp, k - 1);
+    let (need, call) = stage(program, rp, k - 1, optimize);
     let call = stage_fn(s, producer, &call);
     let (o, q) = (k + 1, source_of(rp, k - 1));
     let _ = write!(
@@ -277,7 +280,10 @@ fn form_src(multipliers: &[FixedMultiplier], output_offset: i32, range: Activati
 
 /// Step `k`'s row computation as source: the input rows output row `r` needs (`need`), and
 /// the call that writes that row into `y` reading line buffer `x`.
-fn stage(program: &Program, rp: &RowPipeline, k: usize) -> (String, String) {
+fn stage(program: &Program, rp: &RowPipeline, k: usize, optimize: Optimize) -> (String, String) {
+    // `Size`: each kernel kind's one run-time-parametrised instance; the depthwise conv that
+    // reads an upsampling through keeps its const-generic form (the only one it has).
+    let size = optimize == Optimize::Size;
     let kind = &program.steps[k].kind;
     let (x, y): (&PipelineBuffer, &PipelineBuffer) = (&rp.buffers[k], &rp.buffers[k + 1]);
     let xs = shape_src(nhwc(&program.buffers[x.buffer].shape));
@@ -300,7 +306,9 @@ fn stage(program: &Program, rp: &RowPipeline, k: usize) -> (String, String) {
         }
         StepKind::DepthwiseConv2D(d) => (
             format!("{K}::stream::depthwise_input_rows(&P{k}, r, {})", x.height),
-            if plain_3x3(d.win.filter, d.win.stride, d.win.dilation) && d.depth_multiplier == 1 && d.win.input[3] <= MAX_FIXED_DEPTH {
+            if size {
+                format!("{K}::stream::depthwise_row_compact(&P{k}, {xs}, x, &W{k}, Some(&B{k}), r, y)")
+            } else if plain_3x3(d.win.filter, d.win.stride, d.win.dilation) && d.depth_multiplier == 1 && d.win.input[3] <= MAX_FIXED_DEPTH {
                 format!(
                     "{K}::stream::depthwise_row_3x3::<{}, {}>(&P{k}, {xs}, x, &W{k}, Some(&B{k}), r, y)",
                     d.win.input[3],
@@ -313,15 +321,14 @@ fn stage(program: &Program, rp: &RowPipeline, k: usize) -> (String, String) {
         StepKind::Conv2D(c) => {
             let (ci, co) = (c.win.input[3], c.win.output[3]);
             let need = format!("{K}::stream::conv_input_rows(&P{k}, r, {})", x.height);
-            if is_pointwise(c.win.filter, c.win.stride) && ci * co <= MAX_FIXED_FILTER {
-                let form = form_src(&c.filter.multipliers, c.filter.output_offset, c.filter.range);
-                (
-                    need,
-                    format!(
-                        "match x.rows(\"CONV_2D\", need.clone()) {{ \
-                         Ok(row) => {K}::stream::pointwise_row_fixed::<{ci}, {co}, {form}>(&P{k}, row, &W{k}, Some(&B{k}), y), Err(e) => Err(e) }}"
-                    ),
-                )
+            if is_pointwise(c.win.filter, c.win.stride) && (size || ci * co <= MAX_FIXED_FILTER) {
+                let row = if size {
+                    format!("{K}::stream::pointwise_row_compact(&P{k}, {ci}, {co}, row, &W{k}, Some(&B{k}), y)")
+                } else {
+                    let form = form_src(&c.filter.multipliers, c.filter.output_offset, c.filter.range);
+                    format!("{K}::stream::pointwise_row_fixed::<{ci}, {co}, {form}>(&P{k}, row, &W{k}, Some(&B{k}), y)")
+                };
+                (need, format!("match x.rows(\"CONV_2D\", need.clone()) {{ Ok(row) => {row}, Err(e) => Err(e) }}"))
             } else {
                 (
                     need,
@@ -334,7 +341,9 @@ fn stage(program: &Program, rp: &RowPipeline, k: usize) -> (String, String) {
         }
         StepKind::MaxPool2D(p) => (
             format!("{K}::stream::pool_input_rows(&P{k}, r, {})", x.height),
-            if p.win.input[3] <= MAX_FIXED_DEPTH {
+            if size {
+                format!("{K}::stream::max_pool_row_compact(&P{k}, {xs}, x, r, y)")
+            } else if p.win.input[3] <= MAX_FIXED_DEPTH {
                 format!("{K}::stream::max_pool_row_fixed::<{}>(&P{k}, {xs}, x, r, y)", p.win.input[3])
             } else {
                 format!("{K}::stream::max_pool_row(&P{k}, {xs}, x, r, y)")
@@ -345,13 +354,14 @@ fn stage(program: &Program, rp: &RowPipeline, k: usize) -> (String, String) {
                 "{{ let sr = {K}::stream::upsampled_source_row(P{k}, r, {}, {}); sr..sr + 1 }}",
                 x.height, y.height
             ),
-            format!(
-                "match x.rows(\"RESIZE_NEAREST_NEIGHBOR\", need.clone()) {{ \
-                 Ok(row) => {K}::stream::upsample_row_fixed::<{c}>(&U{k}, row, y), Err(e) => Err(e) }}",
-                c = rs.input[3],
-            ),
+            {
+                let c = rs.input[3];
+                let row = if size { format!("{K}::stream::upsample_row_compact(&U{k}, {c}, row, y)") } else { format!("{K}::stream::upsample_row_fixed::<{c}>(&U{k}, row, y)") };
+                format!("match x.rows(\"RESIZE_NEAREST_NEIGHBOR\", need.clone()) {{ Ok(row) => {row}, Err(e) => Err(e) }}")
+            },
         ),
         _ => unreachable!("row_pipeline accepts only streamable steps"),
     };
     (need, call)
 }
+

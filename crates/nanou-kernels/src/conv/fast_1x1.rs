@@ -25,7 +25,12 @@ pub(crate) fn pointwise(p: &ConvParams<'_>, in_c: usize, out_c: usize, input: &[
     if try_pointwise(p, in_c, out_c, input, filter, bias, output) {
         return;
     }
-    // Depths without a specialisation: a plain dot product per output channel.
+    pointwise_general(p, in_c, out_c, input, filter, bias, output);
+}
+
+/// Depths without a specialisation, and the stream stages built for flash
+/// (`stream::compact`): a plain dot product per output channel, one instance for every depth.
+pub(crate) fn pointwise_general(p: &ConvParams<'_>, in_c: usize, out_c: usize, input: &[i8], filter: &[i8], bias: Option<&[i32]>, output: &mut [i8]) {
     for (x, out) in input.chunks_exact(in_c).zip(output.chunks_exact_mut(out_c)) {
         for (oc, (o, w)) in out.iter_mut().zip(filter.chunks_exact(in_c)).enumerate() {
             let acc = dot_with_offset(x, w, p.input_offset);

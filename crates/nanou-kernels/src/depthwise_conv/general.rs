@@ -58,9 +58,10 @@ impl<'a> DepthwiseParams<'a> {
 /// Output channels accumulated together: the per-pixel accumulators live on the stack.
 const CHANNEL_BLOCK: usize = 64;
 
-/// [`super::depthwise_rows`] for any window, stride, dilation and depth multiplier.
+/// [`super::depthwise_rows`] for any window, stride, dilation and depth multiplier (also what
+/// the stream stages built for flash call directly, `stream::compact`).
 #[allow(clippy::too_many_arguments)]
-pub(super) fn depthwise_rows(p: &DepthwiseParams<'_>, input_shape: Shape4, input: &[i8], filter: &[i8], bias: Option<&[i32]>, out_c: usize, rows: core::ops::Range<usize>, output: &mut [i8]) {
+pub(crate) fn depthwise_rows(p: &DepthwiseParams<'_>, input_shape: Shape4, input: &[i8], filter: &[i8], bias: Option<&[i32]>, out_c: usize, rows: core::ops::Range<usize>, output: &mut [i8]) {
     let w = &p.window;
     let mult = p.depth_multiplier;
     let mut out_px = output.chunks_exact_mut(out_c);

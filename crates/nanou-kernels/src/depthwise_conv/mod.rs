@@ -12,7 +12,7 @@ pub(crate) mod fast_3x3;
 mod general;
 
 pub use general::DepthwiseParams;
-pub(crate) use general::OP;
+pub(crate) use general::{OP, depthwise_rows as depthwise_rows_general};
 
 use crate::conv::check_conv_sizes;
 use crate::error::{KernelError, check_size};

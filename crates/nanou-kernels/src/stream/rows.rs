@@ -3,9 +3,9 @@
 use core::ops::Range;
 
 use crate::conv::{ConvParams, conv_2d};
-use crate::depthwise_conv::{DepthwiseParams, depthwise_rows};
+use crate::depthwise_conv::{DepthwiseParams, depthwise_rows, depthwise_rows_general};
 use crate::error::{KernelError, check_size, invalid};
-use crate::pool::{PoolParams, max_pool_2d};
+use crate::pool::{PoolParams, check_pool_sizes, max_pool_2d, max_pool_2d_general};
 use crate::shape::{Shape4, Window, valid_taps};
 
 use super::LineBuffer;
@@ -75,6 +75,22 @@ pub fn depthwise_row(
     out_row: usize,
     out: &mut [i8],
 ) -> Result<(), KernelError> {
+    depthwise_row_on::<false>(p, input_shape, lines, filter, bias, out_row, out)
+}
+
+/// [`depthwise_row`], running the general kernel's loop directly when `GENERAL` (one instance
+/// for every shape: [`super::compact`]) instead of picking a fast path.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+pub(super) fn depthwise_row_on<const GENERAL: bool>(
+    p: &DepthwiseParams<'_>,
+    input_shape: Shape4,
+    lines: &LineBuffer<'_>,
+    filter: &[i8],
+    bias: Option<&[i32]>,
+    out_row: usize,
+    out: &mut [i8],
+) -> Result<(), KernelError> {
     let w = &p.window;
     let out_c = input_shape.c * p.depth_multiplier;
     check_row_request(DW, input_shape, lines, out_row, w.out_h)?;
@@ -88,7 +104,11 @@ pub fn depthwise_row(
     let sub = Shape4::new(1, rows.len(), input_shape.w, input_shape.c);
     let data = lines.rows(DW, rows.clone())?;
     let shifted = DepthwiseParams { window: window_on_rows(w, out_row, &rows), ..*p };
-    depthwise_rows(&shifted, sub, data, filter, bias, out_c, 0..1, out);
+    if GENERAL {
+        depthwise_rows_general(&shifted, sub, data, filter, bias, out_c, 0..1, out);
+    } else {
+        depthwise_rows(&shifted, sub, data, filter, bias, out_c, 0..1, out);
+    }
     Ok(())
 }
 
@@ -96,6 +116,14 @@ pub fn depthwise_row(
 /// the same pixels with `out_c` channels.
 #[allow(clippy::too_many_arguments)]
 pub fn pointwise_row(p: &ConvParams<'_>, in_c: usize, out_c: usize, in_row: &[i8], filter: &[i8], bias: Option<&[i32]>, out: &mut [i8]) -> Result<(), KernelError> {
+    check_pointwise_row(p, in_c, out_c, in_row, filter, bias, out)?;
+    crate::conv::fast_1x1::pointwise(p, in_c, out_c, in_row, filter, bias, out);
+    Ok(())
+}
+
+/// The checks of a [`pointwise_row`] request: a 1×1 stride-1 window and sizes that agree.
+#[allow(clippy::too_many_arguments)]
+pub(super) fn check_pointwise_row(p: &ConvParams<'_>, in_c: usize, out_c: usize, in_row: &[i8], filter: &[i8], bias: Option<&[i32]>, out: &[i8]) -> Result<(), KernelError> {
     let w = &p.window;
     if w.kernel_h != 1 || w.kernel_w != 1 || w.stride_h != 1 || w.stride_w != 1 {
         return Err(invalid(PW, "window", "a pointwise row stage needs a 1×1 stride-1 conv"));
@@ -111,7 +139,6 @@ pub fn pointwise_row(p: &ConvParams<'_>, in_c: usize, out_c: usize, in_row: &[i8
     if let Some(b) = bias {
         check_size(PW, "bias", out_c, b.len())?;
     }
-    crate::conv::fast_1x1::pointwise(p, in_c, out_c, in_row, filter, bias, out);
     Ok(())
 }
 
@@ -119,6 +146,12 @@ pub fn pointwise_row(p: &ConvParams<'_>, in_c: usize, out_c: usize, in_row: &[i8
 /// its input rows from `lines`; `out` is `out_w · c` bytes. Runs the pooling kernel itself on
 /// the buffered rows with the window shifted onto them, as [`depthwise_row`] does.
 pub fn max_pool_row(p: &PoolParams, input_shape: Shape4, lines: &LineBuffer<'_>, out_row: usize, out: &mut [i8]) -> Result<(), KernelError> {
+    max_pool_row_on::<false>(p, input_shape, lines, out_row, out)
+}
+
+/// [`max_pool_row`], running the general loop directly when `GENERAL` (as [`depthwise_row_on`]).
+#[inline(always)]
+pub(super) fn max_pool_row_on<const GENERAL: bool>(p: &PoolParams, input_shape: Shape4, lines: &LineBuffer<'_>, out_row: usize, out: &mut [i8]) -> Result<(), KernelError> {
     const OP: &str = "MAX_POOL_2D";
     let w = &p.window;
     check_row_request(OP, input_shape, lines, out_row, w.out_h)?;
@@ -126,7 +159,13 @@ pub fn max_pool_row(p: &PoolParams, input_shape: Shape4, lines: &LineBuffer<'_>,
     let data = lines.rows(OP, rows.clone())?;
     let shifted = PoolParams { window: window_on_rows(w, out_row, &rows), ..*p };
     let sub = Shape4::new(1, rows.len(), input_shape.w, input_shape.c);
-    max_pool_2d(&shifted, sub, data, Shape4::new(1, 1, w.out_w, input_shape.c), out)
+    let out_shape = Shape4::new(1, 1, w.out_w, input_shape.c);
+    if GENERAL {
+        check_pool_sizes(OP, &shifted, sub, data, out_shape, out)?;
+        max_pool_2d_general(&shifted, sub, data, out)
+    } else {
+        max_pool_2d(&shifted, sub, data, out_shape, out)
+    }
 }
 
 /// CONV_2D output row `out_row` of a single image of shape `input_shape` (n = 1), any window

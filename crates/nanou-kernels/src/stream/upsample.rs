@@ -32,13 +32,20 @@ pub fn upsample_row(p: ResizeNearestParams, c: usize, in_w: usize, src_row: &[i8
 /// the code generator tabulates TFLite's rule ([`nearest_index`]) once, so no row evaluates it
 /// (it is float arithmetic, in software on cores without an FPU).
 pub fn upsample_row_fixed<const C: usize>(cols: &[u16], src_row: &[i8], out: &mut [i8]) -> Result<(), KernelError> {
-    check_size(OP, "output_row", cols.len() * C, out.len())?;
-    if C == 0 {
+    upsample_row_mapped(cols, C, src_row, out)
+}
+
+/// [`upsample_row_fixed`] over `c` channels given at run time: one instance for every depth
+/// ([`super::compact`]); inlined into the fixed form, where `c` is a constant.
+#[inline(always)]
+pub(super) fn upsample_row_mapped(cols: &[u16], c: usize, src_row: &[i8], out: &mut [i8]) -> Result<(), KernelError> {
+    check_size(OP, "output_row", cols.len() * c, out.len())?;
+    if c == 0 {
         return Ok(());
     }
-    for (&ix, px) in cols.iter().zip(out.chunks_exact_mut(C)) {
-        let at = ix as usize * C;
-        let Some(src) = src_row.get(at..at + C) else {
+    for (&ix, px) in cols.iter().zip(out.chunks_exact_mut(c)) {
+        let at = ix as usize * c;
+        let Some(src) = src_row.get(at..at + c) else {
             return Err(invalid(OP, "column_map", "a source column past the source row"));
         };
         px.copy_from_slice(src);
