@@ -6,7 +6,7 @@ use nanou_tflite::{
     Activation, Conv2DOptions, Graph, OpKind, Padding, Pool2DOptions, Quantization,
 };
 
-use crate::codegen::{CodegenOptions, generate};
+use crate::codegen::{CodegenOptions, Optimize, generate};
 
 /// input 1×4×4×2 → CONV_2D 1×1 (2→3, per-channel, ReLU) → MAX_POOL_2D 2×2 → 1×2×2×3.
 fn tiny_graph() -> Graph {
@@ -48,6 +48,18 @@ fn tiny_model_expansion_snapshot() {
     syn::parse_str::<syn::File>(&src).expect("generated code parses");
     assert!(src.contains("pub const STREAMED: bool = true;"), "{src}");
     insta::assert_snapshot!(src);
+}
+
+/// `optimize = size`: every stage calls its kernel kind's run-time-parametrised instance, none
+/// a per-shape one.
+#[test]
+fn size_setting_calls_only_the_compact_stages() {
+    let src = generate(&tiny_graph(), &CodegenOptions { model_path: None, pipeline: Default::default(), optimize: Optimize::Size });
+    syn::parse_str::<syn::File>(&src).expect("generated code parses");
+    for stage in ["pointwise_row_compact(", "max_pool_row_compact("] {
+        assert!(src.contains(stage), "{stage} missing:\n{src}");
+    }
+    assert!(!src.contains("_fixed::<"), "a per-shape instance in the size setting:\n{src}");
 }
 
 /// The same graph with an AVERAGE_POOL_2D (no row stage): the whole-tensor form.

@@ -1,6 +1,6 @@
 //! Seeded random models compiled through the macro produce the host runtime's output byte for
 //! byte: streamable chains (row-pipeline form) and chains ending in an average pool (whole-tensor
-//! form). The fixtures are written by
+//! form), at the speed and at the size setting. The fixtures are written by
 //! `cargo run -p nanou-engine --example random_models -- chain|whole SEED OUT.tflite`
 //! (see `tests/fixtures/README.md`); the host runtime they are compared with is checked
 //! against LiteRT in the engine's tests.
@@ -12,6 +12,10 @@ macro_rules! models {
             /// The same model with its upsamplings read through by their depthwise consumers.
             pub mod fused {
                 nanou_macros::model!($file, fuse_upsampling = true);
+            }
+            /// The same model at the size setting (one kernel instance per kind).
+            pub mod size {
+                nanou_macros::model!($file, optimize = size);
             }
         })*
 
@@ -28,6 +32,19 @@ macro_rules! models {
                     let mut again = vec![0i8; out.len()];
                     $name::predict(&mut arena, input.try_into().unwrap(), (&mut again[..]).try_into().unwrap()).unwrap();
                     assert_eq!(&again[..], &out[..], "second run on a used arena");
+                },
+            );)*
+        }
+
+        #[test]
+        fn random_models_at_the_size_setting_match_the_host_runtime() {
+            $(check(
+                concat!(stringify!($name), " (optimize = size)"),
+                $name::MODEL_TFLITE,
+                $name::size::STREAMED == $streamed && $name::size::ARENA_BYTES == $name::ARENA_BYTES,
+                |input, out| {
+                    let mut arena = Box::new($name::size::Arena::new());
+                    $name::size::predict(&mut arena, input.try_into().unwrap(), out.try_into().unwrap()).unwrap();
                 },
             );)*
         }

@@ -10,6 +10,12 @@ mod tinyagri {
 mod tinyagri_fused {
     nanou_macros::model!("../../tests/fixtures/models/TinyAgri.tflite", fuse_upsampling = true);
 }
+mod tinyagri_size {
+    nanou_macros::model!("../../tests/fixtures/models/TinyAgri.tflite", optimize = size);
+}
+mod tinyagri_fused_size {
+    nanou_macros::model!("../../tests/fixtures/models/TinyAgri.tflite", optimize = size, fuse_upsampling = true);
+}
 mod botanic {
     nanou_macros::model!("../../tests/fixtures/models/BotanicGarden.tflite");
 }
@@ -60,6 +66,25 @@ fn tinyagri_with_fused_upsampling_matches_host_runtime_in_less_ram() {
     // The three upsamplings' 3-row buffers (20·16, 40·16, 80·8 B a row) become 2 source rows
     // (both arenas are constants of the expansion, so this is checked when the test compiles).
     const { assert!(tinyagri_fused::ARENA_BYTES + 3_500 < tinyagri::ARENA_BYTES) };
+}
+
+/// The size setting (one run-time-parametrised kernel per kind), alone and with the fused
+/// upsampling, computes what the host runtime does.
+#[test]
+fn tinyagri_at_the_size_setting_matches_host_runtime_byte_for_byte() {
+    for seed in [1u32, 0xdead_beef] {
+        let input: [i8; tinyagri_size::INPUT_LEN] = test_input(seed);
+        let want = host_output(tinyagri_size::MODEL_TFLITE, &input);
+        let mut out = [0i8; tinyagri_size::OUTPUT_LEN];
+        tinyagri_size::predict(&mut Box::new(tinyagri_size::Arena::new()), &input, &mut out).expect("compiled model runs");
+        assert_eq!(out.to_vec(), want, "size, seed {seed:#x}");
+        assert!(out.iter().any(|&v| v != out[0]), "output is constant");
+        let mut out = [0i8; tinyagri_fused_size::OUTPUT_LEN];
+        tinyagri_fused_size::predict(&mut Box::new(tinyagri_fused_size::Arena::new()), &input, &mut out).expect("compiled model runs");
+        assert_eq!(out.to_vec(), want, "size with fused upsampling, seed {seed:#x}");
+    }
+    // Same plan as the speed setting: only the kernels differ.
+    const { assert!(tinyagri_size::ARENA_BYTES == tinyagri::ARENA_BYTES) };
 }
 
 #[test]
