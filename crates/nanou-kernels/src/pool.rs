@@ -3,6 +3,8 @@
 //! Pooling keeps the input quantization: no requantization, only the fused activation clamp.
 //! Padded positions are excluded (from the max and from the average's count).
 
+pub(crate) mod by_channel;
+
 use crate::error::{KernelError, check_size, invalid};
 use crate::quant::{ActivationRange, FusedActivation, QuantParams};
 use crate::shape::{Shape4, Window, WindowSpec, valid_taps};
@@ -93,8 +95,7 @@ pub fn max_pool_2d(p: &PoolParams, input_shape: Shape4, input: &[i8], output_sha
     max_pool_2d_general(p, input_shape, input, output)
 }
 
-/// MAX_POOL_2D for any channel count, one instance (sizes already checked): channel counts
-/// without a specialisation, and the stream stages built for flash (`stream::compact`).
+/// MAX_POOL_2D for channel counts without a specialisation (sizes already checked).
 pub(crate) fn max_pool_2d_general(p: &PoolParams, input_shape: Shape4, input: &[i8], output: &mut [i8]) -> Result<(), KernelError> {
     let c = input_shape.c;
     for_each_window(p, input_shape, output, |b, iy0, ix0, (fy0, fy1, fx0, fx1), out| {

@@ -307,7 +307,9 @@ fn stage(program: &Program, rp: &RowPipeline, k: usize, optimize: Optimize) -> (
         StepKind::DepthwiseConv2D(d) => (
             format!("{K}::stream::depthwise_input_rows(&P{k}, r, {})", x.height),
             if size {
-                format!("{K}::stream::depthwise_row_compact(&P{k}, {xs}, x, &W{k}, Some(&B{k}), r, y)")
+                let plain = plain_3x3(d.win.filter, d.win.stride, d.win.dilation) && d.depth_multiplier == 1;
+                let f = if plain { "depthwise_row_3x3_compact" } else { "depthwise_row_compact" };
+                format!("{K}::stream::{f}(&P{k}, {xs}, x, &W{k}, Some(&B{k}), r, y)")
             } else if plain_3x3(d.win.filter, d.win.stride, d.win.dilation) && d.depth_multiplier == 1 && d.win.input[3] <= MAX_FIXED_DEPTH {
                 format!(
                     "{K}::stream::depthwise_row_3x3::<{}, {}>(&P{k}, {xs}, x, &W{k}, Some(&B{k}), r, y)",

@@ -8,6 +8,7 @@
 //! [`conv_2d`] checks the sizes and picks the kernel: the general loop (`general.rs`) or, for 1×1
 //! stride-1 windows, the fast path `fast_1x1.rs`, which builds on the general kernel's arithmetic.
 
+pub(crate) mod by_channel;
 pub(crate) mod fast_1x1;
 mod general;
 

@@ -9,6 +9,7 @@
 
 #[cfg(feature = "fast-paths")]
 pub(crate) mod fast_3x3;
+pub(crate) mod by_channel_3x3;
 mod general;
 
 pub use general::DepthwiseParams;

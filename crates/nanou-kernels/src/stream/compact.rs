@@ -1,8 +1,10 @@
 //! Row stages built for flash (`model!(…, optimize = size)`): one out-of-line instance per
 //! kernel kind, every depth and window passed at run time, so a model links each kind's code
-//! once however many layers and shapes it has. They run the general kernels' loops (TFLite's
-//! reference arithmetic) that the fast paths are tested against, never a specialisation;
-//! the speed stages ([`super::fixed`]) trade this for one instance per shape.
+//! once however many layers and shapes it has: the pointwise and 3×3 depthwise convs and the
+//! max pool loop over channels with each channel's parameters in registers
+//! (`conv::by_channel`, `depthwise_conv::by_channel_3x3`, `pool::by_channel`); other
+//! depthwise windows run the general kernel.
+//! The speed stages ([`super::fixed`]) trade this for one instance per shape.
 
 use crate::conv::ConvParams;
 use crate::depthwise_conv::DepthwiseParams;
@@ -11,19 +13,28 @@ use crate::pool::PoolParams;
 use crate::shape::Shape4;
 
 use super::LineBuffer;
+use super::rows::depthwise_loop;
 
-/// [`super::depthwise_row`] without the fast-path dispatch (any window, depth and multiplier).
+/// [`super::depthwise_row`] for a 3×3, stride-1, undilated, depth-multiplier-1 window (else an
+/// error), one channel at a time, any depth.
+#[inline(never)]
+#[allow(clippy::too_many_arguments)]
+pub fn depthwise_row_3x3_compact(p: &DepthwiseParams<'_>, input_shape: Shape4, lines: &LineBuffer<'_>, filter: &[i8], bias: Option<&[i32]>, out_row: usize, out: &mut [i8]) -> Result<(), KernelError> {
+    super::rows::depthwise_row_on::<{ depthwise_loop::BY_CHANNEL_3X3 }>(p, input_shape, lines, filter, bias, out_row, out)
+}
+
+/// [`super::depthwise_row`] without the fast-path dispatch: the general loop, any window.
 #[inline(never)]
 #[allow(clippy::too_many_arguments)]
 pub fn depthwise_row_compact(p: &DepthwiseParams<'_>, input_shape: Shape4, lines: &LineBuffer<'_>, filter: &[i8], bias: Option<&[i32]>, out_row: usize, out: &mut [i8]) -> Result<(), KernelError> {
-    super::rows::depthwise_row_on::<true>(p, input_shape, lines, filter, bias, out_row, out)
+    super::rows::depthwise_row_on::<{ depthwise_loop::GENERAL }>(p, input_shape, lines, filter, bias, out_row, out)
 }
 
-/// [`super::pointwise_row`] without the fast-path dispatch: one dot product per output channel.
+/// [`super::pointwise_row`] without the fast-path dispatch: one output channel at a time.
 #[inline(never)]
 pub fn pointwise_row_compact(p: &ConvParams<'_>, in_c: usize, out_c: usize, in_row: &[i8], filter: &[i8], bias: Option<&[i32]>, out: &mut [i8]) -> Result<(), KernelError> {
     super::rows::check_pointwise_row(p, in_c, out_c, in_row, filter, bias, out)?;
-    crate::conv::fast_1x1::pointwise_general(p, in_c, out_c, in_row, filter, bias, out);
+    crate::conv::by_channel::pointwise_by_channel(p, in_c, out_c, in_row, filter, bias, out);
     Ok(())
 }
 

@@ -3,9 +3,10 @@
 use core::ops::Range;
 
 use crate::conv::{ConvParams, conv_2d};
-use crate::depthwise_conv::{DepthwiseParams, depthwise_rows, depthwise_rows_general};
+use crate::depthwise_conv::{DepthwiseParams, by_channel_3x3, depthwise_rows, depthwise_rows_general};
 use crate::error::{KernelError, check_size, invalid};
-use crate::pool::{PoolParams, check_pool_sizes, max_pool_2d, max_pool_2d_general};
+use crate::pool::by_channel::max_pool_by_channel;
+use crate::pool::{PoolParams, check_pool_sizes, max_pool_2d};
 use crate::shape::{Shape4, Window, valid_taps};
 
 use super::LineBuffer;
@@ -75,14 +76,24 @@ pub fn depthwise_row(
     out_row: usize,
     out: &mut [i8],
 ) -> Result<(), KernelError> {
-    depthwise_row_on::<false>(p, input_shape, lines, filter, bias, out_row, out)
+    depthwise_row_on::<{ depthwise_loop::DISPATCH }>(p, input_shape, lines, filter, bias, out_row, out)
 }
 
-/// [`depthwise_row`], running the general kernel's loop directly when `GENERAL` (one instance
-/// for every shape: [`super::compact`]) instead of picking a fast path.
+/// Which loop [`depthwise_row_on`] runs: the kernel's own choice (a fast path where one
+/// exists), or one instance for every depth ([`super::compact`]).
+pub(super) mod depthwise_loop {
+    /// `depthwise_rows`: a fast path where one exists, else the general loop.
+    pub const DISPATCH: u8 = 0;
+    /// The general loop (any window).
+    pub const GENERAL: u8 = 1;
+    /// `by_channel_3x3` (3×3 stride-1 undilated, multiplier 1; checked, else an error).
+    pub const BY_CHANNEL_3X3: u8 = 2;
+}
+
+/// [`depthwise_row`], running the loop `LOOP` ([`depthwise_loop`]).
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-pub(super) fn depthwise_row_on<const GENERAL: bool>(
+pub(super) fn depthwise_row_on<const LOOP: u8>(
     p: &DepthwiseParams<'_>,
     input_shape: Shape4,
     lines: &LineBuffer<'_>,
@@ -104,10 +115,11 @@ pub(super) fn depthwise_row_on<const GENERAL: bool>(
     let sub = Shape4::new(1, rows.len(), input_shape.w, input_shape.c);
     let data = lines.rows(DW, rows.clone())?;
     let shifted = DepthwiseParams { window: window_on_rows(w, out_row, &rows), ..*p };
-    if GENERAL {
-        depthwise_rows_general(&shifted, sub, data, filter, bias, out_c, 0..1, out);
-    } else {
-        depthwise_rows(&shifted, sub, data, filter, bias, out_c, 0..1, out);
+    match LOOP {
+        depthwise_loop::GENERAL => depthwise_rows_general(&shifted, sub, data, filter, bias, out_c, 0..1, out),
+        depthwise_loop::BY_CHANNEL_3X3 if by_channel_3x3::takes(&shifted) => by_channel_3x3::depthwise_3x3_by_channel(&shifted, sub, data, filter, bias, out),
+        depthwise_loop::BY_CHANNEL_3X3 => return Err(invalid(DW, "window", "the 3×3 stage needs a 3×3 stride-1 undilated window of multiplier 1")),
+        _ => depthwise_rows(&shifted, sub, data, filter, bias, out_c, 0..1, out),
     }
     Ok(())
 }
@@ -149,9 +161,9 @@ pub fn max_pool_row(p: &PoolParams, input_shape: Shape4, lines: &LineBuffer<'_>,
     max_pool_row_on::<false>(p, input_shape, lines, out_row, out)
 }
 
-/// [`max_pool_row`], running the general loop directly when `GENERAL` (as [`depthwise_row_on`]).
+/// [`max_pool_row`], running one loop for every depth when `BY_CHANNEL` (as [`depthwise_row_on`]).
 #[inline(always)]
-pub(super) fn max_pool_row_on<const GENERAL: bool>(p: &PoolParams, input_shape: Shape4, lines: &LineBuffer<'_>, out_row: usize, out: &mut [i8]) -> Result<(), KernelError> {
+pub(super) fn max_pool_row_on<const BY_CHANNEL: bool>(p: &PoolParams, input_shape: Shape4, lines: &LineBuffer<'_>, out_row: usize, out: &mut [i8]) -> Result<(), KernelError> {
     const OP: &str = "MAX_POOL_2D";
     let w = &p.window;
     check_row_request(OP, input_shape, lines, out_row, w.out_h)?;
@@ -160,9 +172,10 @@ pub(super) fn max_pool_row_on<const GENERAL: bool>(p: &PoolParams, input_shape: 
     let shifted = PoolParams { window: window_on_rows(w, out_row, &rows), ..*p };
     let sub = Shape4::new(1, rows.len(), input_shape.w, input_shape.c);
     let out_shape = Shape4::new(1, 1, w.out_w, input_shape.c);
-    if GENERAL {
+    if BY_CHANNEL {
         check_pool_sizes(OP, &shifted, sub, data, out_shape, out)?;
-        max_pool_2d_general(&shifted, sub, data, out)
+        max_pool_by_channel(&shifted, sub, data, out);
+        Ok(())
     } else {
         max_pool_2d(&shifted, sub, data, out_shape, out)
     }

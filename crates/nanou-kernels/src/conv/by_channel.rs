@@ -1,0 +1,62 @@
+//! The pointwise conv built for flash (`stream::pointwise_row_compact`): both depths at run
+//! time, one output channel at a time over the whole row. The channel's requantization
+//! ([`LaneRequant`]) and its bias with the input offset folded in
+//! (`Σ (x + off)·w = Σ x·w + off·Σ w`, exact in wrapping i32) are set up once per row and
+//! channel, in registers: no per-depth instance and no table on the stack.
+
+use super::general::ConvParams;
+use crate::quant::LaneRequant;
+
+/// 1×1 stride-1 conv of `input` (pixels × `in_c`, `in_c > 0`) into `output` (pixels × `out_c`);
+/// sizes are checked by the caller.
+pub(crate) fn pointwise_by_channel(p: &ConvParams<'_>, in_c: usize, out_c: usize, input: &[i8], filter: &[i8], bias: Option<&[i32]>, output: &mut [i8]) {
+    for (oc, w) in filter.chunks_exact(in_c).enumerate().take(out_c) {
+        let sum = w.iter().fold(0_i32, |s, &v| s.wrapping_add(v as i32));
+        let folded = bias.map_or(0, |b| b[oc]).wrapping_add(p.input_offset.wrapping_mul(sum));
+        let lane = LaneRequant::new(p.multipliers[oc], p.output_offset, p.activation);
+        for (x, o) in input.chunks_exact(in_c).zip(output[oc..].iter_mut().step_by(out_c)) {
+            let acc = x.iter().zip(w).fold(folded, |a, (&x, &w)| a.wrapping_add(x as i32 * w as i32));
+            *o = lane.apply(acc);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    extern crate std;
+    use std::vec;
+    use std::vec::Vec;
+
+    use super::*;
+    use crate::conv::fast_1x1::pointwise_general;
+    use crate::quant::{FixedMultiplier, FusedActivation, QuantParams};
+    use crate::shape::{Padding, Shape4, WindowSpec};
+    use crate::test_bytes::bytes;
+
+    /// Equals the general kernel's dot product per output channel, for depths with and
+    /// without a specialisation, both requantization forms (ReLU at zero point -128 takes the
+    /// floored one) and a left-shift multiplier.
+    #[test]
+    fn equals_the_general_dot_product() {
+        let mut varied = 0;
+        for (k, &(ci, co)) in [(3, 4), (16, 8), (5, 7), (1, 1), (24, 3)].iter().enumerate() {
+            let pixels = 9;
+            let x = bytes(k as u32 + 1, pixels * ci);
+            let filter = bytes(k as u32 + 77, co * ci);
+            let bias: Vec<i32> = (0..co).map(|c| c as i32 * 131 - 700).collect();
+            for (act, zp, scale) in [(FusedActivation::Relu, -128, 0.002), (FusedActivation::None, 5, 0.002), (FusedActivation::Relu6, -128, 3.0)] {
+                let scales: Vec<f32> = (0..co).map(|c| scale + c as f32 * 1e-4).collect();
+                let mut m = vec![FixedMultiplier::default(); co];
+                let qi = QuantParams { scale: 0.05, zero_point: -3 };
+                let qo = QuantParams { scale: 0.04, zero_point: zp };
+                let p = ConvParams::new(WindowSpec::new(Padding::Valid, 1, 1, 1, 1), Shape4::new(1, 1, pixels, ci), qi, &scales, qo, act, &mut m).unwrap();
+                let (mut want, mut got) = (vec![0_i8; pixels * co], vec![0x55_i8; pixels * co]);
+                pointwise_general(&p, ci, co, &x, &filter, Some(&bias), &mut want);
+                pointwise_by_channel(&p, ci, co, &x, &filter, Some(&bias), &mut got);
+                assert_eq!(got, want, "{ci}→{co} {act:?} zp {zp} scale {scale}");
+                varied += want.iter().any(|&v| v != want[0]) as usize;
+            }
+        }
+        assert!(varied >= 12, "only {varied} of 15 cases have non-constant outputs");
+    }
+}
