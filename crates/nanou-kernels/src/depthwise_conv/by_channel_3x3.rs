@@ -1,10 +1,11 @@
 //! The 3×3 depthwise conv built for flash (`stream::depthwise_row_compact`): stride 1, no
 //! dilation, depth multiplier 1, any depth at run time, one channel at a time over the whole
-//! row. Per row and channel the nine weights, the channel's requantization ([`LaneRequant`])
-//! and, for pixels whose taps are all inside the image, the bias with the input offset folded
-//! in (`Σ (x + off)·w = Σ x·w + off·Σ w` over the row's valid tap rows, exact in wrapping i32)
-//! are set up once. Border pixels skip the outside taps and add the offset per tap, as TFLite's
-//! reference loop does.
+//! row, each input column read once. Column `ix` of the three tap rows gives the three column
+//! sums `q_fx(ix) = Σ_fy (x[fy][ix] + off) · w[fy][fx]`, and output `ox` is
+//! `bias + q0(ix0) + q1(ix0 + 1) + q2(ix0 + 2)` (`ix0 = ox - pad_left`): two running partial
+//! sums carry the window along the row. A tap outside the image is skipped, as in TFLite's
+//! reference loop: a column outside contributes no sums, a tap row outside has zero weights.
+//! The input offset is added once per column sum (`off · Σ_fy w`), exact in wrapping i32.
 
 use super::general::DepthwiseParams;
 use crate::quant::LaneRequant;
@@ -16,41 +17,40 @@ pub(crate) fn takes(p: &DepthwiseParams<'_>) -> bool {
     w.kernel_h == 3 && w.kernel_w == 3 && w.stride_h == 1 && w.stride_w == 1 && w.dilation_h == 1 && w.dilation_w == 1 && p.depth_multiplier == 1
 }
 
-/// Output row 0 of `p` ([`takes`] holds, `out_h` counted from the window's placement) over the
-/// single image `s` (`s.n == 1`) into `out` (`out_w · c` bytes); sizes are checked by the caller.
+/// Output row 0 of `p` ([`takes`] holds; the window placed on these rows) over the single image
+/// `s` (`s.n == 1`) into `out` (`out_w · c` bytes); sizes are checked by the caller.
 pub(crate) fn depthwise_3x3_by_channel(p: &DepthwiseParams<'_>, s: Shape4, input: &[i8], filter: &[i8], bias: Option<&[i32]>, out: &mut [i8]) {
     let (w, c_n) = (&p.window, s.c);
     let row_len = s.w * c_n;
     let iy0 = -(w.pad_top as isize);
     let (fy0, fy1) = valid_taps(iy0, 3, 1, s.h);
+    // Tap row fy's input row, empty when it lies outside the image (its weights are zeroed).
+    let rows: [&[i8]; 3] = core::array::from_fn(|fy| if (fy0..fy1).contains(&fy) { &input[(iy0 + fy as isize) as usize * row_len..][..row_len] } else { &[] });
     for c in 0..c_n {
-        let wt: [i32; 9] = core::array::from_fn(|t| filter[t * c_n + c] as i32);
+        let wt: [[i32; 3]; 3] = core::array::from_fn(|fy| core::array::from_fn(|fx| if (fy0..fy1).contains(&fy) { filter[(3 * fy + fx) * c_n + c] as i32 } else { 0 }));
+        let k: [i32; 3] = core::array::from_fn(|fx| p.input_offset.wrapping_mul(wt[0][fx] + wt[1][fx] + wt[2][fx]));
         let b = bias.map_or(0, |b| b[c]);
-        let valid_sum = (fy0..fy1).fold(0_i32, |a, fy| a.wrapping_add(wt[3 * fy] + wt[3 * fy + 1] + wt[3 * fy + 2]));
-        let folded = b.wrapping_add(p.input_offset.wrapping_mul(valid_sum));
         let lane = LaneRequant::new(p.multipliers[c], p.output_offset, p.activation);
-        for (ox, o) in out[c..].iter_mut().step_by(c_n).enumerate().take(w.out_w) {
-            let ix0 = ox as isize - w.pad_left as isize;
-            let (fx0, fx1) = valid_taps(ix0, 3, 1, s.w);
-            let mut acc;
-            if fx0 == 0 && fx1 == 3 {
-                acc = folded;
-                let at = ix0 as usize * c_n + c;
-                for fy in fy0..fy1 {
-                    let x = &input[(iy0 + fy as isize) as usize * row_len + at..];
-                    acc = acc.wrapping_add(x[0] as i32 * wt[3 * fy] + x[c_n] as i32 * wt[3 * fy + 1] + x[2 * c_n] as i32 * wt[3 * fy + 2]);
-                }
-            } else {
-                acc = b;
-                for fy in fy0..fy1 {
-                    let row = (iy0 + fy as isize) as usize * row_len;
-                    for fx in fx0..fx1 {
-                        let x = input[row + (ix0 + fx as isize) as usize * c_n + c] as i32;
-                        acc = acc.wrapping_add((x + p.input_offset) * wt[3 * fy + fx]);
-                    }
+        let mut outs = out[c..].iter_mut().step_by(c_n).take(w.out_w);
+        // Index of column ix = t - pad_left in a row (wrapping below 0: then past every row).
+        let mut i = c.wrapping_sub(w.pad_left * c_n);
+        let (mut pend0, mut pend1) = (0_i32, 0_i32);
+        for t in 0..w.out_w + 2 {
+            let mut q = [0_i32; 3];
+            if i < row_len {
+                let x: [i32; 3] = core::array::from_fn(|fy| rows[fy].get(i).map_or(0, |&v| v as i32));
+                for (fx, q) in q.iter_mut().enumerate() {
+                    *q = k[fx].wrapping_add(x[0] * wt[0][fx]).wrapping_add(x[1] * wt[1][fx]).wrapping_add(x[2] * wt[2][fx]);
                 }
             }
-            *o = lane.apply(acc);
+            if t >= 2
+                && let Some(o) = outs.next()
+            {
+                *o = lane.apply(b.wrapping_add(pend1).wrapping_add(q[2]));
+            }
+            pend1 = pend0.wrapping_add(q[1]);
+            pend0 = q[0];
+            i = i.wrapping_add(c_n);
         }
     }
 }
