@@ -24,8 +24,13 @@ pub(crate) fn depthwise_3x3_by_channel(p: &DepthwiseParams<'_>, s: Shape4, input
     let row_len = s.w * c_n;
     let iy0 = -(w.pad_top as isize);
     let (fy0, fy1) = valid_taps(iy0, 3, 1, s.h);
-    // Tap row fy's input row, empty when it lies outside the image (its weights are zeroed).
-    let rows: [&[i8]; 3] = core::array::from_fn(|fy| if (fy0..fy1).contains(&fy) { &input[(iy0 + fy as isize) as usize * row_len..][..row_len] } else { &[] });
+    // Tap row fy's input row; a row outside the image reads the first valid one with zero
+    // weights. All three are `len` long (0 if no tap row is inside: then only the bias is
+    // left), so one index check covers them.
+    let len = if fy0 < fy1 { row_len } else { 0 };
+    let start = |fy: usize| (iy0 + fy as isize) as usize * row_len;
+    let first = if fy0 < fy1 { start(fy0) } else { 0 };
+    let rows: [&[i8]; 3] = core::array::from_fn(|fy| &input[if (fy0..fy1).contains(&fy) { start(fy) } else { first }..][..len]);
     for c in 0..c_n {
         let wt: [[i32; 3]; 3] = core::array::from_fn(|fy| core::array::from_fn(|fx| if (fy0..fy1).contains(&fy) { filter[(3 * fy + fx) * c_n + c] as i32 } else { 0 }));
         let k: [i32; 3] = core::array::from_fn(|fx| p.input_offset.wrapping_mul(wt[0][fx] + wt[1][fx] + wt[2][fx]));
@@ -37,8 +42,8 @@ pub(crate) fn depthwise_3x3_by_channel(p: &DepthwiseParams<'_>, s: Shape4, input
         let (mut pend0, mut pend1) = (0_i32, 0_i32);
         for t in 0..w.out_w + 2 {
             let mut q = [0_i32; 3];
-            if i < row_len {
-                let x: [i32; 3] = core::array::from_fn(|fy| rows[fy].get(i).map_or(0, |&v| v as i32));
+            if i < len {
+                let x: [i32; 3] = core::array::from_fn(|fy| rows[fy][i] as i32);
                 for (fx, q) in q.iter_mut().enumerate() {
                     *q = k[fx].wrapping_add(x[0] * wt[0][fx]).wrapping_add(x[1] * wt[1][fx]).wrapping_add(x[2] * wt[2][fx]);
                 }
