@@ -15,8 +15,8 @@ pub(crate) fn pointwise_by_channel(p: &ConvParams<'_>, in_c: usize, out_c: usize
 
 /// Whether input depths divisible by 4 take dot products of 16-bit lane pairs
 /// ([`crate::dual16`]: SXTB16 and SMLAD, two multiply-accumulates an instruction, with the Arm
-/// DSP extension; elsewhere the plain loop is shorter).
-const PAIRS: bool = cfg!(nanou_dsp);
+/// DSP extension; elsewhere the plain loop is shorter). The lane helpers come with `fast-paths`.
+const PAIRS: bool = cfg!(all(nanou_dsp, feature = "fast-paths"));
 
 /// Deepest input (in words of four channels) the lane pairs take: the channel's packed
 /// weights live on the stack.
@@ -25,14 +25,16 @@ const MAX_WORDS: usize = 16;
 /// [`pointwise_by_channel`], with the lane pairs where `PAIRS` and the depth allows (a
 /// parameter so that the host tests run both forms).
 fn pointwise_by_channel_as<const PAIRS: bool>(p: &ConvParams<'_>, in_c: usize, out_c: usize, input: &[i8], filter: &[i8], bias: Option<&[i32]>, output: &mut [i8]) {
-    use crate::dual16::{dot2, even_bytes, odd_bytes, word};
+    #[cfg_attr(not(feature = "fast-paths"), allow(unused_variables))]
     let pairs = PAIRS && in_c.is_multiple_of(4) && in_c <= 4 * MAX_WORDS;
     for (oc, w) in filter.chunks_exact(in_c).enumerate().take(out_c) {
         let sum = w.iter().fold(0_i32, |s, &v| s.wrapping_add(v as i32));
         let folded = bias.map_or(0, |b| b[oc]).wrapping_add(p.input_offset.wrapping_mul(sum));
         let lane = LaneRequant::new(p.multipliers[oc], p.output_offset, p.activation);
         let pixels = input.chunks_exact(in_c).zip(output[oc..].iter_mut().step_by(out_c));
+        #[cfg(feature = "fast-paths")]
         if pairs {
+            use crate::dual16::{dot2, even_bytes, odd_bytes, word};
             // Even and odd bytes of each weight word, as the input words are split below.
             let mut wp = [(0_u32, 0_u32); MAX_WORDS];
             for (wp, w) in wp.iter_mut().zip(w.chunks_exact(4)) {
@@ -47,11 +49,11 @@ fn pointwise_by_channel_as<const PAIRS: bool>(p: &ConvParams<'_>, in_c: usize, o
                 });
                 *o = lane.apply(acc);
             }
-        } else {
-            for (x, o) in pixels {
-                let acc = x.iter().zip(w).fold(folded, |a, (&x, &w)| a.wrapping_add(x as i32 * w as i32));
-                *o = lane.apply(acc);
-            }
+            continue;
+        }
+        for (x, o) in pixels {
+            let acc = x.iter().zip(w).fold(folded, |a, (&x, &w)| a.wrapping_add(x as i32 * w as i32));
+            *o = lane.apply(acc);
         }
     }
 }
