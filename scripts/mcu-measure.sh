@@ -8,6 +8,9 @@
 # `opI_NAME`; v0 symbol names carry the kernels' const generics), so its numbers are of that
 # build, and adds a table: instructions per inference by symbol (ops and the kernel helpers they
 # call), from the insn_by_pc plugin's per-address counts, 2N minus N runs.
+# --optimize size builds with the firmware feature optimize-size (`model!(…, optimize = size)`:
+# one run-time-parametrised kernel instance per kernel kind); the profile's opt-level stays as
+# the board crate sets it (3) unless CARGO_PROFILE_RELEASE_OPT_LEVEL overrides it.
 # Instruction counts are a proxy for cycles on an in-order core: they are not milliseconds.
 # Needs: scripts/mcu-setup.sh (QEMU, rust targets, plugin).
 set -euo pipefail
