@@ -25,7 +25,10 @@
 use std::fmt::Write as _;
 
 mod literal;
+mod optimize;
 mod rows;
+
+pub use optimize::Optimize;
 
 use crate::exec::check_disjoint;
 use crate::lower::lower;
@@ -45,18 +48,6 @@ pub struct CodegenOptions {
     pub pipeline: PipelineOptions,
     /// How the row pipeline trades instructions for flash.
     pub optimize: Optimize,
-}
-
-/// Which kernel instances the row pipeline's stages call (`model!(…, optimize = speed|size)`).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub enum Optimize {
-    /// One instance per layer shape, depths as const generics (`nanou_kernels::stream`'s fixed
-    /// stages): the fewest instructions.
-    #[default]
-    Speed,
-    /// One out-of-line instance per kernel kind, depths at run time
-    /// (`nanou_kernels::stream::*_compact`): the least flash.
-    Size,
 }
 
 /// Generates the inference module's items (no surrounding `mod`) for `graph`.

@@ -18,7 +18,7 @@ use std::fmt::Write as _;
 use nanou_kernels::quant::{ActivationRange, FixedMultiplier, requant_form};
 use nanou_kernels::resize_nearest::nearest_index;
 
-use super::Optimize;
+use super::optimize::Optimize;
 use super::literal::{nhwc, shape_src};
 use crate::program::{Program, Step, StepKind};
 use crate::stream_plan::{PipelineBuffer, RowPipeline};

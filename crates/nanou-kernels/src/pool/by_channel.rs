@@ -3,34 +3,24 @@
 //! of a model's instructions.
 
 use super::PoolParams;
-use crate::shape::{Shape4, valid_taps};
+use crate::error::KernelError;
+use crate::shape::Shape4;
 
 /// MAX_POOL_2D of `input` (`s`) into `output` (`n · out_h · out_w · c`); sizes are checked by
 /// the caller. Padded positions are excluded from the max, as in TFLite.
-pub(crate) fn max_pool_by_channel(p: &PoolParams, s: Shape4, input: &[i8], output: &mut [i8]) {
-    let w = &p.window;
-    let mut out = output.iter_mut();
-    for b in 0..s.n {
-        for oy in 0..w.out_h {
-            let iy0 = (oy * w.stride_h) as isize - w.pad_top as isize;
-            let (fy0, fy1) = valid_taps(iy0, w.kernel_h, 1, s.h);
-            for ox in 0..w.out_w {
-                let ix0 = (ox * w.stride_w) as isize - w.pad_left as isize;
-                let (fx0, fx1) = valid_taps(ix0, w.kernel_w, 1, s.w);
-                for c in 0..s.c {
-                    let mut m = i8::MIN;
-                    for fy in fy0..fy1 {
-                        for fx in fx0..fx1 {
-                            m = m.max(input[s.offset(b, (iy0 + fy as isize) as usize, (ix0 + fx as isize) as usize, c)]);
-                        }
-                    }
-                    if let Some(o) = out.next() {
-                        *o = p.activation.clamp(m as i32) as i8;
-                    }
+pub(crate) fn max_pool_by_channel(p: &PoolParams, s: Shape4, input: &[i8], output: &mut [i8]) -> Result<(), KernelError> {
+    super::for_each_window(p, s, output, |b, iy0, ix0, (fy0, fy1, fx0, fx1), out| {
+        for (c, o) in out.iter_mut().enumerate() {
+            let mut m = i8::MIN;
+            for fy in fy0..fy1 {
+                for fx in fx0..fx1 {
+                    m = m.max(input[s.offset(b, (iy0 + fy as isize) as usize, (ix0 + fx as isize) as usize, c)]);
                 }
             }
+            *o = p.activation.clamp(m as i32) as i8;
         }
-    }
+        Ok(())
+    })
 }
 
 #[cfg(test)]
@@ -58,7 +48,7 @@ mod tests {
                     let n = p.window.out_h * p.window.out_w * c;
                     let (mut want, mut got) = (vec![0_i8; n], vec![0x55_i8; n]);
                     max_pool_2d_general(&p, s, &x, &mut want).unwrap();
-                    max_pool_by_channel(&p, s, &x, &mut got);
+                    max_pool_by_channel(&p, s, &x, &mut got).unwrap();
                     assert_eq!(got, want, "{h}×{wd}×{c} k{kernel} s{stride} {padding:?} {act:?}");
                 }
             }

@@ -13,21 +13,30 @@ use crate::pool::PoolParams;
 use crate::shape::Shape4;
 
 use super::LineBuffer;
-use super::rows::depthwise_loop;
+use super::rows::depthwise_row_view;
+use crate::depthwise_conv::{by_channel_3x3, depthwise_rows_general};
+use crate::error::invalid;
 
 /// [`super::depthwise_row`] for a 3×3, stride-1, undilated, depth-multiplier-1 window (else an
 /// error), one channel at a time, any depth.
 #[inline(never)]
 #[allow(clippy::too_many_arguments)]
 pub fn depthwise_row_3x3_compact(p: &DepthwiseParams<'_>, input_shape: Shape4, lines: &LineBuffer<'_>, filter: &[i8], bias: Option<&[i32]>, out_row: usize, out: &mut [i8]) -> Result<(), KernelError> {
-    super::rows::depthwise_row_on::<{ depthwise_loop::BY_CHANNEL_3X3 }>(p, input_shape, lines, filter, bias, out_row, out)
+    let (shifted, sub, data) = depthwise_row_view(p, input_shape, lines, filter, bias, out_row, out)?;
+    if !by_channel_3x3::takes(&shifted) {
+        return Err(invalid(crate::depthwise_conv::OP, "window", "the 3×3 stage needs a 3×3 stride-1 undilated window of multiplier 1"));
+    }
+    by_channel_3x3::depthwise_3x3_by_channel(&shifted, sub, data, filter, bias, out);
+    Ok(())
 }
 
 /// [`super::depthwise_row`] without the fast-path dispatch: the general loop, any window.
 #[inline(never)]
 #[allow(clippy::too_many_arguments)]
 pub fn depthwise_row_compact(p: &DepthwiseParams<'_>, input_shape: Shape4, lines: &LineBuffer<'_>, filter: &[i8], bias: Option<&[i32]>, out_row: usize, out: &mut [i8]) -> Result<(), KernelError> {
-    super::rows::depthwise_row_on::<{ depthwise_loop::GENERAL }>(p, input_shape, lines, filter, bias, out_row, out)
+    let (shifted, sub, data) = depthwise_row_view(p, input_shape, lines, filter, bias, out_row, out)?;
+    depthwise_rows_general(&shifted, sub, data, filter, bias, sub.c * p.depth_multiplier, 0..1, out);
+    Ok(())
 }
 
 /// [`super::pointwise_row`] without the fast-path dispatch: one output channel at a time.

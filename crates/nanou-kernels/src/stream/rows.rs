@@ -3,7 +3,7 @@
 use core::ops::Range;
 
 use crate::conv::{ConvParams, conv_2d};
-use crate::depthwise_conv::{DepthwiseParams, by_channel_3x3, depthwise_rows, depthwise_rows_general};
+use crate::depthwise_conv::{DepthwiseParams, depthwise_rows};
 use crate::error::{KernelError, check_size, invalid};
 use crate::pool::by_channel::max_pool_by_channel;
 use crate::pool::{PoolParams, check_pool_sizes, max_pool_2d};
@@ -76,32 +76,23 @@ pub fn depthwise_row(
     out_row: usize,
     out: &mut [i8],
 ) -> Result<(), KernelError> {
-    depthwise_row_on::<{ depthwise_loop::DISPATCH }>(p, input_shape, lines, filter, bias, out_row, out)
+    let (shifted, sub, data) = depthwise_row_view(p, input_shape, lines, filter, bias, out_row, out)?;
+    depthwise_rows(&shifted, sub, data, filter, bias, sub.c * p.depth_multiplier, 0..1, out);
+    Ok(())
 }
 
-/// Which loop [`depthwise_row_on`] runs: the kernel's own choice (a fast path where one
-/// exists), or one instance for every depth ([`super::compact`]).
-pub(super) mod depthwise_loop {
-    /// `depthwise_rows`: a fast path where one exists, else the general loop.
-    pub const DISPATCH: u8 = 0;
-    /// The general loop (any window).
-    pub const GENERAL: u8 = 1;
-    /// `by_channel_3x3` (3×3 stride-1 undilated, multiplier 1; checked, else an error).
-    pub const BY_CHANNEL_3X3: u8 = 2;
-}
-
-/// [`depthwise_row`], running the loop `LOOP` ([`depthwise_loop`]).
-#[allow(clippy::too_many_arguments)]
-#[inline(always)]
-pub(super) fn depthwise_row_on<const LOOP: u8>(
-    p: &DepthwiseParams<'_>,
+/// What every depthwise row stage checks and sets up: the request's sizes, then the buffered
+/// rows output row `out_row` reads as a small image (`data`, of shape `sub`) and the window
+/// shifted onto them (`shifted`, one output row).
+pub(super) fn depthwise_row_view<'l, 'm>(
+    p: &DepthwiseParams<'m>,
     input_shape: Shape4,
-    lines: &LineBuffer<'_>,
+    lines: &'l LineBuffer<'_>,
     filter: &[i8],
     bias: Option<&[i32]>,
     out_row: usize,
-    out: &mut [i8],
-) -> Result<(), KernelError> {
+    out: &[i8],
+) -> Result<(DepthwiseParams<'m>, Shape4, &'l [i8]), KernelError> {
     let w = &p.window;
     let out_c = input_shape.c * p.depth_multiplier;
     check_row_request(DW, input_shape, lines, out_row, w.out_h)?;
@@ -114,14 +105,7 @@ pub(super) fn depthwise_row_on<const LOOP: u8>(
     let rows = depthwise_input_rows(p, out_row, input_shape.h);
     let sub = Shape4::new(1, rows.len(), input_shape.w, input_shape.c);
     let data = lines.rows(DW, rows.clone())?;
-    let shifted = DepthwiseParams { window: window_on_rows(w, out_row, &rows), ..*p };
-    match LOOP {
-        depthwise_loop::GENERAL => depthwise_rows_general(&shifted, sub, data, filter, bias, out_c, 0..1, out),
-        depthwise_loop::BY_CHANNEL_3X3 if by_channel_3x3::takes(&shifted) => by_channel_3x3::depthwise_3x3_by_channel(&shifted, sub, data, filter, bias, out),
-        depthwise_loop::BY_CHANNEL_3X3 => return Err(invalid(DW, "window", "the 3×3 stage needs a 3×3 stride-1 undilated window of multiplier 1")),
-        _ => depthwise_rows(&shifted, sub, data, filter, bias, out_c, 0..1, out),
-    }
-    Ok(())
+    Ok((DepthwiseParams { window: window_on_rows(w, out_row, &rows), ..*p }, sub, data))
 }
 
 /// One row of a 1×1, stride-1 CONV_2D: `in_row` holds pixels of `in_c` channels, `out`
@@ -174,8 +158,7 @@ pub(super) fn max_pool_row_on<const BY_CHANNEL: bool>(p: &PoolParams, input_shap
     let out_shape = Shape4::new(1, 1, w.out_w, input_shape.c);
     if BY_CHANNEL {
         check_pool_sizes(OP, &shifted, sub, data, out_shape, out)?;
-        max_pool_by_channel(&shifted, sub, data, out);
-        Ok(())
+        max_pool_by_channel(&shifted, sub, data, out)
     } else {
         max_pool_2d(&shifted, sub, data, out_shape, out)
     }
