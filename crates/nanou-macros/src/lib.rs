@@ -18,7 +18,8 @@
 //! - `, optimize = speed|size` (after the path, in any order with `fuse_upsampling`): `speed`
 //!   (the default) gives each layer shape its own const-generic kernel instance; `size` calls
 //!   one run-time-parametrised instance per kernel kind, for the least flash
-//!   (`nanou_engine::codegen::Optimize`).
+//!   (`nanou_engine::codegen::Optimize`; row pipelines only, whole-tensor models are the same
+//!   either way).
 //!
 //! Expands to `ARENA_BYTES`, `STREAMED`, `INPUT_LEN`, `OUTPUT_LEN`, `OUTPUT_ROW_LEN`,
 //! `OUTPUT_ROWS`, `INPUT_QUANT`, `OUTPUT_QUANT`, `STEPS`, `MODEL_TFLITE` (`include_bytes!`, so
