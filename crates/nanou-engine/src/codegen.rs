@@ -25,7 +25,10 @@
 use std::fmt::Write as _;
 
 mod literal;
+mod optimize;
 mod rows;
+
+pub use optimize::Optimize;
 
 use crate::exec::check_disjoint;
 use crate::lower::lower;
@@ -43,6 +46,8 @@ pub struct CodegenOptions {
     pub model_path: Option<String>,
     /// How the row pipeline trades speed and flash for RAM.
     pub pipeline: PipelineOptions,
+    /// How the row pipeline trades instructions for flash.
+    pub optimize: Optimize,
 }
 
 /// Generates the inference module's items (no surrounding `mod`) for `graph`.
@@ -103,7 +108,7 @@ fn emit(
     }
     match pipeline {
         Some(rp) => {
-            rows::pipeline(&mut s, program, rp);
+            rows::pipeline(&mut s, program, rp, options.optimize);
             entry_points_streamed(&mut s);
         }
         None => predict(&mut s, program, plan, input, output),

@@ -6,7 +6,7 @@ use nanou_tflite::{
     Activation, Conv2DOptions, Graph, OpKind, Padding, Pool2DOptions, Quantization,
 };
 
-use crate::codegen::{CodegenOptions, generate};
+use crate::codegen::{CodegenOptions, Optimize, generate};
 
 /// input 1×4×4×2 → CONV_2D 1×1 (2→3, per-channel, ReLU) → MAX_POOL_2D 2×2 → 1×2×2×3.
 fn tiny_graph() -> Graph {
@@ -43,11 +43,23 @@ fn tiny_graph() -> Graph {
 /// A chain: expands to the row-pipeline form.
 #[test]
 fn tiny_model_expansion_snapshot() {
-    let src = generate(&tiny_graph(), &CodegenOptions { model_path: None, pipeline: Default::default() });
+    let src = generate(&tiny_graph(), &CodegenOptions { model_path: None, pipeline: Default::default(), optimize: Default::default() });
     // The source must parse as Rust items before it is worth snapshotting.
     syn::parse_str::<syn::File>(&src).expect("generated code parses");
     assert!(src.contains("pub const STREAMED: bool = true;"), "{src}");
     insta::assert_snapshot!(src);
+}
+
+/// `optimize = size`: every stage calls its kernel kind's run-time-parametrised instance, none
+/// a per-shape one.
+#[test]
+fn size_setting_calls_only_the_compact_stages() {
+    let src = generate(&tiny_graph(), &CodegenOptions { model_path: None, pipeline: Default::default(), optimize: Optimize::Size });
+    syn::parse_str::<syn::File>(&src).expect("generated code parses");
+    for stage in ["pointwise_row_compact(", "max_pool_row_compact("] {
+        assert!(src.contains(stage), "{stage} missing:\n{src}");
+    }
+    assert!(!src.contains("_fixed::<"), "a per-shape instance in the size setting:\n{src}");
 }
 
 /// The same graph with an AVERAGE_POOL_2D (no row stage): the whole-tensor form.
@@ -56,7 +68,7 @@ fn tiny_whole_tensor_model_expansion_snapshot() {
     let mut g = tiny_graph();
     let OpKind::MaxPool2D(o) = g.operators[1].kind else { unreachable!() };
     g.operators[1].kind = OpKind::AveragePool2D(o);
-    let src = generate(&g, &CodegenOptions { model_path: None, pipeline: Default::default() });
+    let src = generate(&g, &CodegenOptions { model_path: None, pipeline: Default::default(), optimize: Default::default() });
     syn::parse_str::<syn::File>(&src).expect("generated code parses");
     assert!(src.contains("pub const STREAMED: bool = false;"), "{src}");
     insta::assert_snapshot!(src);
@@ -69,7 +81,7 @@ fn unsupported_op_is_a_compile_error_naming_op_and_index() {
     let sig = g.push_tensor(act("sig", &[1, 2, 2, 3], 1.0 / 256.0, -128));
     g.push_op(OpKind::Logistic, vec![Some(4)], vec![sig]);
     g.outputs = vec![sig];
-    let src = generate(&g, &CodegenOptions { model_path: None, pipeline: Default::default() });
+    let src = generate(&g, &CodegenOptions { model_path: None, pipeline: Default::default(), optimize: Default::default() });
     assert!(src.starts_with("::core::compile_error!"), "{src}");
     assert!(src.contains("op 2 (LOGISTIC)"), "{src}");
 }

@@ -9,10 +9,11 @@
 
 #[cfg(feature = "fast-paths")]
 pub(crate) mod fast_3x3;
+pub(crate) mod by_channel_3x3;
 mod general;
 
 pub use general::DepthwiseParams;
-pub(crate) use general::OP;
+pub(crate) use general::{OP, depthwise_rows as depthwise_rows_general};
 
 use crate::conv::check_conv_sizes;
 use crate::error::{KernelError, check_size};

@@ -5,7 +5,8 @@ use core::ops::Range;
 use crate::conv::{ConvParams, conv_2d};
 use crate::depthwise_conv::{DepthwiseParams, depthwise_rows};
 use crate::error::{KernelError, check_size, invalid};
-use crate::pool::{PoolParams, max_pool_2d};
+use crate::pool::by_channel::max_pool_by_channel;
+use crate::pool::{PoolParams, check_pool_sizes, max_pool_2d};
 use crate::shape::{Shape4, Window, valid_taps};
 
 use super::LineBuffer;
@@ -75,6 +76,23 @@ pub fn depthwise_row(
     out_row: usize,
     out: &mut [i8],
 ) -> Result<(), KernelError> {
+    let (shifted, sub, data) = depthwise_row_view(p, input_shape, lines, filter, bias, out_row, out)?;
+    depthwise_rows(&shifted, sub, data, filter, bias, sub.c * p.depth_multiplier, 0..1, out);
+    Ok(())
+}
+
+/// What every depthwise row stage checks and sets up: the request's sizes, then the buffered
+/// rows output row `out_row` reads as a small image (`data`, of shape `sub`) and the window
+/// shifted onto them (`shifted`, one output row).
+pub(super) fn depthwise_row_view<'l, 'm>(
+    p: &DepthwiseParams<'m>,
+    input_shape: Shape4,
+    lines: &'l LineBuffer<'_>,
+    filter: &[i8],
+    bias: Option<&[i32]>,
+    out_row: usize,
+    out: &[i8],
+) -> Result<(DepthwiseParams<'m>, Shape4, &'l [i8]), KernelError> {
     let w = &p.window;
     let out_c = input_shape.c * p.depth_multiplier;
     check_row_request(DW, input_shape, lines, out_row, w.out_h)?;
@@ -87,15 +105,21 @@ pub fn depthwise_row(
     let rows = depthwise_input_rows(p, out_row, input_shape.h);
     let sub = Shape4::new(1, rows.len(), input_shape.w, input_shape.c);
     let data = lines.rows(DW, rows.clone())?;
-    let shifted = DepthwiseParams { window: window_on_rows(w, out_row, &rows), ..*p };
-    depthwise_rows(&shifted, sub, data, filter, bias, out_c, 0..1, out);
-    Ok(())
+    Ok((DepthwiseParams { window: window_on_rows(w, out_row, &rows), ..*p }, sub, data))
 }
 
 /// One row of a 1×1, stride-1 CONV_2D: `in_row` holds pixels of `in_c` channels, `out`
 /// the same pixels with `out_c` channels.
 #[allow(clippy::too_many_arguments)]
 pub fn pointwise_row(p: &ConvParams<'_>, in_c: usize, out_c: usize, in_row: &[i8], filter: &[i8], bias: Option<&[i32]>, out: &mut [i8]) -> Result<(), KernelError> {
+    check_pointwise_row(p, in_c, out_c, in_row, filter, bias, out)?;
+    crate::conv::fast_1x1::pointwise(p, in_c, out_c, in_row, filter, bias, out);
+    Ok(())
+}
+
+/// The checks of a [`pointwise_row`] request: a 1×1 stride-1 window and sizes that agree.
+#[allow(clippy::too_many_arguments)]
+pub(super) fn check_pointwise_row(p: &ConvParams<'_>, in_c: usize, out_c: usize, in_row: &[i8], filter: &[i8], bias: Option<&[i32]>, out: &[i8]) -> Result<(), KernelError> {
     let w = &p.window;
     if w.kernel_h != 1 || w.kernel_w != 1 || w.stride_h != 1 || w.stride_w != 1 {
         return Err(invalid(PW, "window", "a pointwise row stage needs a 1×1 stride-1 conv"));
@@ -111,7 +135,6 @@ pub fn pointwise_row(p: &ConvParams<'_>, in_c: usize, out_c: usize, in_row: &[i8
     if let Some(b) = bias {
         check_size(PW, "bias", out_c, b.len())?;
     }
-    crate::conv::fast_1x1::pointwise(p, in_c, out_c, in_row, filter, bias, out);
     Ok(())
 }
 
@@ -119,6 +142,12 @@ pub fn pointwise_row(p: &ConvParams<'_>, in_c: usize, out_c: usize, in_row: &[i8
 /// its input rows from `lines`; `out` is `out_w · c` bytes. Runs the pooling kernel itself on
 /// the buffered rows with the window shifted onto them, as [`depthwise_row`] does.
 pub fn max_pool_row(p: &PoolParams, input_shape: Shape4, lines: &LineBuffer<'_>, out_row: usize, out: &mut [i8]) -> Result<(), KernelError> {
+    max_pool_row_on::<false>(p, input_shape, lines, out_row, out)
+}
+
+/// [`max_pool_row`], running one loop for every depth when `BY_CHANNEL` (as [`depthwise_row_on`]).
+#[inline(always)]
+pub(super) fn max_pool_row_on<const BY_CHANNEL: bool>(p: &PoolParams, input_shape: Shape4, lines: &LineBuffer<'_>, out_row: usize, out: &mut [i8]) -> Result<(), KernelError> {
     const OP: &str = "MAX_POOL_2D";
     let w = &p.window;
     check_row_request(OP, input_shape, lines, out_row, w.out_h)?;
@@ -126,7 +155,13 @@ pub fn max_pool_row(p: &PoolParams, input_shape: Shape4, lines: &LineBuffer<'_>,
     let data = lines.rows(OP, rows.clone())?;
     let shifted = PoolParams { window: window_on_rows(w, out_row, &rows), ..*p };
     let sub = Shape4::new(1, rows.len(), input_shape.w, input_shape.c);
-    max_pool_2d(&shifted, sub, data, Shape4::new(1, 1, w.out_w, input_shape.c), out)
+    let out_shape = Shape4::new(1, 1, w.out_w, input_shape.c);
+    if BY_CHANNEL {
+        check_pool_sizes(OP, &shifted, sub, data, out_shape, out)?;
+        max_pool_by_channel(&shifted, sub, data, out)
+    } else {
+        max_pool_2d(&shifted, sub, data, out_shape, out)
+    }
 }
 
 /// CONV_2D output row `out_row` of a single image of shape `input_shape` (n = 1), any window
