@@ -107,6 +107,12 @@ fn pointwise_fixed_impl<const CI: usize, const CO: usize, const FORM: u8>(p: &Co
     if crate::x86::pointwise_vnni::try_pointwise::<CI, CO>(input, filter, &folded_bias, &requant, requant.takes_byte_floored::<FORM>(), output) {
         return;
     }
+    // AVX2: the whole 32-byte steps by VPMADDWD; the pixels left over take the loops below.
+    #[cfg(target_arch = "x86_64")]
+    let (input, output) = {
+        let done = crate::x86::pointwise_avx2::try_pointwise::<CI, CO>(input, filter, &folded_bias, &requant, requant.takes_byte_floored::<FORM>(), output);
+        (&input[done * CI..], &mut output[done * CO..])
+    };
     if DOTS || (DUAL && !CI.is_multiple_of(4)) {
         if requant.takes_byte_floored::<FORM>() {
             pointwise_dots::<CI, CO, true>(input, filter, &folded_bias, &requant, output);

@@ -2,30 +2,81 @@
 //! encoder pools), over the flattened rows: 32 output bytes from 64 input bytes of each of the
 //! two window rows per step. The vertical maximum is one byte-wise max; the horizontal one
 //! picks the even and the odd pixels with word permutes (`C` even, so pixels are whole words)
-//! and takes their max. Then the activation clamp, as the portable kernel.
+//! and takes their max. Then the activation clamp, as the portable kernel. The AVX2 build does
+//! the same 16 output bytes at a time with byte shuffles.
 
 use core::arch::x86_64::*;
 
 use crate::cpu::SimdLevel;
 use crate::shape::{Shape4, Window};
 
-/// Runs the pool (`window`, outputs clamped to `lo..=hi`) when the level is AVX-512, the
-/// window is 2×2 / stride 2 without padding inside the input, and `C` is even and divides
-/// 32; returns `false` (nothing written) otherwise.
+/// Runs the pool (`window`, outputs clamped to `lo..=hi`) when the level is AVX-512 (or AVX2,
+/// `C <= 16` and output rows of 16 bytes or more), the window is 2×2 / stride 2 without
+/// padding inside the input, and `C` is even and divides 32; returns `false` (nothing
+/// written) otherwise.
 #[inline(always)]
 pub(crate) fn try_max_pool<const C: usize>(window: &Window, lo: i8, hi: i8, s: Shape4, input: &[i8], output: &mut [i8]) -> bool {
     let w = window;
     let shape_fits = C.is_multiple_of(2) && C > 0 && 32 % C == 0;
     let window_fits = (w.kernel_h, w.kernel_w, w.stride_h, w.stride_w, w.pad_top, w.pad_left) == (2, 2, 2, 2, 0, 0);
-    if !shape_fits || !window_fits || 2 * w.out_h > s.h || 2 * w.out_w > s.w || crate::cpu::simd_level() < SimdLevel::Avx512 {
+    let level = crate::cpu::simd_level();
+    if !shape_fits || !window_fits || 2 * w.out_h > s.h || 2 * w.out_w > s.w || level < SimdLevel::Avx2 {
         return false;
     }
     if input.len() < s.len() || output.len() < s.n * w.out_h * w.out_w * C {
         return false;
     }
-    // SAFETY: the level is only selectable on CPUs with AVX-512 F/BW/VL; sizes checked above.
-    unsafe { max_pool::<C>(s, w.out_h, w.out_w, lo, hi, input, output) };
+    if level >= SimdLevel::Avx512 {
+        // SAFETY: the level is only selectable on CPUs with AVX-512 F/BW/VL; sizes checked above.
+        unsafe { max_pool::<C>(s, w.out_h, w.out_w, lo, hi, input, output) };
+        return true;
+    }
+    if C > 16 || w.out_w * C < 16 {
+        return false;
+    }
+    // SAFETY: AVX2 level: the CPU has AVX2; sizes checked above.
+    unsafe { max_pool_avx2::<C>(s, w.out_h, w.out_w, lo, hi, input, output) };
     true
+}
+
+/// The AVX2 pool (`C` in 2..=16, output rows of at least 16 bytes): 16 output bytes from 32
+/// input bytes of each window row per step, the last step overlapping the one before. Below
+/// 16 channels, byte shuffles pick each 128-bit half's even and odd pixels; at 16, the halves
+/// are the two pixels.
+#[target_feature(enable = "avx2")]
+fn max_pool_avx2<const C: usize>(s: Shape4, out_h: usize, out_w: usize, lo: i8, hi: i8, input: &[i8], output: &mut [i8]) {
+    // Byte i < 8 of a half: channel i % C of output pixel i / C, from input pixels 2(i / C)
+    // and 2(i / C) + 1 of the half.
+    let pick = |odd: usize| -> [i8; 32] { core::array::from_fn(|k| if k % 16 < 8 { (k % 16 / C * 2 * C + k % C + odd * C) as i8 } else { -1 }) };
+    let (even, odd) = (pick(0), pick(1));
+    // SAFETY: 32-byte arrays, read unaligned.
+    let (even, odd) = unsafe { (_mm256_loadu_si256(even.as_ptr().cast()), _mm256_loadu_si256(odd.as_ptr().cast())) };
+    let (lo, hi) = (_mm_set1_epi8(lo), _mm_set1_epi8(hi));
+    let out_row = out_w * C;
+    for b in 0..s.n {
+        for oy in 0..out_h {
+            let r0 = &input[s.offset(b, 2 * oy, 0, 0)..][..2 * out_row];
+            let r1 = &input[s.offset(b, 2 * oy + 1, 0, 0)..][..2 * out_row];
+            let out = &mut output[(b * out_h + oy) * out_row..][..out_row];
+            let mut j = 0;
+            while j < out_row {
+                let j0 = j.min(out_row - 16);
+                // SAFETY: 32 bytes of each input row from `2 · j0` and 16 of the output row
+                // from `j0`, inside the slices (`j0 + 16 <= out_row`).
+                unsafe {
+                    let v = _mm256_max_epi8(_mm256_loadu_si256(r0.as_ptr().add(2 * j0).cast()), _mm256_loadu_si256(r1.as_ptr().add(2 * j0).cast()));
+                    let m = if C == 16 {
+                        _mm256_castsi256_si128(_mm256_max_epi8(v, _mm256_permute2x128_si256::<0x01>(v, v)))
+                    } else {
+                        let m = _mm256_max_epi8(_mm256_shuffle_epi8(v, even), _mm256_shuffle_epi8(v, odd));
+                        _mm256_castsi256_si128(_mm256_permute4x64_epi64::<0b00_00_10_00>(m))
+                    };
+                    _mm_storeu_si128(out.as_mut_ptr().add(j0).cast(), _mm_min_epi8(_mm_max_epi8(m, lo), hi));
+                }
+                j = j0 + 16;
+            }
+        }
+    }
 }
 
 #[target_feature(enable = "avx512f,avx512bw,avx512vl")]
@@ -74,13 +125,18 @@ mod tests {
 
     /// Every output equals the clamped maximum of its 2×2 window, computed directly; odd input
     /// sizes (VALID drops the last row and column) and rows whose last step is partial.
-    fn check<const C: usize>(n: usize, h: usize, w: usize, seed: u32) {
+    /// `taken`: whether the current level's kernel takes the shape (else it must decline).
+    fn check<const C: usize>(n: usize, h: usize, w: usize, seed: u32, taken: bool) {
         let s = Shape4::new(n, h, w, C);
         let x = bytes(seed, s.len());
         let window = Window::plan("MAX_POOL_2D", WindowSpec::new(Padding::Valid, 2, 2, 2, 2), h, w).unwrap();
         let (oh, ow) = (h / 2, w / 2);
         let mut got = vec![0x55_i8; n * oh * ow * C];
-        assert!(try_max_pool::<C>(&window, -100, 90, s, &x, &mut got), "AVX-512 takes C={C}");
+        let level = crate::cpu::simd_level();
+        assert_eq!(try_max_pool::<C>(&window, -100, 90, s, &x, &mut got), taken, "{level:?} C={C} {h}×{w}");
+        if !taken {
+            return;
+        }
         for (i, &g) in got.iter().enumerate() {
             let (b, oy, ox, c) = (i / (oh * ow * C), i / (ow * C) % oh, i / C % ow, i % C);
             let m = (0..4).map(|t| x[s.offset(b, 2 * oy + t / 2, 2 * ox + t % 2, c)]).max().unwrap();
@@ -90,15 +146,22 @@ mod tests {
 
     #[test]
     fn pools_equal_the_window_maximum() {
-        if crate::cpu::best_simd_level() < SimdLevel::Avx512 {
-            return; // the portable kernel runs instead (covered by pool.rs and the oracle tests)
-        }
+        // Every level from AVX2 up this CPU has (below it the portable kernel runs, covered by
+        // pool.rs and the oracle tests); the level is process-global, so hold the lock.
         let _level = crate::cpu::test_lock::LEVEL.lock().unwrap_or_else(|e| e.into_inner());
-        check::<2>(1, 4, 70, 1);
-        check::<4>(2, 6, 80, 2);
-        check::<4>(1, 5, 9, 3);
-        check::<8>(1, 4, 40, 4);
-        check::<16>(1, 3, 21, 5);
-        check::<32>(1, 2, 6, 6);
+        for level in crate::cpu::simd_levels().filter(|&l| l >= SimdLevel::Avx2) {
+            crate::cpu::set_simd_level(level).unwrap();
+            let avx512 = level >= SimdLevel::Avx512;
+            check::<2>(1, 4, 70, 1, true);
+            check::<4>(2, 6, 80, 2, true);
+            check::<4>(1, 5, 9, 3, true);
+            check::<4>(1, 4, 8, 7, true); // 16-byte output rows: one AVX2 step
+            check::<4>(1, 4, 6, 8, avx512); // 12-byte output rows: AVX2 declines
+            check::<8>(1, 4, 40, 4, true);
+            check::<8>(1, 4, 7, 9, true); // 24 bytes: the last AVX2 step overlaps
+            check::<16>(1, 3, 21, 5, true);
+            check::<32>(1, 2, 6, 6, avx512);
+        }
+        crate::cpu::set_simd_level(crate::cpu::best_simd_level()).unwrap();
     }
 }

@@ -9,4 +9,8 @@ pub(crate) mod pointwise_vnni;
 #[cfg(feature = "fast-paths")]
 pub(crate) mod floored16;
 #[cfg(feature = "fast-paths")]
+pub(crate) mod floored8;
+#[cfg(feature = "fast-paths")]
+pub(crate) mod pointwise_avx2;
+#[cfg(feature = "fast-paths")]
 pub(crate) mod max_pool_2x2;
