@@ -11,6 +11,7 @@
 use core::arch::x86_64::*;
 use core::ops::Range;
 
+use super::floored8::{Floored8, bytes_of_words};
 use super::floored16::Floored16;
 use crate::cpu::SimdLevel;
 use crate::quant::ChannelRequant;
@@ -110,6 +111,10 @@ pub(crate) fn interior_row<const C: usize>(pat: &RowPattern, rows: &[&[i8]; 3], 
     if !LANES.is_multiple_of(C) {
         return false;
     }
+    if crate::cpu::simd_level() == SimdLevel::Avx2 {
+        // SAFETY: the level is only selectable on CPUs with AVX2.
+        return unsafe { interior_row_avx2::<C>(pat, rows, lo, hi, pad_left, out_row) };
+    }
     let mut j = lo;
     while j < hi {
         // Every block start is a multiple of C (lo, hi and LANES are).
@@ -166,6 +171,82 @@ fn interior_row_avx512<const C: usize>(pat: &RowPattern, rows: &[&[i8]; 3], lo: 
         unsafe { _mm256_mask_storeu_epi8(out.as_mut_ptr(), store_mask, bytes) };
         j = j0 + step;
     }
+}
+
+/// [`interior_row`]'s blocks (`C` divides [`LANES`]) with AVX2: taps in pairs, each pair's
+/// two 16-bit widened inputs interleaved so that one VPMADDWD adds both products per lane
+/// (tap 8 pairs with zeros). The interleave works per 128-bit half, so accumulator `k`'s lane
+/// `i` is output byte [`unpacked_lane`]`(k, i)`; bias and requantization come in that order,
+/// and the saturating packs into bytes restore the row's. The same integers as [`block`].
+#[target_feature(enable = "avx2")]
+fn interior_row_avx2<const C: usize>(pat: &RowPattern, rows: &[&[i8]; 3], lo: usize, hi: usize, pad_left: usize, out_row: &mut [i8]) -> bool {
+    // Plain loops, no closures: a closure would not inherit the target features.
+    // Weight pairs (2k, 2k + 1) per accumulator, interleaved as the inputs will be.
+    let mut w = [[_mm256_setzero_si256(); 4]; 5];
+    for (k, wk) in w.iter_mut().enumerate() {
+        for h in 0..2 {
+            // SAFETY: 16 i16 = 32 bytes from lane 16h of the tap's 32.
+            let a = unsafe { _mm256_loadu_si256(pat.w[2 * k][16 * h..].as_ptr().cast()) };
+            // SAFETY: as above.
+            let b = if 2 * k + 1 < 9 { unsafe { _mm256_loadu_si256(pat.w[2 * k + 1][16 * h..].as_ptr().cast()) } } else { _mm256_setzero_si256() };
+            (wk[2 * h], wk[2 * h + 1]) = (_mm256_unpacklo_epi16(a, b), _mm256_unpackhi_epi16(a, b));
+        }
+    }
+    let (mut bias, mut mult, mut nudge, mut shift) = ([[0_i32; 8]; 4], [[0_i32; 8]; 4], [[0_i64; 8]; 4], [[0_u32; 8]; 4]);
+    for k in 0..4 {
+        for i in 0..8 {
+            let o = unpacked_lane(k, i);
+            (bias[k][i], mult[k][i], nudge[k][i], shift[k][i]) = (pat.bias[o], pat.mult[o / 16][o % 16], pat.nudge[o / 16][o % 16], pat.shift[o / 16][o % 16]);
+        }
+    }
+    let mut requant = [const { None }; 4];
+    let mut bias_v = [_mm256_setzero_si256(); 4];
+    for k in 0..4 {
+        requant[k] = Some(Floored8::from_lanes(&mult[k], &nudge[k], &shift[k]));
+        // SAFETY: 8 i32 = 32 bytes.
+        bias_v[k] = unsafe { _mm256_loadu_si256(bias[k].as_ptr().cast()) };
+    }
+    let [Some(r0), Some(r1), Some(r2), Some(r3)] = requant else { return false };
+    let mut j = lo;
+    while j < hi {
+        // Every block start is a multiple of C (lo, hi and LANES are).
+        let j0 = j.min(hi - LANES);
+        let Some(out) = out_row.get_mut(j0..j0 + LANES) else { return false };
+        let at = j0 - pad_left * C;
+        let mut acc = bias_v;
+        let runs = [&rows[0][at..at + 2 * C + LANES], &rows[1][at..at + 2 * C + LANES], &rows[2][at..at + 2 * C + LANES]];
+        for k in 0..5 {
+            for h in 0..2 {
+                let (a, b) = (tap_half::<C>(&runs, 2 * k, h), if k < 4 { tap_half::<C>(&runs, 2 * k + 1, h) } else { _mm256_setzero_si256() });
+                // |x · w| <= 128 · 127: each pair's sum fits i32 exactly.
+                acc[2 * h] = _mm256_add_epi32(acc[2 * h], _mm256_madd_epi16(_mm256_unpacklo_epi16(a, b), w[k][2 * h]));
+                acc[2 * h + 1] = _mm256_add_epi32(acc[2 * h + 1], _mm256_madd_epi16(_mm256_unpackhi_epi16(a, b), w[k][2 * h + 1]));
+            }
+        }
+        let lo16 = _mm256_packs_epi32(r0.apply(acc[0]), r1.apply(acc[1]));
+        let hi16 = _mm256_packs_epi32(r2.apply(acc[2]), r3.apply(acc[3]));
+        // SAFETY: `out` is LANES = 32 bytes.
+        unsafe { _mm256_storeu_si256(out.as_mut_ptr().cast(), bytes_of_words(lo16, hi16)) };
+        j = j0 + LANES;
+    }
+    true
+}
+
+/// Tap `t`'s input bytes `16h..16h + 16` of a block, widened to i16; `runs` are the block's
+/// three window rows from tap column 0 (`2C + LANES` bytes each).
+#[target_feature(enable = "avx2")]
+#[inline]
+fn tap_half<const C: usize>(runs: &[&[i8]; 3], t: usize, h: usize) -> __m256i {
+    let x = &runs[t / 3][(t % 3) * C + 16 * h..][..16];
+    // SAFETY: `x` is 16 bytes.
+    _mm256_cvtepi8_epi16(unsafe { _mm_loadu_si128(x.as_ptr().cast()) })
+}
+
+/// The output byte of a block in lane `i` of [`interior_row_avx2`]'s accumulator `k`: `k / 2`
+/// picks bytes 0..16 or 16..32, `k % 2` the low or high interleave (VPUNPCKLWD / VPUNPCKHWD:
+/// words 0..4 and 8..12, or 4..8 and 12..16, of the 16).
+const fn unpacked_lane(k: usize, i: usize) -> usize {
+    16 * (k / 2) + 8 * (i / 4) + 4 * (k % 2) + i % 4
 }
 
 /// One block: output bytes whose tap (0, 0) is input byte `at` of the first row.

@@ -2,7 +2,8 @@
 //! lanes at once, each lane with its own channel's parameters, and the packing of its results
 //! into bytes. AVX2 has no 64-bit arithmetic shift, but the rule only keeps the high dword of
 //! each 64-bit `acc · m + nudge`, so VPMULDQ (even dwords, then the odd ones shifted down) and
-//! a dword blend give it exactly.
+//! a dword blend give it exactly. The clamp to `0..=255` comes free with the saturating packs
+//! into bytes.
 
 use core::arch::x86_64::*;
 
@@ -11,6 +12,8 @@ use crate::quant::ChannelRequant;
 /// Per-lane parameters: lane `l` requantizes as channel `channel(l)`.
 pub(crate) struct Floored8 {
     mult: __m256i,
+    /// `mult` with the odd lanes moved down to the even dwords (VPMULDQ's inputs).
+    mult_odd: __m256i,
     nudge_even: __m256i,
     nudge_odd: __m256i,
     shift: __m256i,
@@ -36,9 +39,12 @@ impl Floored8 {
             (nudge_even[k], nudge_odd[k]) = (nudge[2 * k], nudge[2 * k + 1]);
         }
         // SAFETY: each array is 32 bytes, read unaligned.
+        let m = unsafe { _mm256_loadu_si256(mult.as_ptr().cast()) };
+        // SAFETY: as above.
         unsafe {
             Self {
-                mult: _mm256_loadu_si256(mult.as_ptr().cast()),
+                mult: m,
+                mult_odd: _mm256_srli_epi64::<32>(m),
                 nudge_even: _mm256_loadu_si256(nudge_even.as_ptr().cast()),
                 nudge_odd: _mm256_loadu_si256(nudge_odd.as_ptr().cast()),
                 shift: _mm256_loadu_si256(shift.as_ptr().cast()),
@@ -46,29 +52,44 @@ impl Floored8 {
         }
     }
 
-    /// `(((acc · m + nudge) >> 32) as i32 >> shift).clamp(0, 255) - 128` per lane, as i32
-    /// lanes in `-128..=127` (so that [`pack32`] saturates nothing).
+    /// `((acc · m + nudge) >> 32) as i32 >> shift` per lane: the value before the clamp to
+    /// `0..=255`, which [`pack32`] (or [`bytes_of_words`]) applies by saturating.
     #[target_feature(enable = "avx2")]
     #[inline]
     pub(crate) fn apply(&self, acc: __m256i) -> __m256i {
         let even = _mm256_add_epi64(_mm256_mul_epi32(acc, self.mult), self.nudge_even);
-        let odd = _mm256_add_epi64(_mm256_mul_epi32(_mm256_srli_epi64::<32>(acc), _mm256_srli_epi64::<32>(self.mult)), self.nudge_odd);
+        let odd = _mm256_add_epi64(_mm256_mul_epi32(_mm256_srli_epi64::<32>(acc), self.mult_odd), self.nudge_odd);
         // The high dword of each 64-bit sum: even lanes shifted down, odd lanes in place.
         let high = _mm256_blend_epi32::<0xAA>(_mm256_srli_epi64::<32>(even), odd);
-        let v = _mm256_srav_epi32(high, self.shift);
-        let v = _mm256_min_epi32(_mm256_max_epi32(v, _mm256_setzero_si256()), _mm256_set1_epi32(255));
-        _mm256_sub_epi32(v, _mm256_set1_epi32(128))
+        _mm256_srav_epi32(high, self.shift)
     }
 }
 
-/// The 32 bytes of four [`Floored8::apply`] results, lanes `a`, then `b`, `c`, `d`.
+/// The 32 bytes `clamp(v, 0, 255) - 128` of four [`Floored8::apply`] results, lanes `a`, then
+/// `b`, `c`, `d`.
 #[target_feature(enable = "avx2")]
 #[inline]
 pub(crate) fn pack32(a: __m256i, b: __m256i, c: __m256i, d: __m256i) -> __m256i {
     // The packs work per 128-bit half: dword k of the result holds lanes 4k..4k+4 of
     // a, b, c, d, a, b, c, d (upper halves last); the permute puts them back in order.
-    let bytes = _mm256_packs_epi16(_mm256_packs_epi32(a, b), _mm256_packs_epi32(c, d));
-    _mm256_permutevar8x32_epi32(bytes, _mm256_setr_epi32(0, 4, 1, 5, 2, 6, 3, 7))
+    let bytes = _mm256_packus_epi16(_mm256_packs_epi32(a, b), _mm256_packs_epi32(c, d));
+    to_int8(_mm256_permutevar8x32_epi32(bytes, _mm256_setr_epi32(0, 4, 1, 5, 2, 6, 3, 7)))
+}
+
+/// The 32 bytes `clamp(v, 0, 255) - 128` of two vectors of 16 i16 values (in order), after
+/// `_mm256_packs_epi32` of [`Floored8::apply`] results.
+#[target_feature(enable = "avx2")]
+#[inline]
+pub(crate) fn bytes_of_words(lo: __m256i, hi: __m256i) -> __m256i {
+    // Quadwords of the pack: lo 0..8, hi 0..8, lo 8..16, hi 8..16.
+    to_int8(_mm256_permute4x64_epi64::<0b11_01_10_00>(_mm256_packus_epi16(lo, hi)))
+}
+
+/// Unsigned saturated bytes `0..=255` minus 128: the sign bit flipped.
+#[target_feature(enable = "avx2")]
+#[inline]
+fn to_int8(v: __m256i) -> __m256i {
+    _mm256_xor_si256(v, _mm256_set1_epi8(-128))
 }
 
 #[cfg(test)]
@@ -135,20 +156,23 @@ mod tests {
         assert!(checked > 5000, "{checked} lanes checked");
     }
 
-    /// `pack32` keeps the order a, b, c, d and every lane's value (hand-written lanes).
+    /// `pack32` keeps the order a, b, c, d and clamps every lane to `0..=255` before taking
+    /// 128 off (hand-written lanes, some outside the range).
     #[test]
-    fn pack32_keeps_lane_order() {
+    fn pack32_keeps_lane_order_and_clamps() {
         if !std::is_x86_feature_detected!("avx2") {
             return;
         }
-        let lanes: [i32; 32] = core::array::from_fn(|l| l as i32 * 8 - 128);
+        let mut lanes: [i32; 32] = core::array::from_fn(|l| l as i32 * 8);
+        (lanes[3], lanes[12], lanes[30], lanes[31]) = (-5, i32::MIN, 1000, i32::MAX);
         let mut got = [0_i8; 32];
         // SAFETY: AVX2 detected; 4 × 32 bytes read, 32 bytes written.
         unsafe {
             let v: [__m256i; 4] = core::array::from_fn(|k| _mm256_loadu_si256(lanes[8 * k..].as_ptr().cast()));
             _mm256_storeu_si256(got.as_mut_ptr().cast(), pack32(v[0], v[1], v[2], v[3]));
         }
-        let want: [i8; 32] = core::array::from_fn(|l| (l as i32 * 8 - 128) as i8);
+        let mut want: [i8; 32] = core::array::from_fn(|l| (l as i32 * 8 - 128) as i8);
+        (want[3], want[12], want[30], want[31]) = (-128, -128, 127, 127);
         assert_eq!(got, want);
     }
 }
