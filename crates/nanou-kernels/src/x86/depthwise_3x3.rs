@@ -33,11 +33,11 @@ pub(crate) struct RowPattern {
 impl RowPattern {
     /// The pattern of a layer whose requantization is byte-floored (the caller checks), or
     /// `None` when no build takes `C`: the portable blocks need `C` to divide [`LANES`], the
-    /// AVX-512 ones store the first [`step`] lanes of each block (`C <= LANES`).
+    /// AVX2 and AVX-512 ones store the first [`step`] lanes of each block (`C <= LANES`).
     #[inline(always)]
     pub(crate) fn new<const C: usize>(w: &[[i16; C]; 9], folded_bias: &[i32; C], requant: &ChannelRequant<C>) -> Option<Self> {
-        let avx512 = crate::cpu::simd_level() >= SimdLevel::Avx512;
-        if C == 0 || C > LANES || !(avx512 || LANES.is_multiple_of(C)) {
+        let simd = crate::cpu::simd_level() >= SimdLevel::Avx2;
+        if C == 0 || C > LANES || !(simd || LANES.is_multiple_of(C)) {
             return None;
         }
         let params: [(i32, i64, u32); LANES] = core::array::from_fn(|l| requant.floored_params(l % C));
@@ -108,12 +108,12 @@ pub(crate) fn interior_row<const C: usize>(pat: &RowPattern, rows: &[&[i8]; 3], 
         unsafe { interior_row_avx512::<C>(pat, rows, lo, hi, pad_left, out_row) };
         return true;
     }
-    if !LANES.is_multiple_of(C) {
-        return false;
-    }
     if crate::cpu::simd_level() == SimdLevel::Avx2 {
         // SAFETY: the level is only selectable on CPUs with AVX2.
         return unsafe { interior_row_avx2::<C>(pat, rows, lo, hi, pad_left, out_row) };
+    }
+    if !LANES.is_multiple_of(C) {
+        return false;
     }
     let mut j = lo;
     while j < hi {
@@ -173,63 +173,106 @@ fn interior_row_avx512<const C: usize>(pat: &RowPattern, rows: &[&[i8]; 3], lo: 
     }
 }
 
-/// [`interior_row`]'s blocks (`C` divides [`LANES`]) with AVX2: taps in pairs, each pair's
-/// two 16-bit widened inputs interleaved so that one VPMADDWD adds both products per lane
-/// (tap 8 pairs with zeros). The interleave works per 128-bit half, so accumulator `k`'s lane
-/// `i` is output byte [`unpacked_lane`]`(k, i)`; bias and requantization come in that order,
-/// and the saturating packs into bytes restore the row's. The same integers as [`block`].
+/// [`interior_row`]'s blocks with AVX2, [`step`] bytes apart (as the AVX-512 ones). A block
+/// whose 32 lanes end inside `lo..hi` loads and stores them in place (the lanes past `step`
+/// are rewritten by the blocks after it); the others (the last one, when `C` does not divide
+/// [`LANES`]) run on copies padded to full width, so nothing is read or written outside the
+/// row. The same integers as [`block`].
 #[target_feature(enable = "avx2")]
 fn interior_row_avx2<const C: usize>(pat: &RowPattern, rows: &[&[i8]; 3], lo: usize, hi: usize, pad_left: usize, out_row: &mut [i8]) -> bool {
-    // Plain loops, no closures: a closure would not inherit the target features.
-    // Weight pairs (2k, 2k + 1) per accumulator, interleaved as the inputs will be.
-    let mut w = [[_mm256_setzero_si256(); 4]; 5];
-    for (k, wk) in w.iter_mut().enumerate() {
-        for h in 0..2 {
-            // SAFETY: 16 i16 = 32 bytes from lane 16h of the tap's 32.
-            let a = unsafe { _mm256_loadu_si256(pat.w[2 * k][16 * h..].as_ptr().cast()) };
-            // SAFETY: as above.
-            let b = if 2 * k + 1 < 9 { unsafe { _mm256_loadu_si256(pat.w[2 * k + 1][16 * h..].as_ptr().cast()) } } else { _mm256_setzero_si256() };
-            (wk[2 * h], wk[2 * h + 1]) = (_mm256_unpacklo_epi16(a, b), _mm256_unpackhi_epi16(a, b));
-        }
-    }
-    let (mut bias, mut mult, mut nudge, mut shift) = ([[0_i32; 8]; 4], [[0_i32; 8]; 4], [[0_i64; 8]; 4], [[0_u32; 8]; 4]);
-    for k in 0..4 {
-        for i in 0..8 {
-            let o = unpacked_lane(k, i);
-            (bias[k][i], mult[k][i], nudge[k][i], shift[k][i]) = (pat.bias[o], pat.mult[o / 16][o % 16], pat.nudge[o / 16][o % 16], pat.shift[o / 16][o % 16]);
-        }
-    }
-    let mut requant = [const { None }; 4];
-    let mut bias_v = [_mm256_setzero_si256(); 4];
-    for k in 0..4 {
-        requant[k] = Some(Floored8::from_lanes(&mult[k], &nudge[k], &shift[k]));
-        // SAFETY: 8 i32 = 32 bytes.
-        bias_v[k] = unsafe { _mm256_loadu_si256(bias[k].as_ptr().cast()) };
-    }
-    let [Some(r0), Some(r1), Some(r2), Some(r3)] = requant else { return false };
+    let step = step(C);
+    let k = Avx2Kernel::new(pat);
     let mut j = lo;
     while j < hi {
-        // Every block start is a multiple of C (lo, hi and LANES are).
-        let j0 = j.min(hi - LANES);
-        let Some(out) = out_row.get_mut(j0..j0 + LANES) else { return false };
+        // Every block start is a multiple of C (lo, hi and step are).
+        let j0 = j.min(hi - step);
         let at = j0 - pad_left * C;
-        let mut acc = bias_v;
-        let runs = [&rows[0][at..at + 2 * C + LANES], &rows[1][at..at + 2 * C + LANES], &rows[2][at..at + 2 * C + LANES]];
-        for k in 0..5 {
-            for h in 0..2 {
-                let (a, b) = (tap_half::<C>(&runs, 2 * k, h), if k < 4 { tap_half::<C>(&runs, 2 * k + 1, h) } else { _mm256_setzero_si256() });
-                // |x · w| <= 128 · 127: each pair's sum fits i32 exactly.
-                acc[2 * h] = _mm256_add_epi32(acc[2 * h], _mm256_madd_epi16(_mm256_unpacklo_epi16(a, b), w[k][2 * h]));
-                acc[2 * h + 1] = _mm256_add_epi32(acc[2 * h + 1], _mm256_madd_epi16(_mm256_unpackhi_epi16(a, b), w[k][2 * h + 1]));
+        let span = 2 * C + LANES;
+        if j0 + LANES <= hi {
+            let runs = [&rows[0][at..at + span], &rows[1][at..at + span], &rows[2][at..at + span]];
+            let Some(out) = out_row.get_mut(j0..j0 + LANES) else { return false };
+            // SAFETY: `out` is LANES = 32 bytes.
+            unsafe { _mm256_storeu_si256(out.as_mut_ptr().cast(), k.block::<C>(&runs)) };
+        } else {
+            let mut padded = [[0_i8; 3 * LANES]; 3];
+            for (p, row) in padded.iter_mut().zip(rows) {
+                let have = &row[at.min(row.len())..(at + span).min(row.len())];
+                p[..have.len()].copy_from_slice(have);
             }
+            let runs = [&padded[0][..span], &padded[1][..span], &padded[2][..span]];
+            let mut bytes = [0_i8; LANES];
+            // SAFETY: `bytes` is LANES = 32 bytes.
+            unsafe { _mm256_storeu_si256(bytes.as_mut_ptr().cast(), k.block::<C>(&runs)) };
+            let Some(out) = out_row.get_mut(j0..j0 + step) else { return false };
+            out.copy_from_slice(&bytes[..step]);
         }
-        let lo16 = _mm256_packs_epi32(r0.apply(acc[0]), r1.apply(acc[1]));
-        let hi16 = _mm256_packs_epi32(r2.apply(acc[2]), r3.apply(acc[3]));
-        // SAFETY: `out` is LANES = 32 bytes.
-        unsafe { _mm256_storeu_si256(out.as_mut_ptr().cast(), bytes_of_words(lo16, hi16)) };
-        j = j0 + LANES;
+        j = j0 + step;
     }
     true
+}
+
+/// A layer's lane patterns for the AVX2 blocks: taps in pairs, each pair's two 16-bit widened
+/// inputs interleaved so that one VPMADDWD adds both products per lane (tap 8 pairs with
+/// zeros). The interleave works per 128-bit half, so accumulator `k`'s lane `i` is output
+/// byte [`unpacked_lane`]`(k, i)`; bias and requantization come in that order, and the
+/// saturating packs into bytes restore the row's.
+struct Avx2Kernel {
+    /// Weight pairs (2k, 2k + 1) per accumulator, interleaved as the inputs will be.
+    w: [[__m256i; 4]; 5],
+    bias: [__m256i; 4],
+    requant: [Floored8; 4],
+}
+
+impl Avx2Kernel {
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    fn new(pat: &RowPattern) -> Self {
+        // Plain loops, no closures: a closure would not inherit the target features.
+        let mut w = [[_mm256_setzero_si256(); 4]; 5];
+        for (k, wk) in w.iter_mut().enumerate() {
+            for h in 0..2 {
+                // SAFETY: 16 i16 = 32 bytes from lane 16h of the tap's 32.
+                let a = unsafe { _mm256_loadu_si256(pat.w[2 * k][16 * h..].as_ptr().cast()) };
+                // SAFETY: as above.
+                let b = if 2 * k + 1 < 9 { unsafe { _mm256_loadu_si256(pat.w[2 * k + 1][16 * h..].as_ptr().cast()) } } else { _mm256_setzero_si256() };
+                (wk[2 * h], wk[2 * h + 1]) = (_mm256_unpacklo_epi16(a, b), _mm256_unpackhi_epi16(a, b));
+            }
+        }
+        let (mut bias, mut mult, mut nudge, mut shift) = ([[0_i32; 8]; 4], [[0_i32; 8]; 4], [[0_i64; 8]; 4], [[0_u32; 8]; 4]);
+        for k in 0..4 {
+            for i in 0..8 {
+                let o = unpacked_lane(k, i);
+                (bias[k][i], mult[k][i], nudge[k][i], shift[k][i]) = (pat.bias[o], pat.mult[o / 16][o % 16], pat.nudge[o / 16][o % 16], pat.shift[o / 16][o % 16]);
+            }
+        }
+        let [r0, r1, r2, r3] = [0, 1, 2, 3].map(|k| Floored8::from_lanes(&mult[k], &nudge[k], &shift[k]));
+        let mut bias_v = [_mm256_setzero_si256(); 4];
+        for (v, b) in bias_v.iter_mut().zip(&bias) {
+            // SAFETY: 8 i32 = 32 bytes.
+            *v = unsafe { _mm256_loadu_si256(b.as_ptr().cast()) };
+        }
+        Self { w, bias: bias_v, requant: [r0, r1, r2, r3] }
+    }
+
+    /// The 32 output bytes of the block whose window rows from tap column 0 are `runs`
+    /// (`2C + LANES` bytes each).
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    fn block<const C: usize>(&self, runs: &[&[i8]; 3]) -> __m256i {
+        let mut acc = self.bias;
+        for k in 0..5 {
+            for h in 0..2 {
+                let (a, b) = (tap_half::<C>(runs, 2 * k, h), if k < 4 { tap_half::<C>(runs, 2 * k + 1, h) } else { _mm256_setzero_si256() });
+                // |x · w| <= 128 · 127: each pair's sum fits i32 exactly.
+                acc[2 * h] = _mm256_add_epi32(acc[2 * h], _mm256_madd_epi16(_mm256_unpacklo_epi16(a, b), self.w[k][2 * h]));
+                acc[2 * h + 1] = _mm256_add_epi32(acc[2 * h + 1], _mm256_madd_epi16(_mm256_unpackhi_epi16(a, b), self.w[k][2 * h + 1]));
+            }
+        }
+        let r = &self.requant;
+        let lo16 = _mm256_packs_epi32(r[0].apply(acc[0]), r[1].apply(acc[1]));
+        let hi16 = _mm256_packs_epi32(r[2].apply(acc[2]), r[3].apply(acc[3]));
+        bytes_of_words(lo16, hi16)
+    }
 }
 
 /// Tap `t`'s input bytes `16h..16h + 16` of a block, widened to i16; `runs` are the block's
@@ -296,7 +339,8 @@ mod tests {
         let wt: [[i16; C]; 9] = core::array::from_fn(|t| core::array::from_fn(|c| filter[t * C + c] as i16));
         let folded: [i32; C] = core::array::from_fn(|c| bias[c] + input_offset * (0..9).map(|t| filter[t * C + c] as i32).sum::<i32>());
         let Some(pat) = RowPattern::new::<C>(&wt, &folded, &requant) else {
-            assert!(!LANES.is_multiple_of(C), "C={C} divides LANES and has a pattern at every level");
+            let simd = crate::cpu::simd_level() >= SimdLevel::Avx2;
+            assert!(!simd && !LANES.is_multiple_of(C), "C={C}: a pattern at every level from AVX2 up, and at all when C divides LANES");
             return;
         };
         let mut got = std::vec![0x55_i8; row_len];
@@ -318,7 +362,7 @@ mod tests {
 
     #[test]
     fn interior_rows_equal_the_reference_sum() {
-        // Every level this CPU has: the portable blocks and the AVX-512 ones. (The level is
+        // Every level this CPU has: the portable, AVX2 and AVX-512 blocks. (The level is
         // process-global: tests that need a given one hold the lock.)
         let _level = crate::cpu::test_lock::LEVEL.lock().unwrap_or_else(|e| e.into_inner());
         for level in crate::cpu::simd_levels() {
