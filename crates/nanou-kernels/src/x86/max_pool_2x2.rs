@@ -20,7 +20,7 @@ pub(crate) fn try_max_pool<const C: usize>(window: &Window, lo: i8, hi: i8, s: S
     let shape_fits = C.is_multiple_of(2) && C > 0 && 32 % C == 0;
     let window_fits = (w.kernel_h, w.kernel_w, w.stride_h, w.stride_w, w.pad_top, w.pad_left) == (2, 2, 2, 2, 0, 0);
     let level = crate::cpu::simd_level();
-    if !shape_fits || !window_fits || 2 * w.out_h > s.h || 2 * w.out_w > s.w || level < SimdLevel::Avx2 {
+    if !shape_fits || !window_fits || w.out_w == 0 || 2 * w.out_h > s.h || 2 * w.out_w > s.w || level < SimdLevel::Avx2 {
         return false;
     }
     if input.len() < s.len() || output.len() < s.n * w.out_h * w.out_w * C {
@@ -39,6 +39,16 @@ pub(crate) fn try_max_pool<const C: usize>(window: &Window, lo: i8, hi: i8, s: S
     true
 }
 
+/// Per output row of the pool: its two window rows (`2 · out_w · C` bytes each, from column 0)
+/// and the output row (`out_w · C` bytes; `out_w` and `C` are not 0).
+fn window_rows<'a, const C: usize>(s: Shape4, out_h: usize, out_w: usize, input: &'a [i8], output: &'a mut [i8]) -> impl Iterator<Item = (&'a [i8], &'a [i8], &'a mut [i8])> {
+    let out_row = out_w * C;
+    output.chunks_exact_mut(out_row).take(s.n * out_h).enumerate().map(move |(r, out)| {
+        let (b, oy) = (r / out_h, r % out_h);
+        (&input[s.offset(b, 2 * oy, 0, 0)..][..2 * out_row], &input[s.offset(b, 2 * oy + 1, 0, 0)..][..2 * out_row], out)
+    })
+}
+
 /// The AVX2 pool (`C` in 2..=16, output rows of at least 16 bytes): 16 output bytes from 32
 /// input bytes of each window row per step, the last step overlapping the one before. Below
 /// 16 channels, byte shuffles pick each 128-bit half's even and odd pixels; at 16, the halves
@@ -53,28 +63,23 @@ fn max_pool_avx2<const C: usize>(s: Shape4, out_h: usize, out_w: usize, lo: i8, 
     let (even, odd) = unsafe { (_mm256_loadu_si256(even.as_ptr().cast()), _mm256_loadu_si256(odd.as_ptr().cast())) };
     let (lo, hi) = (_mm_set1_epi8(lo), _mm_set1_epi8(hi));
     let out_row = out_w * C;
-    for b in 0..s.n {
-        for oy in 0..out_h {
-            let r0 = &input[s.offset(b, 2 * oy, 0, 0)..][..2 * out_row];
-            let r1 = &input[s.offset(b, 2 * oy + 1, 0, 0)..][..2 * out_row];
-            let out = &mut output[(b * out_h + oy) * out_row..][..out_row];
-            let mut j = 0;
-            while j < out_row {
-                let j0 = j.min(out_row - 16);
-                // SAFETY: 32 bytes of each input row from `2 · j0` and 16 of the output row
-                // from `j0`, inside the slices (`j0 + 16 <= out_row`).
-                unsafe {
-                    let v = _mm256_max_epi8(_mm256_loadu_si256(r0.as_ptr().add(2 * j0).cast()), _mm256_loadu_si256(r1.as_ptr().add(2 * j0).cast()));
-                    let m = if C == 16 {
-                        _mm256_castsi256_si128(_mm256_max_epi8(v, _mm256_permute2x128_si256::<0x01>(v, v)))
-                    } else {
-                        let m = _mm256_max_epi8(_mm256_shuffle_epi8(v, even), _mm256_shuffle_epi8(v, odd));
-                        _mm256_castsi256_si128(_mm256_permute4x64_epi64::<0b00_00_10_00>(m))
-                    };
-                    _mm_storeu_si128(out.as_mut_ptr().add(j0).cast(), _mm_min_epi8(_mm_max_epi8(m, lo), hi));
-                }
-                j = j0 + 16;
+    for (r0, r1, out) in window_rows::<C>(s, out_h, out_w, input, output) {
+        let mut j = 0;
+        while j < out_row {
+            let j0 = j.min(out_row - 16);
+            // SAFETY: 32 bytes of each input row from `2 · j0` and 16 of the output row
+            // from `j0`, inside the slices (`j0 + 16 <= out_row`).
+            unsafe {
+                let v = _mm256_max_epi8(_mm256_loadu_si256(r0.as_ptr().add(2 * j0).cast()), _mm256_loadu_si256(r1.as_ptr().add(2 * j0).cast()));
+                let m = if C == 16 {
+                    _mm256_castsi256_si128(_mm256_max_epi8(v, _mm256_permute2x128_si256::<0x01>(v, v)))
+                } else {
+                    let m = _mm256_max_epi8(_mm256_shuffle_epi8(v, even), _mm256_shuffle_epi8(v, odd));
+                    _mm256_castsi256_si128(_mm256_permute4x64_epi64::<0b00_00_10_00>(m))
+                };
+                _mm_storeu_si128(out.as_mut_ptr().add(j0).cast(), _mm_min_epi8(_mm_max_epi8(m, lo), hi));
             }
+            j = j0 + 16;
         }
     }
 }
@@ -90,26 +95,21 @@ fn max_pool<const C: usize>(s: Shape4, out_h: usize, out_w: usize, lo: i8, hi: i
     let (even, odd) = unsafe { (_mm512_loadu_si512(even.as_ptr().cast()), _mm512_loadu_si512(odd.as_ptr().cast())) };
     let (lo, hi) = (_mm256_set1_epi8(lo), _mm256_set1_epi8(hi));
     let out_row = out_w * C;
-    for b in 0..s.n {
-        for oy in 0..out_h {
-            let r0 = &input[s.offset(b, 2 * oy, 0, 0)..][..2 * out_row];
-            let r1 = &input[s.offset(b, 2 * oy + 1, 0, 0)..][..2 * out_row];
-            let out = &mut output[(b * out_h + oy) * out_row..][..out_row];
-            let mut j = 0;
-            while j < out_row {
-                let n = 32.min(out_row - j);
-                let in_mask: __mmask64 = if n == 32 { !0 } else { (1 << (2 * n)) - 1 };
-                // SAFETY: the masks cover `2n` bytes of each input row from `2j` and `n` bytes of
-                // the output row from `j`, all inside the slices.
-                unsafe {
-                    let v = _mm512_max_epi8(_mm512_maskz_loadu_epi8(in_mask, r0.as_ptr().add(2 * j)), _mm512_maskz_loadu_epi8(in_mask, r1.as_ptr().add(2 * j)));
-                    let m = _mm512_max_epi8(_mm512_permutexvar_epi16(even, v), _mm512_permutexvar_epi16(odd, v));
-                    let m = _mm256_min_epi8(_mm256_max_epi8(_mm512_castsi512_si256(m), lo), hi);
-                    let out_mask: __mmask32 = if n == 32 { !0 } else { (1 << n) - 1 };
-                    _mm256_mask_storeu_epi8(out.as_mut_ptr().add(j), out_mask, m);
-                }
-                j += n;
+    for (r0, r1, out) in window_rows::<C>(s, out_h, out_w, input, output) {
+        let mut j = 0;
+        while j < out_row {
+            let n = 32.min(out_row - j);
+            let in_mask: __mmask64 = if n == 32 { !0 } else { (1 << (2 * n)) - 1 };
+            // SAFETY: the masks cover `2n` bytes of each input row from `2j` and `n` bytes of
+            // the output row from `j`, all inside the slices.
+            unsafe {
+                let v = _mm512_max_epi8(_mm512_maskz_loadu_epi8(in_mask, r0.as_ptr().add(2 * j)), _mm512_maskz_loadu_epi8(in_mask, r1.as_ptr().add(2 * j)));
+                let m = _mm512_max_epi8(_mm512_permutexvar_epi16(even, v), _mm512_permutexvar_epi16(odd, v));
+                let m = _mm256_min_epi8(_mm256_max_epi8(_mm512_castsi512_si256(m), lo), hi);
+                let out_mask: __mmask32 = if n == 32 { !0 } else { (1 << n) - 1 };
+                _mm256_mask_storeu_epi8(out.as_mut_ptr().add(j), out_mask, m);
             }
+            j += n;
         }
     }
 }
