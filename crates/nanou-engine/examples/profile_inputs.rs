@@ -13,9 +13,19 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     nanou_engine::apply_simd_env()?;
     let mut model = nanou_engine::Model::load(&path)?;
     let len = model.input().byte_len();
-    // Input k: bytes of a multiplicative hash of (k, i), as examples/profile uses for k = 0.
+    // xorshift32: a different pseudo-random input per run.
+    let mut state = 0x9e37_79b9_u32;
     let inputs: Vec<Vec<u8>> = (0..n)
-        .map(|k| (0..len).map(|i| (((k * len + i) * 2_654_435_761usize) >> 13) as u8).collect())
+        .map(|_| {
+            (0..len)
+                .map(|_| {
+                    state ^= state << 13;
+                    state ^= state >> 17;
+                    state ^= state << 5;
+                    (state >> 24) as u8
+                })
+                .collect()
+        })
         .collect();
     // Per op, the median over the runs of one run's time: robust to preemption on a shared
     // machine. Both sets time one run per call, alternating, so they see the same load.
