@@ -3,9 +3,10 @@
 //! The kernels are portable Rust; on x86-64 the baseline target only has SSE2, which lacks
 //! the 32-bit lane multiplies and per-lane shifts that the requantization needs. So the fast
 //! paths also get an AVX2 and an AVX-512 (F/DQ/BW/VL) build of the same code, chosen at run
-//! time by CPUID (as XNNPACK does); from AVX-512 up, hand-written kernels (`crate::x86`) take the
-//! depthwise 3×3 rows and 2×2 max pools, and with VNNI the pointwise convs. They compute the
-//! same integers as the portable build. Other architectures only have the portable build.
+//! time by CPUID (as XNNPACK does); from AVX2 up, hand-written kernels (`crate::x86`) take the
+//! depthwise 3×3 rows and 2×2 max pools, and the pointwise convs (AVX2: 16-bit pairs; AVX-512
+//! with VNNI: 4-byte dot products). They compute the same integers as the portable build.
+//! Other architectures only have the portable build.
 
 #[cfg(target_arch = "x86_64")]
 use core::sync::atomic::{AtomicU8, Ordering};

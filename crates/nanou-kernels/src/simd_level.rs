@@ -5,7 +5,7 @@
 pub enum SimdLevel {
     /// The baseline target's instructions (SSE2 on x86-64; what MCUs run).
     Portable,
-    /// x86-64 AVX2 (256-bit integer lanes).
+    /// x86-64 AVX2 (256-bit integer lanes; the pointwise conv as VPMADDWD over 16-bit pairs).
     Avx2,
     /// x86-64 AVX-512 F, DQ, BW and VL (512-bit lanes, byte and word ops).
     Avx512,
