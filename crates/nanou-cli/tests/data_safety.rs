@@ -139,14 +139,16 @@ fn a_closed_stdout_ends_inspect_quietly() {
         if json {
             args.push("--json");
         }
-        let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_nanou"))
+        // `| head` that has read enough: the read end is closed before nanou starts, so its
+        // first write fails however fast it runs (closing it after the spawn raced the child).
+        let (reader, writer) = std::io::pipe().unwrap();
+        drop(reader);
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_nanou"))
             .args(&args)
-            .stdout(Stdio::piped())
+            .stdout(writer)
             .stderr(Stdio::piped())
-            .spawn()
+            .output()
             .unwrap();
-        drop(child.stdout.take()); // `| head` that has read enough
-        let o = child.wait_with_output().unwrap();
         let (_, se) = text(&o);
         assert_eq!(o.status.code(), Some(141), "{se}");
         assert!(se.is_empty(), "a closed pipe is not an error to report: {se}");
