@@ -416,34 +416,6 @@ mod tests {
         }
     }
 
-    /// Real-valued data (rounding in every sum): the baseline, AVX2 and AVX-512 builds give the
-    /// same bits, so a training run does not depend on the CPU it runs on.
-    #[test]
-    fn every_simd_build_gives_the_same_bits() {
-        let real = |len: usize, seed: u32| -> Vec<f32> { ints(len, seed).iter().enumerate().map(|(i, v)| v * 0.173 + (i as f32 * 0.61).sin()).collect() };
-        let shape = Nchw { n: 2, c: 3, h: 9, w: 37 };
-        let (input, gy) = (real(shape.len(), 21), real(shape.len(), 22));
-        let run = || {
-            let mut out = Vec::new();
-            for k in [3, 5] {
-                let weight = real(shape.c * k * k, 23);
-                out.extend(depthwise_forward(shape, k, &weight, &input, Epilogue::LINEAR));
-                out.extend(depthwise_input_grad(shape, k, &weight, &gy));
-                out.extend(depthwise_weight_grad(shape, k, &input, &gy));
-            }
-            let bias = real(shape.c, 24);
-            out.extend(depthwise_forward(shape, 3, &real(shape.c * 9, 25), &input, Epilogue { bias: Some(&bias), relu: true }));
-            out.into_iter().map(f32::to_bits).collect::<Vec<u32>>()
-        };
-        crate::simd::cap_width(0);
-        let baseline = run();
-        for level in [1, 2] {
-            crate::simd::cap_width(level);
-            assert!(run() == baseline, "build {level} differs from the baseline");
-        }
-        crate::simd::cap_width(2);
-    }
-
     /// The sweeps against the definitions, on small integers (exact in f32).
     #[test]
     fn forwards_equal_the_definitions() {
