@@ -77,14 +77,20 @@ fn run_and_kill_after_first_result(args: &[&str], out: &Path) {
     let _ = child.wait();
 }
 
-#[test]
-fn cv_resumes_after_a_kill_recomputes_only_missing_results_and_ranks_by_them() {
+/// A scratch folder with a tiny synthetic dataset (6 sequences of 3 frames) and the tiny preset.
+fn tiny_cv_inputs() -> (tempfile::TempDir, PathBuf, PathBuf) {
     let tmp = tempfile::tempdir().unwrap();
     let data = tmp.path().join("data");
     let cfg = nanou_data::synth::SynthConfig { sequences: 6, frames: 3, jpeg: false, ..Default::default() };
     nanou_data::synth::generate(&data, &cfg, &|| {}).unwrap();
     let config = tmp.path().join("cv.toml");
     std::fs::write(&config, CONFIG).unwrap();
+    (tmp, data, config)
+}
+
+#[test]
+fn cv_resumes_after_a_kill_recomputes_only_missing_results_and_ranks_by_them() {
+    let (tmp, data, config) = tiny_cv_inputs();
     let out: PathBuf = tmp.path().join("cv");
     let (d, o, c) = (data.to_str().unwrap(), out.to_str().unwrap(), config.to_str().unwrap());
     let args = ["cv", "--data", d, "--out", o, "--k", "2", "--temperatures", "2", "4", "--alphas", "0.5", "--jobs", "2", "--config", c];
@@ -254,12 +260,7 @@ fn check_scheduler_plans(args: &[&str], out: &Path, ranking: &serde_json::Value)
 /// each checkpoints and stops, cv exits 143 once they have, and no job is left running.
 #[test]
 fn sigterm_to_cv_alone_stops_every_job_with_a_checkpoint() {
-    let tmp = tempfile::tempdir().unwrap();
-    let data = tmp.path().join("data");
-    let cfg = nanou_data::synth::SynthConfig { sequences: 6, frames: 3, jpeg: false, ..Default::default() };
-    nanou_data::synth::generate(&data, &cfg, &|| {}).unwrap();
-    let config = tmp.path().join("cv.toml");
-    std::fs::write(&config, CONFIG).unwrap();
+    let (tmp, data, config) = tiny_cv_inputs();
     let out = tmp.path().join("cv");
     let (d, o, c) = (data.to_str().unwrap(), out.to_str().unwrap(), config.to_str().unwrap());
     let args = ["cv", "--data", d, "--out", o, "--k", "2", "--temperatures", "2", "--alphas", "0.5", "--jobs", "2", "--config", c, "--epochs", "500"];
