@@ -75,6 +75,17 @@ fn run_and_kill_after_first_result(args: &[&str], out: &Path) {
     let pgid = format!("-{}", child.id());
     let _ = Command::new("kill").args(["-KILL", "--", &pgid]).status();
     let _ = child.wait();
+    // The jobs die a moment after cv: until they have, their run locks are still held and a
+    // resumed cv would find them "in use".
+    let gone = Instant::now() + Duration::from_secs(30);
+    while group_alive(&pgid) && Instant::now() < gone {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+/// Whether any process of the group `-PGID` still exists.
+fn group_alive(pgid: &str) -> bool {
+    Command::new("kill").args(["-0", "--", pgid]).stderr(Stdio::null()).status().unwrap().success()
 }
 
 /// A scratch folder with a tiny synthetic dataset (6 sequences of 3 frames) and the tiny preset.
@@ -297,7 +308,7 @@ fn sigterm_to_cv_alone_stops_every_job_with_a_checkpoint() {
     let mut log = String::new();
     std::io::Read::read_to_string(&mut cv.stderr.take().unwrap(), &mut log).unwrap();
     // Nothing of the group is left: `kill -0` finds no process.
-    let alive = Command::new("kill").args(["-0", "--", &group]).stderr(Stdio::null()).status().unwrap().success();
+    let alive = group_alive(&group);
     if alive {
         let _ = kill_group();
     }
