@@ -60,27 +60,29 @@ mod sigterm {
     const NOTICE: &[u8] = b"\nterminated: saving a checkpoint at the next batch boundary (a second SIGTERM aborts)\n";
     /// A second SIGTERM this soon after the first is the same request delivered twice (Slurm
     /// signals every process of a job, and `nanou cv` forwards its own), not an abort.
-    const SAME_REQUEST_SECS: i64 = 2;
+    const SAME_REQUEST_NS: i64 = 2_000_000_000;
+    /// When the first SIGTERM came (monotonic ns, never 0), or 0 before it.
     static FIRST_AT: std::sync::atomic::AtomicI64 = std::sync::atomic::AtomicI64::new(0);
 
-    fn monotonic_secs() -> i64 {
+    fn monotonic_ns() -> i64 {
         let mut t = libc::timespec { tv_sec: 0, tv_nsec: 0 };
         // SAFETY: `clock_gettime` is async-signal-safe and writes only `t`.
         unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut t) };
-        t.tv_sec
+        (t.tv_sec * 1_000_000_000 + t.tv_nsec).max(1)
     }
 
     /// Only async-signal-safe work: atomics, `clock_gettime(2)`, `write(2)` and `_exit(2)`.
     extern "C" fn on_term(_: libc::c_int) {
-        let now = monotonic_secs();
-        if TERMINATED.swap(true, Ordering::SeqCst) {
-            if now - FIRST_AT.load(Ordering::SeqCst) < SAME_REQUEST_SECS {
+        let now = monotonic_ns();
+        // One atomic decides which signal is the first, even if two land on two threads at once.
+        if let Err(first) = FIRST_AT.compare_exchange(0, now, Ordering::SeqCst, Ordering::SeqCst) {
+            if now - first < SAME_REQUEST_NS {
                 return;
             }
             // SAFETY: `_exit` is async-signal-safe.
             unsafe { libc::_exit(143) };
         }
-        FIRST_AT.store(now, Ordering::SeqCst);
+        TERMINATED.store(true, Ordering::SeqCst);
         if !TRAINING.load(Ordering::SeqCst) {
             // SAFETY: as above.
             unsafe { libc::_exit(143) };

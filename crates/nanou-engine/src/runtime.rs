@@ -216,6 +216,9 @@ impl Model {
     /// The number of samples in a batch, after checking that `output` fits `input`.
     pub(crate) fn batch_len(&self, input: &[i8], output: &[i8]) -> Result<usize> {
         let (isz, osz) = (self.input.byte_len(), self.output.byte_len());
+        if osz == 0 {
+            return Err(EngineError::Graph("the model's output has no elements: nothing to run a batch into".into()));
+        }
         if isz == 0 || !input.len().is_multiple_of(isz) {
             return Err(EngineError::Size {
                 what: "input batch (multiple of one sample)",
