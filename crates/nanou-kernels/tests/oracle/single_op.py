@@ -118,6 +118,21 @@ def conv_cases(cases, depthwise):
         ((1, 6, 7, 3), (3, 3), 1, (1, 1), (1, 1), "same", "relu"),
         ((2, 5, 4, 16), (3, 3), 1, (1, 1), (1, 1), "same", "none"),
         ((1, 4, 6, 8), (3, 3), 1, (1, 1), (1, 1), "valid", "relu6"),
+        # Every depth the 3×3 fast path is built for (1, 2, 3, 4, 8, 16, 32) and one it is not,
+        # odd widths, borders on every side; and the pointwise depth pairs the fixed-depth and
+        # SIMD paths take that the cases above leave out.
+        ((1, 5, 9, 1), (3, 3), 1, (1, 1), (1, 1), "same", "relu"),
+        ((1, 4, 13, 2), (3, 3), 1, (1, 1), (1, 1), "same", "none"),
+        ((2, 3, 7, 4), (3, 3), 1, (1, 1), (1, 1), "same", "relu6"),
+        ((1, 3, 5, 32), (3, 3), 1, (1, 1), (1, 1), "same", "relu"),
+        ((1, 5, 9, 5), (3, 3), 1, (1, 1), (1, 1), "same", "none"),
+        ((1, 5, 6, 2), (1, 1), 4, (1, 1), (1, 1), "same", "relu"),
+        ((1, 4, 7, 4), (1, 1), 8, (1, 1), (1, 1), "same", "relu"),
+        ((1, 5, 5, 8), (1, 1), 4, (1, 1), (1, 1), "same", "none"),
+        ((1, 3, 9, 16), (1, 1), 4, (1, 1), (1, 1), "same", "relu"),
+        ((1, 4, 6, 16), (1, 1), 16, (1, 1), (1, 1), "same", "relu6"),
+        ((1, 6, 5, 8), (1, 1), 1, (1, 1), (1, 1), "same", "none"),
+        ((1, 5, 7, 3), (1, 1), 8, (1, 1), (1, 1), "same", "relu"),
     ]
     for shape, (kh, kw), co, stride, dil, pad, act in specs:
         n, h, w, c = shape
