@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# CI stage: one tiny (T, α) search (2 folds × 2 settings, 1 epoch) run two ways, as Slurm job
+# CI stage: one tiny (T, α) search (2 folds × 2 settings, seconds a job) run two ways, as Slurm job
 # arrays on a one-node cluster (scripts/slurm-local.sh) and locally with `--jobs 2`. Fails
 # unless both leave byte-identical results/ and ranking.json and print the same ranking table.
 # On the way it scancels one running student job and checks that re-submitting the same
@@ -16,8 +16,9 @@ fail() { echo "slurm-ci: FAIL: $*" >&2; exit 1; }
 env_line=$(bash "$root/scripts/slurm-local.sh" start "$cluster")
 eval "$env_line"
 
-"$nanou" synth --out "$work/data" --sequences 6 --frames 3 --seed 1 --no-jpeg >/dev/null
-search=(cv --data "$work/data" --k 2 --temperatures 2 4 --alphas 0.5 --config "$root/tests/fixtures/tiny-train.toml" --epochs 1)
+"$nanou" synth --out "$work/data" --sequences 6 --frames 10 --seed 1 --no-jpeg >/dev/null
+# Students train for seconds (the preset says why), so one can be cancelled while it runs.
+search=(cv --data "$work/data" --k 2 --temperatures 2 4 --alphas 0.5 --config "$root/tests/fixtures/slurm-ci-train.toml")
 run="$work/cluster"
 
 # The last ranking table in a `nanou cv` output (the table, without the timing line after it).
