@@ -4,6 +4,7 @@
 mod console;
 mod cmd;
 mod device;
+mod run_dir;
 mod stop;
 
 use clap::{Parser, Subcommand};

@@ -41,6 +41,26 @@ fn train_refuses_an_out_holding_a_run_unless_resume_or_force() {
     assert_eq!(std::fs::read(foreign.join("thesis.tex")).unwrap(), b"years of work");
 }
 
+/// A pipeline or cv --out holding files that no run of theirs made (no pipeline.json / cv.json)
+/// is refused before anything is written there, not even a lock file.
+#[test]
+fn pipeline_and_cv_refuse_an_out_holding_files_they_did_not_make() {
+    let t = trained();
+    let tmp = tempfile::tempdir().unwrap();
+    let foreign = tmp.path().join("mine");
+    std::fs::create_dir_all(foreign.join("teacher")).unwrap();
+    std::fs::write(foreign.join("teacher/best.ckpt"), b"my checkpoint").unwrap();
+    std::fs::write(foreign.join("ranking.json"), b"my ranking").unwrap();
+    let before = snapshot(&foreign);
+    let (so, se) = refused(&["pipeline", "--preset", "smoke", "--out", s(&foreign), "--no-oracle"]);
+    assert!(se.contains("no `nanou pipeline` run made") && se.contains("pipeline.json"), "{se}");
+    assert!(!so.contains("done"), "{so}");
+    let (_, se) = refused(&["cv", "--data", s(&t.data), "--k", "2", "--out", s(&foreign), "--config", s(&t.config), "--epochs", "1"]);
+    assert!(se.contains("no `nanou cv` run made") && se.contains("cv.json"), "{se}");
+    assert_eq!(snapshot(&foreign), before, "a refused run wrote into the folder");
+    assert!(!foreign.join(nanou_io::LOCK_FILE).exists(), "a refused run left its lock file");
+}
+
 /// Case 3: `prepare --out SRC --force` (or inside SRC) is refused and SRC is untouched; a
 /// real --force moves the old output aside.
 #[test]

@@ -63,6 +63,10 @@ fn tiny_pipeline_exports_evaluates_predicts_and_resumes() {
         assert!(again.lines().any(|l| l.contains(&format!("{stage}:")) && l.contains("skipped")), "{stage} not skipped:\n{again}");
     }
 
+    // Another seed is another run: refused, naming both settings, instead of "done" by skipping.
+    let e = fails(&[&args[..], &["--seed", "5"][..]].concat());
+    assert!(e.contains("other settings") && e.contains("\"seed\":5"), "{e}");
+
     let data = out.join("data");
     let model = out.join("model.tflite");
     let (d, m) = (data.to_str().unwrap(), model.to_str().unwrap());

@@ -24,6 +24,7 @@ use anyhow::{Context, bail};
 use nanou_data::fold_datasets::{list_frames, sequence_sizes, write_folds};
 use nanou_data::folds::{DEFAULT_EARLY_STOP_FRACTION, Fold, grouped_k_fold};
 use nanou_data::Split;
+use nanou_train::cv::paths::{FOLDS_DIR, RUN_FILE};
 use nanou_train::cv::{CvPaths, FoldResult, GridPoint, Job, RankedPoint, SlurmResources, plan_jobs, rank, ranking_table, slurm_scripts};
 use nanou_io::{Role, RunLock, refuse_overlap, write_atomic};
 use nanou_train::{continue_flag, job_done};
@@ -121,6 +122,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         inputs.push(Role::new("--config", c));
     }
     refuse_overlap(Role::new("--out", &args.out), &inputs)?;
+    crate::run_dir::refuse_foreign(&args.out, RUN_FILE, &[FOLDS_DIR], "cv")?;
     // Owned for the whole run; each job locks its own folder inside.
     let _lock = RunLock::acquire(&args.out)?;
     let out = std::fs::canonicalize(&args.out).with_context(|| format!("resolving {}", args.out.display()))?;

@@ -10,7 +10,7 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use anyhow::Context;
+use anyhow::{Context, bail};
 use burn::prelude::Device;
 use clap::ValueEnum;
 use nanou_data::synth::{SynthConfig, generate};
@@ -105,6 +105,61 @@ fn preset_config(args: &Args) -> anyhow::Result<TrainConfig> {
     Ok(c)
 }
 
+/// The settings a run was started with, in `OUT/pipeline.json`: its outputs are only valid for
+/// them, so a rerun with others is refused instead of reporting the old run as done.
+const RECORD_FILE: &str = "pipeline.json";
+
+#[derive(Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+struct RunRecord {
+    preset: String,
+    /// `--data`, resolved; `None`: the built-in synthetic set of `synthetic` (sequences, frames).
+    data: Option<String>,
+    synthetic: Option<(usize, usize)>,
+    seed: u64,
+    /// Teacher and student epochs.
+    epochs: (usize, usize),
+}
+
+impl RunRecord {
+    fn of(args: &Args, config: &TrainConfig) -> anyhow::Result<Self> {
+        let data = match &args.data {
+            Some(d) => Some(std::fs::canonicalize(d).with_context(|| format!("reading --data {}", d.display()))?.display().to_string()),
+            None => None,
+        };
+        let (sequences, frames) = args.preset.synthetic_size();
+        Ok(Self {
+            preset: format!("{:?}", args.preset).to_lowercase(),
+            synthetic: data.is_none().then(|| (args.sequences.unwrap_or(sequences), args.frames.unwrap_or(frames))),
+            data,
+            seed: config.seed,
+            epochs: (config.teacher.epochs, config.student.epochs),
+        })
+    }
+
+    /// Whether `out` already records this run; an error if it records another that made outputs
+    /// (a start that made none, say one refused at `--sequences 0`, is simply recorded anew).
+    fn check(&self, out: &Path) -> anyhow::Result<bool> {
+        let path = out.join(RECORD_FILE);
+        if !path.is_file() {
+            return Ok(false);
+        }
+        let before: Self = serde_json::from_slice(&std::fs::read(&path).with_context(|| format!("reading {}", path.display()))?)
+            .with_context(|| format!("reading {}", path.display()))?;
+        if before != *self && crate::run_dir::first_entry_besides(out, &[RECORD_FILE])?.is_none() {
+            return Ok(false);
+        }
+        if before != *self {
+            bail!(
+                "{} holds a pipeline run with other settings (recorded {}; now {}): rerun with its settings to resume it, or use a new --out",
+                out.display(),
+                serde_json::to_string(&before)?,
+                serde_json::to_string(self)?
+            );
+        }
+        Ok(true)
+    }
+}
+
 fn stage(i: usize, name: &str, what: &str) -> anyhow::Result<()> {
     errln!("[{i}/6] {name}: {what}")
 }
@@ -116,7 +171,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if let Some(data) = &args.data {
         refuse_overlap(Role::new("--out", &args.out), &[Role::new("--data", data)])?;
     }
+    crate::run_dir::refuse_foreign(&args.out, RECORD_FILE, &[], "pipeline")?;
     let _lock = RunLock::acquire(&args.out)?;
+    let record = RunRecord::of(&args, &config)?;
+    if !record.check(&args.out)? {
+        // Before any output, so that every folder with outputs says what made them.
+        write_atomic(&args.out.join(RECORD_FILE), &serde_json::to_vec_pretty(&record)?)?;
+    }
     let data_root = prepare_data(&args)?;
     let train = load_split(&data_root, Split::Train)?;
     let val = load_split(&data_root, Split::Val)?;

@@ -15,6 +15,11 @@ use std::path::{Path, PathBuf};
 
 use crate::cv::grid::GridPoint;
 
+/// [`CvPaths::run_file`]'s name.
+pub const RUN_FILE: &str = "cv.json";
+/// [`CvPaths::folds`]'s name.
+pub const FOLDS_DIR: &str = "folds";
+
 /// Paths of one CV run rooted at `root`.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct CvPaths {
@@ -30,12 +35,12 @@ impl CvPaths {
 
     /// The run description.
     pub fn run_file(&self) -> PathBuf {
-        self.root.join("cv.json")
+        self.root.join(RUN_FILE)
     }
 
     /// Parent of the fold datasets.
     pub fn folds(&self) -> PathBuf {
-        self.root.join("folds")
+        self.root.join(FOLDS_DIR)
     }
 
     /// Dataset of fold `i`.
