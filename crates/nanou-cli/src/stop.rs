@@ -30,7 +30,8 @@ pub fn while_training<T>(train: impl FnOnce() -> T) -> T {
 }
 
 /// The process-wide stop flag. The first call installs the signal handlers: a first Ctrl-C or
-/// SIGTERM sets the flag, a second one exits at once (130 or 143).
+/// SIGTERM during training sets the flag, a second one, or one outside training, exits at once
+/// (130 or 143).
 pub fn flag() -> anyhow::Result<Arc<AtomicBool>> {
     if let Some(f) = STOP.get() {
         return Ok(f.clone());
@@ -38,7 +39,11 @@ pub fn flag() -> anyhow::Result<Arc<AtomicBool>> {
     let f = Arc::new(AtomicBool::new(false));
     let handler_flag = f.clone();
     ctrlc::set_handler(move || {
-        if handler_flag.swap(true, Ordering::SeqCst) {
+        // Outside a training loop (exporting, scoring, writing the report) no batch boundary
+        // is coming: stop at once, as SIGTERM does there. Outputs are renamed into place whole,
+        // so none is left half-written; before, the command ran on and exited 0.
+        if handler_flag.swap(true, Ordering::SeqCst) || !TRAINING.load(Ordering::SeqCst) {
+            let _ = crate::console::err(format_args!("\ninterrupted"));
             std::process::exit(130);
         }
         let _ = crate::console::err(format_args!("\ninterrupt: saving a checkpoint at the next batch boundary (Ctrl-C again to abort)"));
