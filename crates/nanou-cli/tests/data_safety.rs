@@ -61,6 +61,30 @@ fn pipeline_and_cv_refuse_an_out_holding_files_they_did_not_make() {
     assert!(!foreign.join(nanou_io::LOCK_FILE).exists(), "a refused run left its lock file");
 }
 
+/// `prepare --force` does not move aside a folder that a running command holds (the run would
+/// lose its folder mid-way); once the holder is gone it does.
+#[test]
+fn prepare_force_refuses_a_folder_a_run_holds() {
+    let t = trained();
+    let tmp = tempfile::tempdir().unwrap();
+    let src = tmp.path().join("src");
+    copy_tree(&t.data.join("train/img"), &src.join("img"));
+    copy_tree(&t.data.join("train/mask"), &src.join("mask"));
+    let busy = tmp.path().join("busy");
+    let lock = nanou_io::RunLock::acquire(&busy).unwrap();
+    std::fs::write(busy.join("work.txt"), b"in progress").unwrap();
+    let before = snapshot(&busy);
+    let args = ["prepare", "--format", "folder", "--src", s(&src), "--out", s(&busy), "--force"];
+    let (_, se) = refused(&args);
+    assert!(se.contains(&format!("{} is in use by pid {}", busy.display(), std::process::id())), "{se}");
+    assert_eq!(snapshot(&busy), before, "prepare --force touched a folder in use");
+    drop(lock);
+    ok(&args);
+    let aside: Vec<_> = std::fs::read_dir(tmp.path()).unwrap().map(|e| e.unwrap().file_name().into_string().unwrap()).filter(|n| n.starts_with("busy.old-")).collect();
+    assert_eq!(aside.len(), 1, "{aside:?}");
+    assert_eq!(std::fs::read(tmp.path().join(&aside[0]).join("work.txt")).unwrap(), b"in progress");
+}
+
 /// Case 3: `prepare --out SRC --force` (or inside SRC) is refused and SRC is untouched; a
 /// real --force moves the old output aside.
 #[test]

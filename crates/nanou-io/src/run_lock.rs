@@ -65,6 +65,23 @@ impl RunLock {
     }
 }
 
+/// Fails with [`Error::InUse`] when a live process holds `dir`'s lock; otherwise returns its
+/// lock file locked (`None` if `dir` has none), so that no run can start in `dir` until the
+/// caller, which is about to move it aside, drops it. Creates nothing.
+pub fn hold_if_free(dir: &Path) -> Result<Option<File>> {
+    let path = dir.join(LOCK_FILE);
+    let file = match OpenOptions::new().read(true).write(true).open(&path) {
+        Ok(f) => f,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+        Err(e) => return Err(Error::Io { op: "open", path, source: e }),
+    };
+    match file.try_lock() {
+        Ok(()) => Ok(Some(file)),
+        Err(TryLockError::WouldBlock) => Err(Error::InUse { path: dir.to_path_buf(), holder: holder(&path) }),
+        Err(TryLockError::Error(e)) => Err(Error::Io { op: "lock", path, source: e }),
+    }
+}
+
 /// The pid a lock file names, if it can be read yet.
 fn holder(path: &Path) -> Option<u32> {
     std::fs::read_to_string(path).ok()?.trim().parse().ok()
@@ -90,6 +107,23 @@ mod tests {
         let err = RunLock::acquire(&run).unwrap_err();
         assert_eq!(err.to_string(), format!("{} is in use by pid {}", run.display(), std::process::id()));
         drop(lock);
+        RunLock::acquire(&run).unwrap();
+    }
+
+    #[test]
+    fn a_folder_is_held_for_moving_only_when_no_run_holds_it() {
+        let dir = tempfile::tempdir().unwrap();
+        let run = dir.path().join("run");
+        std::fs::create_dir(&run).unwrap();
+        assert!(hold_if_free(&run).unwrap().is_none(), "a folder without a lock file");
+        assert!(!run.join(LOCK_FILE).exists(), "hold_if_free must not create a lock file");
+        let lock = RunLock::acquire(&run).unwrap();
+        let err = hold_if_free(&run).unwrap_err();
+        assert_eq!(err.to_string(), format!("{} is in use by pid {}", run.display(), std::process::id()));
+        drop(lock);
+        let held = hold_if_free(&run).unwrap().expect("the lock file, held");
+        assert!(RunLock::acquire(&run).is_err(), "a run started while the folder is held");
+        drop(held);
         RunLock::acquire(&run).unwrap();
     }
 

@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 
 use crate::durability::{parent_of, sync_dir, sync_tree};
 use crate::error::{Error, Result};
+use crate::run_lock::hold_if_free;
 use crate::set_aside::set_aside;
 use crate::temp_name::{file_name, hold, is_temp_of, remove_stale, temp_sibling};
 
@@ -46,8 +47,12 @@ impl StagedDir {
     /// Starts staging `target`. With [`IfOccupied::Refuse`] an occupied target fails now,
     /// before any work. Temporaries of `target` left by killed processes are removed.
     pub fn new(target: &Path, if_occupied: IfOccupied) -> Result<Self> {
-        if is_occupied(target)? && if_occupied == IfOccupied::Refuse {
-            return Err(Error::Occupied { path: target.to_path_buf() });
+        if is_occupied(target)? {
+            match if_occupied {
+                IfOccupied::Refuse => return Err(Error::Occupied { path: target.to_path_buf() }),
+                // A run in progress there is refused now, before any work (and again at publish).
+                IfOccupied::SetAside => drop(hold_if_free(target)?),
+            }
         }
         let name = file_name(target)?;
         let parent = parent_of(target);
@@ -71,7 +76,11 @@ impl StagedDir {
         let aside = match (is_occupied(&self.target)?, self.if_occupied) {
             (false, _) => None,
             (true, IfOccupied::Refuse) => return Err(Error::Occupied { path: self.target.clone() }),
-            (true, IfOccupied::SetAside) => Some(set_aside(&self.target)?),
+            (true, IfOccupied::SetAside) => {
+                // Held while it moves: a run writing there would lose its folder mid-run.
+                let _held = hold_if_free(&self.target)?;
+                Some(set_aside(&self.target)?)
+            }
         };
         // An empty target folder is replaced by the rename; one filled meanwhile makes it fail.
         if let Err(e) = std::fs::rename(&self.tmp, &self.target) {
