@@ -318,4 +318,10 @@ fn predict_refuses_two_images_with_one_stem() {
     assert_eq!(snapshot(&masked), before);
     let log = ok(&["predict", s(&t.model), s(&x), "--out", s(&a)]);
     assert!(log.contains("predicted 1 image(s)"), "{log}");
+    // A second run onto those outputs is refused before any work, naming one; --force replaces.
+    let before = snapshot(&a);
+    let (_, se) = refused(&["predict", s(&t.model), s(&x), "--out", s(&a)]);
+    assert!(se.contains("frame.mask.png") && se.contains("--force"), "{se}");
+    assert_eq!(snapshot(&a), before, "a refused predict changed its old outputs");
+    ok(&["predict", s(&t.model), s(&x), "--out", s(&a), "--force"]);
 }

@@ -28,6 +28,9 @@ pub struct Args {
     /// Probability threshold.
     #[arg(long, default_value_t = 0.5)]
     pub threshold: f32,
+    /// Replace masks and overlays already in --out (without it, any is refused before work).
+    #[arg(long)]
+    pub force: bool,
 }
 
 /// Runs the verb.
@@ -37,6 +40,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     let outputs = output_names(&args.out, &args.images)?;
     refuse_overlaps(&args.model, &args.images, &outputs)?;
+    if !args.force
+        && let Some(old) = outputs.iter().flat_map(|(m, o)| [m, o]).find(|p| p.symlink_metadata().is_ok())
+    {
+        bail!("{} exists; pass --force to replace the masks and overlays already in {}", old.display(), args.out.display());
+    }
     let mut engine = Model::load(&args.model).with_context(|| format!("loading {}", args.model.display()))?;
     let (input, output) = (engine.input().clone(), engine.output().clone());
     if input.shape != INPUT_SHAPE || output.shape != OUTPUT_SHAPE {
@@ -47,10 +55,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let graph = nanou_tflite::read_file(&args.model)?;
     let domain = OutputDomain::of(&graph, out_q);
     let cut = Int8Threshold::new(args.threshold, out_q, domain)?;
+    // Every image decoded before the first file is written: one that fails leaves no outputs
+    // of the others behind (at 60×80 an image is 14.4 KB).
+    let images = args.images.iter().map(|p| load_rgb(p)).collect::<anyhow::Result<Vec<_>>>()?;
     std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
     let mut positive = 0usize;
-    for (path, (mask_path, overlay_path)) in args.images.iter().zip(&outputs) {
-        let rgb = load_rgb(path)?;
+    for ((path, rgb), (mask_path, overlay_path)) in args.images.iter().zip(images).zip(&outputs) {
         let x = quantize_input(&rgb, in_q);
         let mut y = vec![0i8; INPUT_H * INPUT_W];
         engine.run(&x, &mut y).with_context(|| format!("engine on {}", path.display()))?;
