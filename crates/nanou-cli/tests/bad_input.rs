@@ -336,6 +336,7 @@ fn device_cuda_without_the_feature_is_refused_before_out_is_touched() {
 
 /// `--threads` only changes who does the work: `eval` on 1 and 2 threads prints the same
 /// result, `run` on 1 and 3 threads writes the same bytes, and 0 threads is an error.
+/// (Also here: the other edges of `run`'s batch, thread counts past the cores and no samples.)
 #[test]
 fn thread_count_changes_nothing_but_zero_is_refused() {
     let dir = tempfile::tempdir().unwrap();
@@ -356,4 +357,15 @@ fn thread_count_changes_nothing_but_zero_is_refused() {
         std::fs::read(y).unwrap()
     };
     assert!(run("1") == run("3"), "run --threads 1 and 3 wrote different outputs");
+    // A count far past the cores is refused at once, naming the limit (it used to sit silent
+    // for minutes starting threads).
+    let err = fails(1, &["run", s(&model), "--input", s(&x), "--output", s(&dir.path().join("many.npy")), "--threads", "99999999"]);
+    assert!(err.contains("per core") && !dir.path().join("many.npy").exists(), "{err}");
+
+    // An input with no samples is an error, not "0 sample(s) … inf µs/sample" and exit 0.
+    let empty = dir.path().join("empty.npy");
+    std::fs::write(&empty, nanou_engine::npy::NpyArray::from_i8(vec![0, 60, 80, 3], &[]).to_bytes()).unwrap();
+    let out = dir.path().join("none.npy");
+    let err = fails(1, &["run", s(&model), "--input", s(&empty), "--output", s(&out)]);
+    assert!(err.contains("0 samples") && !out.exists(), "{err}");
 }

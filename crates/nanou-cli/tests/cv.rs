@@ -229,6 +229,8 @@ fn check_scheduler_plans(args: &[&str], out: &Path, ranking: &serde_json::Value)
     let plan: serde_json::Value = serde_json::from_str(&ok(&[args, &["--plan"]].concat())).unwrap();
     let err = fails(&[args, &["--plan", "--cpus-per-task", "2"]].concat());
     assert!(err.contains("--cpus-per-task and --mem only apply to --plan --format slurm"), "{err}");
+    let err = fails(&[args, &["--plan", "--format", "slurm", "--cpus-per-task", "0"]].concat());
+    assert!(err.contains("--cpus-per-task must be at least 1"), "{err}");
     let said = ok(&[args, &["--plan", "--format", "slurm", "--cpus-per-task", "1", "--mem", "1G"]].concat());
     assert!(said.contains("submit.sh"), "{said}");
     assert!(out.join("logs").is_dir(), "Slurm needs the log folder to exist");

@@ -113,6 +113,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         bail!("--jobs must be ≥ 1");
     }
     let format = args.format.unwrap_or(PlanFormat::Json);
+    if args.cpus_per_task == Some(0) {
+        bail!("--cpus-per-task must be at least 1 (Slurm rejects 0 at submit time)");
+    }
     if format != PlanFormat::Slurm && (args.cpus_per_task.is_some() || args.mem.is_some()) {
         bail!("--cpus-per-task and --mem only apply to --plan --format slurm");
     }

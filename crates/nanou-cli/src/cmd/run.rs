@@ -56,6 +56,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         (None, None) => unreachable!("clap requires --input or --image"),
     };
     let n = x.len() / info.byte_len();
+    if n == 0 {
+        let what = args.input.as_ref().map_or_else(|| "the input".to_string(), |p| p.display().to_string());
+        bail!("{what} holds 0 samples: nothing to run, no output written");
+    }
     // The output can be larger than the input: size it checked, and fail rather than abort.
     let out_len = n
         .checked_mul(model.output().byte_len())
