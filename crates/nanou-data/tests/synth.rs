@@ -97,3 +97,16 @@ fn garden_is_hard_for_a_colour_only_classifier() {
 fn field_is_hard_for_a_colour_only_classifier() {
     assert_hard(Preset::Field);
 }
+
+/// Fewer sequences than splits would leave a split empty (every split takes whole sequences):
+/// refused before anything is made, naming the count; one per split is enough.
+#[test]
+fn fewer_sequences_than_splits_are_refused() {
+    for n in [1, 2] {
+        let err = nanou_data::synth::validate(&SynthConfig { sequences: n, ..small(Preset::Garden) }).unwrap_err().to_string();
+        assert!(err.contains("sequences") && err.contains(&format!("{n} is fewer than the 3 splits")), "{err}");
+    }
+    nanou_data::synth::validate(&SynthConfig { sequences: 3, ..small(Preset::Garden) }).unwrap();
+    // Without a test split, two sequences are enough.
+    nanou_data::synth::validate(&SynthConfig { sequences: 2, ratios: [0.8, 0.2, 0.0], ..small(Preset::Garden) }).unwrap();
+}

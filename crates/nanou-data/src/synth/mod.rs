@@ -105,6 +105,15 @@ pub fn validate(cfg: &SynthConfig) -> Result<(), DataError> {
     if cfg.sequences == 0 || cfg.frames == 0 {
         return Err(DataError::InvalidParameter { field: "sequences/frames", reason: "must be at least 1".into() });
     }
+    // Splits take whole sequences: with fewer sequences than splits, one split is empty and
+    // every later training or evaluation on the set fails.
+    let splits = cfg.ratios.iter().filter(|&&r| r > 0.0).count();
+    if cfg.sequences < splits {
+        return Err(DataError::InvalidParameter {
+            field: "sequences",
+            reason: format!("{} is fewer than the {splits} splits (train, val, test), which each take whole sequences", cfg.sequences),
+        });
+    }
     check_count("--sequences", cfg.sequences, MAX_SYNTH_SEQUENCES)?;
     check_count("--frames", cfg.frames, MAX_SYNTH_FRAMES)?;
     check_count("--sequences × --frames", cfg.sequences.saturating_mul(cfg.frames), MAX_SYNTH_TOTAL_FRAMES)?;
