@@ -66,6 +66,9 @@ fn tiny_pipeline_exports_evaluates_predicts_and_resumes() {
     // Another seed is another run: refused, naming both settings, instead of "done" by skipping.
     let e = fails(&[&args[..], &["--seed", "5"][..]].concat());
     assert!(e.contains("other settings") && e.contains("\"seed\":5"), "{e}");
+    // --no-compiled scores without building the compile-time engine (the same run otherwise).
+    let log = ok(&[&args[..], &["--no-compiled"][..]].concat());
+    assert!(log.contains("compiled engine: not run: --no-compiled"), "{log}");
 
     let data = out.join("data");
     let model = out.join("model.tflite");

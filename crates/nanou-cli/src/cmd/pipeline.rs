@@ -80,6 +80,10 @@ pub struct Args {
     /// Skip the LiteRT comparison.
     #[arg(long)]
     pub no_oracle: bool,
+    /// Skip the compile-time engine check (it builds `nanou-compiled` with `cargo` in the
+    /// source checkout this binary was built from).
+    #[arg(long)]
+    pub no_compiled: bool,
 }
 
 const DEFAULT: &str = include_str!("../../../../presets/default.toml");
@@ -205,7 +209,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     ];
     let (host, host_run) = evaluate_host_engine(&model, test.samples(), 0.5, oracle)?;
     rows.push((row_labels::STUDENT_INT8_HOST, host));
-    let compiled = compiled_row(&model, &test, &host_run)?;
+    let compiled = if args.no_compiled { Err("--no-compiled".to_string()) } else { compiled_row(&model, &test, &host_run)? };
     if let Ok((outcome, _)) = &compiled {
         rows.push((row_labels::STUDENT_INT8_COMPILED, outcome.clone()));
     }
