@@ -273,6 +273,17 @@ fn check_scheduler_plans(args: &[&str], out: &Path, ranking: &serde_json::Value)
 /// each checkpoints and stops, cv exits 143 once they have, and no job is left running.
 #[test]
 fn sigterm_to_cv_alone_stops_every_job_with_a_checkpoint() {
+    stop_to_cv_alone_stops_every_job("-TERM", 143);
+}
+
+/// The same for a SIGINT sent to cv alone (`kill -INT PID`; a terminal's Ctrl-C reaches every
+/// job anyway): cv passes it on, and exits 130.
+#[test]
+fn sigint_to_cv_alone_stops_every_job_with_a_checkpoint() {
+    stop_to_cv_alone_stops_every_job("-INT", 130);
+}
+
+fn stop_to_cv_alone_stops_every_job(signal: &str, code: i32) {
     let (tmp, data, config) = tiny_cv_inputs();
     let out = tmp.path().join("cv");
     let (d, o, c) = (data.to_str().unwrap(), out.to_str().unwrap(), config.to_str().unwrap());
@@ -295,7 +306,7 @@ fn sigterm_to_cv_alone_stops_every_job_with_a_checkpoint() {
         }
         std::thread::sleep(Duration::from_millis(50));
     }
-    let _ = Command::new("kill").args(["-TERM", &cv.id().to_string()]).status();
+    let _ = Command::new("kill").args([signal, &cv.id().to_string()]).status();
     let deadline = Instant::now() + Duration::from_secs(120);
     let status = loop {
         if let Some(s) = cv.try_wait().unwrap() {
@@ -303,7 +314,7 @@ fn sigterm_to_cv_alone_stops_every_job_with_a_checkpoint() {
         }
         if Instant::now() > deadline {
             let _ = kill_group();
-            panic!("nanou cv did not stop within 120 s of SIGTERM");
+            panic!("nanou cv did not stop within 120 s of {signal}");
         }
         std::thread::sleep(Duration::from_millis(50));
     };
@@ -315,7 +326,7 @@ fn sigterm_to_cv_alone_stops_every_job_with_a_checkpoint() {
         let _ = kill_group();
     }
     assert!(!alive, "jobs were left running after cv exited:\n{log}");
-    assert_eq!(status.code(), Some(143), "{log}");
+    assert_eq!(status.code(), Some(code), "{log}");
     for (fold, t) in teachers.iter().enumerate() {
         assert!(log.contains(&format!("[teacher_fold{fold}] terminated: saving a checkpoint")), "{log}");
         assert!(!nanou_train::Checkpoint::load(t).unwrap().state.finished, "{}", t.display());

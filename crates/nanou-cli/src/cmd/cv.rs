@@ -330,15 +330,17 @@ struct Running<'a> {
     child: Child,
     relays: Vec<std::thread::JoinHandle<()>>,
     started: Instant,
-    /// SIGTERM has been passed on to it.
+    /// A stop has been passed on to it ([`forward_stop`]).
     terminated: bool,
 }
 
-/// Passes a SIGTERM that this process received on to its running jobs, once each: a terminal's
-/// Ctrl-C reaches every job itself, but `kill PID` or a scheduler's cancel of this process
-/// would leave them training on with no one waiting for them.
-fn forward_sigterm(running: &mut [Running]) {
-    if !stop::terminated() {
+/// Passes a stop that this process received (SIGTERM or SIGINT) on to its running jobs as
+/// SIGTERM, once each: a terminal's Ctrl-C reaches every job itself, but `kill [-INT] PID` or a
+/// scheduler's cancel of this process would leave them training on with no one waiting for
+/// them. SIGTERM, not SIGINT: a job that already had the terminal's Ctrl-C takes a second
+/// SIGINT as "abort now", but a first SIGTERM as the same request to checkpoint and stop.
+fn forward_stop(stop: &AtomicBool, running: &mut [Running]) {
+    if !stop.load(Ordering::SeqCst) {
         return;
     }
     for r in running.iter_mut().filter(|r| !r.terminated) {
@@ -383,7 +385,8 @@ fn run_jobs(jobs: &[Job], parallel: usize) -> anyhow::Result<()> {
         queue.retain(|j| {
             let blocked = j.depends_on.iter().any(|d| state.get(d.as_str()) == Some(&"failed"));
             if blocked {
-                stop::progress(&stop, format_args!("[skip] {}: a job it depends on failed", j.id));
+                let why = if stop.load(Ordering::SeqCst) { "not started (stopped; a rerun resumes it)" } else { "a job it depends on failed" };
+                stop::progress(&stop, format_args!("[skip] {}: {why}", j.id));
                 failed.push(j.id.clone());
             }
             !blocked
@@ -395,7 +398,7 @@ fn run_jobs(jobs: &[Job], parallel: usize) -> anyhow::Result<()> {
             bail!("jobs {:?} wait on dependencies that never run", queue.iter().map(|j| &j.id).collect::<Vec<_>>());
         }
         std::thread::sleep(Duration::from_millis(100));
-        forward_sigterm(&mut running);
+        forward_stop(&stop, &mut running);
         let mut i = 0;
         while i < running.len() {
             match running[i].child.try_wait()? {
