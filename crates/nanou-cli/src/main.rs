@@ -52,11 +52,29 @@ fn main() -> std::process::ExitCode {
             let status = stop::exit_status(&err);
             if status != 141 {
                 // Best effort: stderr may be the pipe that closed.
-                let _ = errln!("error: {err:#}");
+                let _ = errln!("error: {}", error_text(&err));
             }
             std::process::ExitCode::from(status)
         }
     }
+}
+
+/// The error and its causes, outermost first, joined by ": ", each cause said once: many
+/// errors quote their source in their own message (`reading X: {source}`) and also return it
+/// as their source, which `{:#}` would print a second time.
+fn error_text(err: &anyhow::Error) -> String {
+    let mut text = String::new();
+    for cause in err.chain() {
+        let msg = cause.to_string();
+        if text.contains(&msg) {
+            continue;
+        }
+        if !text.is_empty() {
+            text.push_str(": ");
+        }
+        text.push_str(&msg);
+    }
+    text
 }
 
 /// Runs the verb.

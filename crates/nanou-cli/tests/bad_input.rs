@@ -220,6 +220,18 @@ fn allocation_sized_flags_are_refused_with_their_limit() {
 
 /// Case 8: `prepare` decodes every file it accepts: a truncated PNG is refused by name, for
 /// the image and for the mask, and no output appears.
+/// An error whose message quotes its cause says it once, not once per layer of the chain.
+#[test]
+fn an_error_says_its_cause_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let empty = dir.path().join("empty.tflite");
+    std::fs::write(&empty, b"").unwrap();
+    let err = fails(1, &["inspect", s(&empty)]);
+    assert_eq!(err.matches("too short").count(), 1, "{err}");
+    let err = fails(1, &["export", "--checkpoint", s(&empty), "--out", s(&dir.path().join("m.tflite"))]);
+    assert_eq!(err.matches("bad magic").count(), 1, "{err}");
+}
+
 #[test]
 fn prepare_refuses_a_truncated_png() {
     let dir = tempfile::tempdir().unwrap();
