@@ -220,6 +220,24 @@ fn allocation_sized_flags_are_refused_with_their_limit() {
 
 /// Case 8: `prepare` decodes every file it accepts: a truncated PNG is refused by name, for
 /// the image and for the mask, and no output appears.
+/// `eval` and `predict` tell a .tflite from a checkpoint by its content (the TFL3 identifier),
+/// so a model named `M.TFLITE` or `model.bin` is not read as a corrupt checkpoint.
+#[test]
+fn a_model_is_known_by_its_content_not_its_name() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("data");
+    support::tiny_data(&data);
+    let want = ok(&["eval", "--model", s(&model()), "--data", s(&data), "--no-oracle", "--json"]);
+    for name in ["M.TFLITE", "model.bin"] {
+        let renamed = dir.path().join(name);
+        std::fs::copy(model(), &renamed).unwrap();
+        let got = ok(&["eval", "--model", s(&renamed), "--data", s(&data), "--no-oracle", "--json"]);
+        assert_eq!(got.replace(s(&renamed), "M"), want.replace(s(&model()), "M"), "{name}");
+        let img = std::fs::read_dir(data.join("test/img")).unwrap().next().unwrap().unwrap().path();
+        ok(&["predict", s(&renamed), s(&img), "--out", s(&dir.path().join(format!("pred-{name}")))]);
+    }
+}
+
 /// An error whose message quotes its cause says it once, not once per layer of the chain.
 #[test]
 fn an_error_says_its_cause_once() {

@@ -38,7 +38,7 @@ pub fn evaluate(model: &Path, samples: &[Sample], threshold: f32, oracle: bool) 
     if samples.is_empty() {
         bail!("no samples to evaluate");
     }
-    if model.extension().is_some_and(|e| e == "tflite") {
+    if nanou_tflite::is_tflite_file(model) {
         Ok(evaluate_host_engine(model, samples, threshold, oracle)?.0)
     } else {
         evaluate_checkpoint(model, samples, threshold)

@@ -38,6 +38,6 @@ pub mod schema {
 pub use error::{ReadError, ValidateError, WriteError};
 pub use ir::*;
 pub use opcode::builtin_name;
-pub use read::{read, read_file};
+pub use read::{is_tflite_file, read, read_file};
 pub use validate::{Rules, validate, validate_with};
 pub use write::{encode, to_schema, write};

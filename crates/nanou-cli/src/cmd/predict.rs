@@ -35,7 +35,7 @@ pub struct Args {
 
 /// Runs the verb.
 pub fn run(args: Args) -> anyhow::Result<()> {
-    if args.model.extension().is_none_or(|e| e != "tflite") {
+    if !nanou_tflite::is_tflite_file(&args.model) {
         bail!("{}: predict runs INT8 .tflite models; export a checkpoint first with `nanou export`", args.model.display());
     }
     let outputs = output_names(&args.out, &args.images)?;

@@ -69,6 +69,15 @@ pub fn read_file(path: impl AsRef<Path>) -> Result<Graph, ReadError> {
     })
 }
 
+/// Whether `path` is to be read as a TFLite model: its bytes 4..8 are the `TFL3` identifier,
+/// or it is named `*.tflite` in any case (then a reader's error says what is wrong with it).
+/// For verbs that take a model or a checkpoint: by content first, as images are read.
+pub fn is_tflite_file(path: &Path) -> bool {
+    let mut head = [0_u8; 8];
+    let identified = std::fs::File::open(path).and_then(|mut f| std::io::Read::read_exact(&mut f, &mut head)).is_ok() && &head[4..8] == b"TFL3";
+    identified || path.extension().is_some_and(|e| e.eq_ignore_ascii_case("tflite"))
+}
+
 /// The root offset needs bytes 0..4 and the identifier bytes 4..8.
 fn check_header(bytes: &[u8]) -> Result<(), ReadError> {
     if bytes.len() < 8 {
