@@ -26,6 +26,13 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     if fs::metadata(path).is_ok_and(|m| !m.is_file() && !m.is_dir()) {
         return fs::OpenOptions::new().write(true).open(path).and_then(|mut f| f.write_all(bytes)).map_err(Error::io("write", path));
     }
+    // Said before the temporary: its own error would name only the temporary's failure.
+    let parent = parent_of(path);
+    match fs::metadata(parent) {
+        Ok(m) if m.is_dir() => {}
+        Ok(_) => return Err(Error::Io { op: "write into", path: parent.to_path_buf(), source: std::io::Error::other("not a folder") }),
+        Err(e) => return Err(Error::Io { op: "write into the folder", path: parent.to_path_buf(), source: e }),
+    }
     let tmp = temp_sibling(path)?;
     let result = (|| {
         let mut f = File::create_new(&tmp).map_err(Error::io("create a temporary for", path))?;
@@ -70,6 +77,18 @@ mod tests {
         assert_eq!(fs::read(&real).unwrap(), b"new");
         write_atomic(Path::new("/dev/null"), b"gone").unwrap();
         assert!(!fs::metadata("/dev/null").unwrap().is_file(), "/dev/null is still a device");
+    }
+
+    #[test]
+    fn a_missing_or_file_parent_is_named() {
+        let dir = tempfile::tempdir().unwrap();
+        let missing = dir.path().join("no/such/dir");
+        let err = write_atomic(&missing.join("o.npy"), b"x").unwrap_err().to_string();
+        assert!(err.contains(&format!("write into the folder {}", missing.display())) && err.contains("No such file"), "{err}");
+        let file = dir.path().join("f");
+        fs::write(&file, b"").unwrap();
+        let err = write_atomic(&file.join("o.npy"), b"x").unwrap_err().to_string();
+        assert!(err.contains(&format!("write into {}: not a folder", file.display())), "{err}");
     }
 
     #[test]
