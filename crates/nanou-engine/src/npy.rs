@@ -352,7 +352,8 @@ impl Header {
         while c.peek() != Some(')') {
             let w = c.word();
             if w.is_empty() || !w.bytes().all(|b| b.is_ascii_digit()) {
-                return Err(format!("bad shape entry {w:?}"));
+                let at = if w.is_empty() { c.snippet() } else { w };
+                return Err(format!("bad shape entry {at:?}: entries are non-negative integers"));
             }
             dims.push(w.parse::<usize>().map_err(|_| format!("shape entry {w} is too large"))?);
             match c.peek() {

@@ -20,7 +20,7 @@ pub struct Args {
     #[arg(long)]
     pub data: Option<PathBuf>,
     /// Calibrate on `--data` even when the checkpoint has QAT observers (PTQ instead of QAT ranges).
-    #[arg(long)]
+    #[arg(long, requires = "data")]
     pub recalibrate: bool,
     /// Append a LOGISTIC op (int8 probabilities) after the logits.
     #[arg(long)]
