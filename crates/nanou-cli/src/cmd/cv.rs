@@ -14,7 +14,7 @@
 
 use std::collections::BTreeMap;
 use std::io::{BufRead, BufReader};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -195,6 +195,7 @@ fn write_slurm(args: &Args, layout: &CvPaths, record: &RunRecord, jobs: &[Job]) 
     for s in &scripts {
         write_atomic(&layout.slurm().join(&s.name), s.text.as_bytes())?;
     }
+    remove_stale_sbatch(&layout.slurm(), &scripts)?;
     let submit = layout.slurm().join("submit.sh");
     outln!(
         "wrote {} Slurm scripts for {} jobs to {}; submit with: bash {} (logs in {}; running it again reruns only unfinished jobs)",
@@ -204,6 +205,20 @@ fn write_slurm(args: &Args, layout: &CvPaths, record: &RunRecord, jobs: &[Job]) 
         submit.display(),
         layout.logs().display()
     )
+}
+
+/// Removes the `.sbatch` scripts an earlier plan of this run wrote for grid points the new one
+/// has not (`slurm/` is this run's own; submit.sh no longer names them, and left there they
+/// read as part of the plan).
+fn remove_stale_sbatch(dir: &Path, scripts: &[nanou_train::cv::Script]) -> anyhow::Result<()> {
+    for entry in std::fs::read_dir(dir).with_context(|| format!("reading {}", dir.display()))? {
+        let path = entry.with_context(|| format!("reading {}", dir.display()))?.path();
+        let name = path.file_name().and_then(|n| n.to_str()).unwrap_or_default();
+        if name.ends_with(".sbatch") && !scripts.iter().any(|s| s.name == name) {
+            std::fs::remove_file(&path).with_context(|| format!("removing the stale {}", path.display()))?;
+        }
+    }
+    Ok(())
 }
 
 /// The `nanou cv` arguments of the ranking job: this run, named by canonical paths, with
