@@ -27,6 +27,9 @@ impl RunLock {
     /// Creates `dir` if needed and locks it, or fails with [`Error::InUse`] naming the holder.
     /// Temporaries left in `dir` by a killed writer are removed (nobody else writes there now).
     pub fn acquire(dir: &Path) -> Result<Self> {
+        if std::fs::metadata(dir).is_ok_and(|m| !m.is_dir()) {
+            return Err(Error::Io { op: "use as an output folder", path: dir.to_path_buf(), source: std::io::Error::other("a file is in the way") });
+        }
         std::fs::create_dir_all(dir).map_err(Error::io("create", dir))?;
         let path = dir.join(LOCK_FILE);
         // A folder moved aside between open and lock leaves us holding its old lock file:
@@ -108,6 +111,16 @@ mod tests {
         assert_eq!(err.to_string(), format!("{} is in use by pid {}", run.display(), std::process::id()));
         drop(lock);
         RunLock::acquire(&run).unwrap();
+    }
+
+    #[test]
+    fn a_file_in_the_way_is_named() {
+        let dir = tempfile::tempdir().unwrap();
+        let file = dir.path().join("run");
+        std::fs::write(&file, b"notes").unwrap();
+        let err = RunLock::acquire(&file).unwrap_err().to_string();
+        assert_eq!(err, format!("use as an output folder {}: a file is in the way", file.display()));
+        assert_eq!(std::fs::read(&file).unwrap(), b"notes");
     }
 
     #[test]
