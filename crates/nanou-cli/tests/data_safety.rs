@@ -61,15 +61,22 @@ fn pipeline_and_cv_refuse_an_out_holding_files_they_did_not_make() {
     assert!(!foreign.join(nanou_io::LOCK_FILE).exists(), "a refused run left its lock file");
 }
 
-/// `prepare --force` does not move aside a folder that a running command holds (the run would
-/// lose its folder mid-way); once the holder is gone it does.
-#[test]
-fn prepare_force_refuses_a_folder_a_run_holds() {
+/// A temporary folder holding `src/{img,mask}`: the trained fixture's train frames in the
+/// layout `prepare --format folder` reads.
+fn folder_source() -> (tempfile::TempDir, std::path::PathBuf) {
     let t = trained();
     let tmp = tempfile::tempdir().unwrap();
     let src = tmp.path().join("src");
     copy_tree(&t.data.join("train/img"), &src.join("img"));
     copy_tree(&t.data.join("train/mask"), &src.join("mask"));
+    (tmp, src)
+}
+
+/// `prepare --force` does not move aside a folder that a running command holds (the run would
+/// lose its folder mid-way); once the holder is gone it does.
+#[test]
+fn prepare_force_refuses_a_folder_a_run_holds() {
+    let (tmp, src) = folder_source();
     let busy = tmp.path().join("busy");
     let lock = nanou_io::RunLock::acquire(&busy).unwrap();
     std::fs::write(busy.join("work.txt"), b"in progress").unwrap();
@@ -89,11 +96,7 @@ fn prepare_force_refuses_a_folder_a_run_holds() {
 /// real --force moves the old output aside.
 #[test]
 fn prepare_never_overwrites_its_source_and_force_keeps_the_old_output() {
-    let t = trained();
-    let tmp = tempfile::tempdir().unwrap();
-    let src = tmp.path().join("src");
-    copy_tree(&t.data.join("train/img"), &src.join("img"));
-    copy_tree(&t.data.join("train/mask"), &src.join("mask"));
+    let (tmp, src) = folder_source();
     let before = snapshot(&src);
     for out in [src.clone(), src.join("img"), src.join("img/new"), tmp.path().to_path_buf()] {
         let (_, se) = refused(&["prepare", "--format", "folder", "--src", s(&src), "--out", s(&out), "--force"]);
