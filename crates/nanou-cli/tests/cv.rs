@@ -267,6 +267,23 @@ fn check_scheduler_plans(args: &[&str], out: &Path, ranking: &serde_json::Value)
     assert!(err.contains("--rank-only") && err.contains("T2_a0.5_fold0"), "{err}");
     assert_eq!(results(out).len(), 3, "--rank-only ran a job");
     std::fs::rename(out.join("aside.json"), out.join("results/T2_a0.5_fold0.json")).unwrap();
+
+    // A narrower plan removes the scripts of the grid points it dropped (submit.sh no longer
+    // names them), and is refused nothing else.
+    let t = args.iter().position(|a| *a == "--temperatures").unwrap();
+    let narrower = [&args[..t + 2], &args[t + 3..]].concat();
+    ok(&[&narrower[..], &["--plan", "--format", "slurm"]].concat());
+    let mut files: Vec<String> = std::fs::read_dir(&slurm).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+    files.sort();
+    assert_eq!(files, ["rank.sbatch", "students-T2_a0.5.sbatch", "submit.sh", "teachers.sbatch"]);
+
+    // Ranking a folder no cv run made fails without creating it.
+    let fresh = out.with_file_name("never-ran");
+    let o = args.iter().position(|a| *a == "--out").unwrap();
+    let elsewhere = [&args[..o + 1], &[fresh.to_str().unwrap()], &args[o + 2..], &["--rank-only"]].concat();
+    let err = fails(&elsewhere);
+    assert!(err.contains("holds no cv run"), "{err}");
+    assert!(!fresh.exists(), "--rank-only created {}", fresh.display());
 }
 
 /// A SIGTERM sent to `nanou cv` alone (`kill PID`, a scheduler cancelling it) reaches its jobs:

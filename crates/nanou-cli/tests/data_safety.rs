@@ -23,6 +23,15 @@ fn train_refuses_an_out_holding_a_run_unless_resume_or_force() {
     assert!(se.contains("holds a training run") && se.contains("--resume") && se.contains("--force"), "{se}");
     assert!(!so.contains("done"), "{so}");
     assert_eq!(snapshot(&out), before, "a refused run changed the old one");
+    // --force with a mistake it can see first (missing data, a student without --teacher)
+    // leaves the old run where it is.
+    let missing = tmp.path().join("no-such-data");
+    let (_, se) = refused(&["train", "teacher", "--data", s(&missing), "--out", s(&out), "--config", s(&t.config), "--force"]);
+    assert!(se.contains(&missing.display().to_string()), "{se}");
+    let (_, se) = refused(&["train", "student", "--data", s(&t.data), "--out", s(&out), "--config", s(&t.config), "--force"]);
+    assert!(se.contains("needs --teacher"), "{se}");
+    assert_eq!(snapshot(&out), before, "a failed --force moved or changed the old run");
+    assert_eq!(std::fs::read_dir(tmp.path()).unwrap().count(), 1, "a failed --force set the old run aside");
 
     let log = ok(&[&args[..], &["--force"]].concat());
     let old: Vec<_> = std::fs::read_dir(tmp.path()).unwrap().map(|e| e.unwrap().path()).filter(|p| p != &out).collect();
@@ -59,6 +68,14 @@ fn pipeline_and_cv_refuse_an_out_holding_files_they_did_not_make() {
     assert!(se.contains("no `nanou cv` run made") && se.contains("cv.json"), "{se}");
     assert_eq!(snapshot(&foreign), before, "a refused run wrote into the folder");
     assert!(!foreign.join(nanou_io::LOCK_FILE).exists(), "a refused run left its lock file");
+    // A folder named like cv's own fold sets, holding the user's files, is not replaced.
+    let folds = tmp.path().join("mine-folds");
+    std::fs::create_dir_all(folds.join("folds/fold0")).unwrap();
+    std::fs::write(folds.join("folds/fold0/split.csv"), b"my split").unwrap();
+    let before = snapshot(&folds);
+    let (_, se) = refused(&["cv", "--data", s(&t.data), "--k", "2", "--out", s(&folds), "--config", s(&t.config), "--epochs", "1"]);
+    assert!(se.contains("was not made by `nanou cv`"), "{se}");
+    assert_eq!(snapshot(&folds), before, "cv replaced a folds folder it did not make");
 }
 
 /// A temporary folder holding `src/{img,mask}`: the trained fixture's train frames in the

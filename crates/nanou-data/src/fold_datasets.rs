@@ -77,6 +77,19 @@ pub fn fold_dir(dst: &Path, index: usize) -> PathBuf {
     dst.join(format!("fold{index}"))
 }
 
+/// Whether `dir` holds nothing but fold folders (`fold0`, `fold1`, …) whose `split.json` a
+/// generator starting with `generator` wrote: a fold set [`write_folds`] made, which its maker
+/// may replace, as opposed to a user's folder of the same name.
+pub fn is_fold_set_of(dir: &Path, generator: &str) -> bool {
+    let Ok(entries) = std::fs::read_dir(dir) else { return false };
+    entries.into_iter().all(|e| {
+        e.is_ok_and(|e| {
+            let numbered = e.file_name().to_str().and_then(|n| n.strip_prefix("fold")).is_some_and(|i| i.parse::<usize>().is_ok());
+            numbered && SplitManifest::read(&e.path().join(MANIFEST_FILE)).is_ok_and(|m| m.generator.starts_with(generator))
+        })
+    })
+}
+
 /// Writes every fold under `dst` (which must be absent or empty): built beside it, then
 /// renamed (`nanou_io::StagedDir`), so a crash never leaves a half-written fold set behind. `source_root` is the dataset the
 /// frames came from (its `prepare.json`, if any, is copied so the ignore value carries over).

@@ -21,7 +21,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, bail};
-use nanou_data::fold_datasets::{list_frames, sequence_sizes, write_folds};
+use nanou_data::fold_datasets::{is_fold_set_of, list_frames, sequence_sizes, write_folds};
 use nanou_data::folds::{DEFAULT_EARLY_STOP_FRACTION, Fold, grouped_k_fold};
 use nanou_data::Split;
 use nanou_train::cv::paths::{FOLDS_DIR, RUN_FILE};
@@ -31,6 +31,9 @@ use nanou_train::{continue_flag, job_done};
 
 use crate::device::DeviceArg;
 use crate::stop;
+
+/// How the fold sets' `split.json` name their maker (its start: the arguments follow).
+const GENERATOR: &str = "nanou cv ";
 
 /// Arguments of `nanou cv`.
 #[derive(clap::Args, Debug)]
@@ -126,6 +129,15 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     refuse_overlap(Role::new("--out", &args.out), &inputs)?;
     crate::run_dir::refuse_foreign(&args.out, RUN_FILE, &[FOLDS_DIR], "cv")?;
+    let folds = args.out.join(FOLDS_DIR);
+    if folds.exists() && !args.out.join(RUN_FILE).exists() && !is_fold_set_of(&folds, GENERATOR) {
+        // Only a start that died before recording cv.json leaves folds of its own to replace.
+        bail!("{} was not made by `nanou cv` (it holds more than fold sets that cv wrote) and there is no {RUN_FILE}: choose a new or empty --out", folds.display());
+    }
+    if args.rank_only && !args.out.join(RUN_FILE).is_file() {
+        // Ranking a folder no cv run has made would first create it and plan folds in it.
+        bail!("--rank-only: {} holds no cv run (no {RUN_FILE}); run `nanou cv` without --rank-only first", args.out.display());
+    }
     // Owned for the whole run; each job locks its own folder inside.
     let _lock = RunLock::acquire(&args.out)?;
     let out = std::fs::canonicalize(&args.out).with_context(|| format!("resolving {}", args.out.display()))?;
@@ -254,7 +266,8 @@ fn ensure_folds(args: &Args, layout: &CvPaths) -> anyhow::Result<RunRecord> {
     };
     let run_file = layout.run_file();
     if run_file.is_file() {
-        let before: RunRecord = serde_json::from_slice(&std::fs::read(&run_file)?).with_context(|| format!("reading {}", run_file.display()))?;
+        let bytes = std::fs::read(&run_file).with_context(|| format!("reading {}", run_file.display()))?;
+        let before: RunRecord = serde_json::from_slice(&bytes).with_context(|| format!("reading {}", run_file.display()))?;
         if before != record {
             let what = if before.folds != record.folds || before.data != record.data {
                 format!("other folds (data {}, k {}, early-stop fraction {})", before.data, before.k, before.early_stop_fraction)
@@ -266,7 +279,8 @@ fn ensure_folds(args: &Args, layout: &CvPaths) -> anyhow::Result<RunRecord> {
         return Ok(record);
     }
     if layout.folds().exists() {
-        // Folds without cv.json: an earlier start died before recording them.
+        // Folds without cv.json: an earlier start died before recording them (`run` refused
+        // any other folder of that name).
         std::fs::remove_dir_all(layout.folds()).with_context(|| format!("removing {}", layout.folds().display()))?;
     }
     for f in &record.folds {
@@ -278,7 +292,7 @@ fn ensure_folds(args: &Args, layout: &CvPaths) -> anyhow::Result<RunRecord> {
             f.train.len()
         )?;
     }
-    write_folds(&layout.folds(), &data, &record.folds, &frames, &format!("nanou cv --k {} from {}", args.k, data.display()))?;
+    write_folds(&layout.folds(), &data, &record.folds, &frames, &format!("{GENERATOR}--k {} from {}", args.k, data.display()))?;
     write_atomic(&run_file, &serde_json::to_vec_pretty(&record)?)?;
     Ok(record)
 }

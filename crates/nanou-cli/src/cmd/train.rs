@@ -145,7 +145,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         bail!("--freeze needs --init CKPT (the student whose encoder is kept)");
     }
     let init = args.init.as_deref().map(|checkpoint| StudentInit { checkpoint, freeze: args.freeze.unwrap_or(Freeze::None) });
-    // Before --out is touched: a missing GPU must not cost a moved-aside run.
+    // Before --out is touched: a missing GPU or --teacher must not cost a moved-aside run.
+    let teacher_ckpt = match (args.phase, &args.teacher) {
+        (Phase::Student, None) => bail!("`nanou train student` needs --teacher CKPT (e.g. OUT_TEACHER/best.ckpt)"),
+        (Phase::Student, Some(p)) => Some(p.clone()),
+        (Phase::Teacher, Some(_)) => bail!("--teacher only applies to `nanou train student`"),
+        (Phase::Teacher, None) => None,
+    };
     let device = device(args.device)?;
     refuse_overlaps(&args)?;
     let lock = RunLock::acquire(&args.out)?;
@@ -153,6 +159,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         let what = args.score_out.as_ref().map_or(format!("{} holds a finished run", args.out.display()), |p| format!("{} exists", p.display()));
         return outln!("train {}: done already ({what}); nothing to run", format!("{:?}", args.phase).to_lowercase());
     }
+    // Also before --force moves the old run aside: unreadable data leaves it in place.
+    let opts = LoadOptions::default();
+    let train = Dataset::open(&args.data, Split::Train, &opts).with_context(|| format!("loading {}", args.data.display()))?;
+    let val = Dataset::open(&args.data, Split::Val, &opts).with_context(|| format!("loading {}", args.data.display()))?;
     let (resume, force) = if args.carry_on {
         let flag = continue_flag(&args.out)?;
         (flag == Some("--resume"), flag == Some("--force"))
@@ -161,15 +171,6 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     };
     let _lock = claim(lock, &args.out, resume, force)?;
     check_transfer_record(&args.out, init.as_ref(), resume)?;
-    let teacher_ckpt = match (args.phase, &args.teacher) {
-        (Phase::Student, None) => bail!("`nanou train student` needs --teacher CKPT (e.g. OUT_TEACHER/best.ckpt)"),
-        (Phase::Student, Some(p)) => Some(p.clone()),
-        (Phase::Teacher, Some(_)) => bail!("--teacher only applies to `nanou train student`"),
-        (Phase::Teacher, None) => None,
-    };
-    let opts = LoadOptions::default();
-    let train = Dataset::open(&args.data, Split::Train, &opts).with_context(|| format!("loading {}", args.data.display()))?;
-    let val = Dataset::open(&args.data, Split::Val, &opts).with_context(|| format!("loading {}", args.data.display()))?;
 
     let stop = stop::flag()?;
     let spec = RunSpec {
