@@ -112,6 +112,25 @@ fn tiny_pipeline_exports_evaluates_predicts_and_resumes() {
 }
 
 /// A one-op CONV_2D model `[1, h, w, 3] → [1, h, w, c_out]`.
+/// A finished phase is reused only on the data it was trained on: a `--data` refilled since
+/// is refused, not reported done with the old models.
+#[test]
+fn a_rerun_on_refilled_data_is_refused() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (data, out) = (tmp.path().join("data"), tmp.path().join("run"));
+    let (d, o) = (data.to_str().unwrap(), out.to_str().unwrap());
+    let synth = |seed: &str| ok(&["synth", "--out", d, "--sequences", "6", "--frames", "3", "--seed", seed]);
+    synth("1");
+    let args = ["pipeline", "--preset", "smoke", "--data", d, "--out", o, "--no-oracle", "--no-compiled"];
+    ok(&args);
+    std::fs::rename(&data, tmp.path().join("data.old")).unwrap();
+    synth("2");
+    let before = std::fs::read(out.join("eval.json")).unwrap();
+    let e = fails(&args);
+    assert!(e.contains("trained on other data") && e.contains(&out.join("teacher").display().to_string()), "{e}");
+    assert_eq!(std::fs::read(out.join("eval.json")).unwrap(), before, "the refused rerun rewrote the scores");
+}
+
 fn one_conv_model(h: usize, w: usize, c_out: usize) -> Vec<u8> {
     use nanou_tflite::{Activation, Conv2DOptions, DType, Graph, OpKind, Operator, Padding, Quantization, Tensor};
     let t = |name: &str, shape: Vec<usize>, dtype, quant, data| Tensor { name: name.into(), shape, dtype, quant, data };

@@ -20,6 +20,7 @@ use nanou_eval::report::{AgreementEntry, CurvesSource, ModelRow, row_labels};
 use nanou_eval::{Agreement, ReportInput, write_report};
 use nanou_export::{ExportRequest, export_checkpoint, write_model};
 use nanou_io::{Role, RunLock, refuse_overlap, write_atomic};
+use nanou_train::store::run_record::dataset_hash;
 use nanou_train::{Checkpoint, Event, RunSpec, TrainConfig, train_student, train_teacher};
 
 use nanou_score::{EngineRun, Outcome, compiled_agreement, evaluate, evaluate_host_engine, load_split};
@@ -281,6 +282,23 @@ fn prepare_data(args: &Args) -> anyhow::Result<PathBuf> {
     Ok(root)
 }
 
+/// A finished phase is reused only on the data it was trained on: training's own `--resume`
+/// check never runs for it, and `--data` may have been refilled since (`prepare --force`).
+fn refuse_other_data(record: &nanou_train::RunRecord, train: &Dataset, val: &Dataset, out: &Path) -> anyhow::Result<()> {
+    let now = dataset_hash([train.samples(), val.samples()]);
+    if record.dataset_hash != now {
+        let short = |h: &str| h.get(..12).unwrap_or(h).to_string();
+        bail!(
+            "{} was trained on other data (dataset sha256 {} from {}; the data now has {}): rerun on that data, or use a new --out",
+            out.display(),
+            short(&record.dataset_hash),
+            record.data_root,
+            short(&now)
+        );
+    }
+    Ok(())
+}
+
 /// Trains one phase unless its checkpoint says finished; returns the best checkpoint.
 #[allow(clippy::too_many_arguments)]
 fn train_phase(
@@ -295,9 +313,13 @@ fn train_phase(
 ) -> anyhow::Result<PathBuf> {
     let _lock = RunLock::acquire(out)?;
     let (last, best) = (out.join("last.ckpt"), out.join("best.ckpt"));
-    if last.is_file() && best.is_file() && Checkpoint::load(&last)?.state.finished {
-        stage(i, name, &format!("{} finished, skipped", last.display()))?;
-        return Ok(best);
+    if last.is_file() && best.is_file() {
+        let state = Checkpoint::load(&last)?.state;
+        if state.finished {
+            refuse_other_data(&state.manifest, train, val, out)?;
+            stage(i, name, &format!("{} finished, skipped", last.display()))?;
+            return Ok(best);
+        }
     }
     let resume = last.is_file();
     let phase = if teacher.is_some() { &config.student } else { &config.teacher };
