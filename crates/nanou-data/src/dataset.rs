@@ -154,7 +154,14 @@ impl Dataset {
         let non_binary_pixels = loaded.iter().map(|l| l.non_binary).sum();
         let mismatches: Vec<&String> = loaded.iter().flat_map(|l| &l.mismatches).collect();
         if opts.warn && !mismatches.is_empty() {
-            eprintln!("warning: {}: {} file(s) decoded by content, not by extension, e.g. {}", dir.display(), mismatches.len(), mismatches[0]);
+            // Not eprintln!, as below.
+            let _ = writeln!(
+                std::io::stderr(),
+                "warning: {}: {} file(s) decoded by content, not by extension, e.g. {}",
+                dir.display(),
+                mismatches.len(),
+                mismatches[0]
+            );
         }
         let extension_mismatches = mismatches.len();
         let mut samples: Vec<Sample> = loaded.into_iter().map(|l| l.sample).collect();

@@ -114,7 +114,7 @@ fn refuse_overlaps(model: &Path, images: &[PathBuf], outputs: &[(PathBuf, PathBu
 fn load_rgb(path: &Path) -> anyhow::Result<Vec<u8>> {
     let (rgb, note) = read_rgb_resized(path, INPUT_W, INPUT_H)?;
     if let Some(note) = note {
-        eprintln!("warning: {note}");
+        errln!("warning: {note}")?;
     }
     Ok(rgb)
 }

@@ -146,7 +146,7 @@ fn input_from_image(
     }
     let (rgb, note) = nanou_data::image_file::read_rgb_resized(path, w, h)?;
     if let Some(note) = note {
-        eprintln!("warning: {note}");
+        errln!("warning: {note}")?;
     }
     let q = info.quant.with_context(|| "model input is not quantized")?;
     Ok(nanou_data::preprocess::quantize_input(&rgb, q))
