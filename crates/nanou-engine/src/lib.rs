@@ -23,5 +23,5 @@ pub use error::{EngineError, Result};
 pub use lower::lower;
 pub use plan::{ArenaPlan, plan};
 pub use program::{Buffer, BufferId, Program, Step, StepKind};
-pub use runtime::{Model, TensorInfo};
+pub use runtime::{MAX_ARENA_BYTES, Model, TensorInfo};
 pub use simd_env::apply_simd_env;

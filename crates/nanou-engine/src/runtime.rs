@@ -30,6 +30,23 @@ impl TensorInfo {
     }
 }
 
+/// Largest activation tensor, and arena, a model may ask for: far beyond any model this engine
+/// is for (Nano-U at 120×160 needs 35 KB), so that a crafted file gets an error at load instead
+/// of an allocation abort or sizes that wrap.
+pub const MAX_ARENA_BYTES: usize = 1 << 30;
+
+/// Every buffer's byte size, computed without overflow and within [`MAX_ARENA_BYTES`] (the
+/// planner adds them unchecked).
+fn check_sizes(program: &Program) -> Result<()> {
+    for b in &program.buffers {
+        let bytes = b.shape.iter().try_fold(b.dtype.size(), |acc, &d| acc.checked_mul(d));
+        if bytes.is_none_or(|n| n > MAX_ARENA_BYTES) {
+            return Err(EngineError::Graph(format!("tensor `{}` of shape {:?} is over the {MAX_ARENA_BYTES} bytes this runtime allows", b.name, b.shape)));
+        }
+    }
+    Ok(())
+}
+
 /// A model ready to run: program, plan and arena, all sized at load.
 #[derive(Clone, Debug)]
 pub struct Model {
@@ -45,6 +62,7 @@ impl Model {
     /// Lowers and plans a graph. The graph must have one input and one output.
     pub fn from_graph(graph: &Graph) -> Result<Self> {
         let program = lower(graph)?;
+        check_sizes(&program)?;
         let plan = plan(&program);
         check_disjoint(&program, &plan)?;
         let [input_id] = program.inputs[..] else {
@@ -75,6 +93,14 @@ impl Model {
         };
         let input = info(input_id, graph.inputs[0]);
         let output = info(output_id, graph.outputs[0]);
+        for (what, t) in [("input", &input), ("output", &output)] {
+            if t.byte_len() == 0 {
+                return Err(EngineError::Graph(format!("the model's {what} `{}` has no elements (shape {:?})", t.name, t.shape)));
+            }
+        }
+        if plan.peak_bytes > MAX_ARENA_BYTES {
+            return Err(EngineError::Graph(format!("its activations need {} bytes at once, over the {MAX_ARENA_BYTES} this runtime allows", plan.peak_bytes)));
+        }
         let arena = vec![0u64; plan.peak_bytes.div_ceil(8)];
         Ok(Model {
             program,

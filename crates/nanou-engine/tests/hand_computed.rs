@@ -297,3 +297,18 @@ fn reference_model_plan_fits_well_below_the_papers_stack_peak() {
     assert!(p.peak_bytes >= 2 * 38_400, "peak {}", p.peak_bytes);
     assert!(p.peak_bytes < 100_000, "peak {}", p.peak_bytes);
 }
+
+/// A crafted file cannot make the runtime abort or wrap a size: tensors over the arena limit
+/// (or whose byte size overflows) and inputs or outputs with no elements are errors at load.
+#[test]
+fn oversized_and_empty_tensors_are_refused_at_load() {
+    let passthrough = |shape: &[usize]| graph(vec![act(shape, 1.0, 0)], vec![], 0, 0);
+    for shape in [[1, 65535, 65535, 255], [1, usize::MAX / 2, 3, 1]] {
+        let err = Model::from_graph(&passthrough(&shape)).unwrap_err().to_string();
+        assert!(err.contains(&format!("over the {} bytes", nanou_engine::MAX_ARENA_BYTES)), "{shape:?}: {err}");
+    }
+    let err = Model::from_graph(&passthrough(&[1, 0, 80, 3])).unwrap_err().to_string();
+    assert!(err.contains("has no elements"), "{err}");
+    // A model-sized pass-through still loads.
+    assert!(Model::from_graph(&passthrough(&[1, 60, 80, 3])).is_ok());
+}
