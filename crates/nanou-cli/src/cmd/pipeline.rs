@@ -284,19 +284,11 @@ fn prepare_data(args: &Args) -> anyhow::Result<PathBuf> {
 
 /// A finished phase is reused only on the data it was trained on: training's own `--resume`
 /// check never runs for it, and `--data` may have been refilled since (`prepare --force`).
-fn refuse_other_data(record: &nanou_train::RunRecord, train: &Dataset, val: &Dataset, out: &Path) -> anyhow::Result<()> {
+fn refuse_other_data(record: &nanou_train::RunRecord, train: &Dataset, val: &Dataset, out: &Path, data_root: &Path) -> anyhow::Result<()> {
     let now = dataset_hash([train.samples(), val.samples()]);
-    if record.dataset_hash != now {
-        let short = |h: &str| h.get(..12).unwrap_or(h).to_string();
-        bail!(
-            "{} was trained on other data (dataset sha256 {} from {}; the data now has {}): rerun on that data, or use a new --out",
-            out.display(),
-            short(&record.dataset_hash),
-            record.data_root,
-            short(&now)
-        );
-    }
-    Ok(())
+    record
+        .check_data(&now, &data_root.display().to_string())
+        .map_err(|e| anyhow::anyhow!("{}: {e}: rerun on that data, or use a new --out", out.display()))
 }
 
 /// Trains one phase unless its checkpoint says finished; returns the best checkpoint.
@@ -316,7 +308,7 @@ fn train_phase(
     if last.is_file() && best.is_file() {
         let state = Checkpoint::load(&last)?.state;
         if state.finished {
-            refuse_other_data(&state.manifest, train, val, out)?;
+            refuse_other_data(&state.manifest, train, val, out, data_root)?;
             stage(i, name, &format!("{} finished, skipped", last.display()))?;
             return Ok(best);
         }

@@ -56,15 +56,7 @@ impl RunRecord {
     /// Why this run may not be resumed with `config` on data hashed `dataset_hash` (from
     /// `data_root`), if it may not: other data, or other settings than the epoch limits.
     pub fn check_resume(&self, config: &TrainConfig, dataset_hash: &str, data_root: &str) -> std::result::Result<(), String> {
-        if self.dataset_hash != dataset_hash {
-            return Err(format!(
-                "it was trained on other data (dataset sha256 {} from {}; --data {} has {}): resume with the same --data, or train into a new --out",
-                short(&self.dataset_hash),
-                self.data_root,
-                data_root,
-                short(dataset_hash)
-            ));
-        }
+        self.check_data(dataset_hash, data_root).map_err(|e| format!("{e}: resume with the same --data, or train into a new --out"))?;
         // The recorded config through today's type, so that fields added since take their defaults.
         let before = serde_json::from_value::<TrainConfig>(self.config.clone())
             .and_then(serde_json::to_value)
@@ -79,6 +71,23 @@ impl RunRecord {
             ));
         }
         Ok(())
+    }
+}
+
+impl RunRecord {
+    /// Why data hashed `dataset_hash` (from `data_root`) is not the data this run was trained
+    /// on, if it is not.
+    pub fn check_data(&self, dataset_hash: &str, data_root: &str) -> std::result::Result<(), String> {
+        if self.dataset_hash == dataset_hash {
+            return Ok(());
+        }
+        Err(format!(
+            "it was trained on other data (dataset sha256 {} from {}; {} has {})",
+            short(&self.dataset_hash),
+            self.data_root,
+            data_root,
+            short(dataset_hash)
+        ))
     }
 }
 
