@@ -111,7 +111,6 @@ fn tiny_pipeline_exports_evaluates_predicts_and_resumes() {
     let _ = std::fs::remove_dir_all(&out);
 }
 
-/// A one-op CONV_2D model `[1, h, w, 3] → [1, h, w, c_out]`.
 /// A finished phase is reused only on the data it was trained on: a `--data` refilled since
 /// is refused, not reported done with the old models.
 #[test]
@@ -131,6 +130,7 @@ fn a_rerun_on_refilled_data_is_refused() {
     assert_eq!(std::fs::read(out.join("eval.json")).unwrap(), before, "the refused rerun rewrote the scores");
 }
 
+/// A one-op CONV_2D model `[1, h, w, 3] → [1, h, w, c_out]`.
 fn one_conv_model(h: usize, w: usize, c_out: usize) -> Vec<u8> {
     use nanou_tflite::{Activation, Conv2DOptions, DType, Graph, OpKind, Operator, Padding, Quantization, Tensor};
     let t = |name: &str, shape: Vec<usize>, dtype, quant, data| Tensor { name: name.into(), shape, dtype, quant, data };
