@@ -61,11 +61,7 @@ pub fn resize_nearest(p: ResizeNearestParams, input_shape: Shape4, input: &[i8],
                 }
                 _ => {
                     let in_row = &input[input_shape.offset(b, iy, 0, 0)..][..input_shape.w * c];
-                    let out_row = &mut output[out_start..][..out_row_len];
-                    for (ox, px) in out_row.chunks_exact_mut(c).enumerate() {
-                        let ix = nearest_index(p, ox, input_shape.w, output_shape.w);
-                        px.copy_from_slice(&in_row[ix * c..][..c]);
-                    }
+                    gather_row(p, c, input_shape.w, in_row, &mut output[out_start..][..out_row_len]);
                     previous = Some((iy, out_start));
                 }
             }
@@ -73,6 +69,37 @@ pub fn resize_nearest(p: ResizeNearestParams, input_shape: Shape4, input: &[i8],
         }
     }
     Ok(())
+}
+
+/// One output row from source row `in_row` (`in_w` pixels of `c` bytes): pixel `ox` copies
+/// source pixel `nearest_index(ox)`. The usual depths copy as fixed-size moves; a `memcpy`
+/// call a pixel was most of the op's time on the host.
+fn gather_row(p: ResizeNearestParams, c: usize, in_w: usize, in_row: &[i8], out_row: &mut [i8]) {
+    match c {
+        1 => gather_row_fixed::<1>(p, in_w, in_row, out_row),
+        2 => gather_row_fixed::<2>(p, in_w, in_row, out_row),
+        3 => gather_row_fixed::<3>(p, in_w, in_row, out_row),
+        4 => gather_row_fixed::<4>(p, in_w, in_row, out_row),
+        8 => gather_row_fixed::<8>(p, in_w, in_row, out_row),
+        16 => gather_row_fixed::<16>(p, in_w, in_row, out_row),
+        _ => {
+            let out_w = out_row.len() / c;
+            for (ox, px) in out_row.chunks_exact_mut(c).enumerate() {
+                px.copy_from_slice(&in_row[nearest_index(p, ox, in_w, out_w) * c..][..c]);
+            }
+        }
+    }
+}
+
+#[inline(always)]
+fn gather_row_fixed<const C: usize>(p: ResizeNearestParams, in_w: usize, in_row: &[i8], out_row: &mut [i8]) {
+    let out_w = out_row.len() / C;
+    let (src, _) = in_row.as_chunks::<C>();
+    let (dst, _) = out_row.as_chunks_mut::<C>();
+    for (ox, px) in dst.iter_mut().enumerate() {
+        // `nearest_index` is below `in_w`, the number of whole pixels in `src`.
+        *px = src[nearest_index(p, ox, in_w, out_w)];
+    }
 }
 
 #[cfg(test)]

@@ -409,8 +409,20 @@ fn depthwise_3x3_impl<const C: usize, const FORM: u8>(p: &DepthwiseParams<'_>, s
             let (fy0, fy1) = valid_taps(iy0, 3, 1, s.h);
             let out_row = out_rows.next().unwrap_or_default();
             let full_rows = fy0 == 0 && fy1 == 3;
+            // The pixels the x86-64 row kernels wrote (the interior, or with AVX2 every pixel).
+            #[cfg(target_arch = "x86_64")]
+            let done = row_pattern.as_ref().and_then(|pat| crate::x86::depthwise_3x3::row::<C>(pat, input, s, b, iy0, (-p.input_offset) as i8, x_lo..x_hi, win.out_w, win.pad_left, out_row));
+            #[cfg(not(target_arch = "x86_64"))]
+            let done: Option<Range<usize>> = None;
             let mut ox = 0;
             while ox < win.out_w {
+                if let Some(d) = &done
+                    && ox == d.start
+                    && d.end > ox
+                {
+                    ox = d.end;
+                    continue;
+                }
                 if CHANNEL_MAJOR && full_rows && ox == x_lo && x_hi > x_lo {
                     let base = s.offset(b, iy0 as usize, 0, 0);
                     let taps = &input[base..base + 3 * row_len];
@@ -439,13 +451,6 @@ fn depthwise_3x3_impl<const C: usize, const FORM: u8>(p: &DepthwiseParams<'_>, s
                     }
                     border_pixel::<C>(&taps, &w, &wq, &folded_bias, &requant, &mut out_row[ox * C..][..C]);
                     ox += 1;
-                    continue;
-                }
-                #[cfg(target_arch = "x86_64")]
-                if let (true, Some(pat)) = (ox == x_lo, &row_pattern)
-                    && crate::x86::depthwise_3x3::row::<C>(pat, input, s, b, iy0, (-p.input_offset) as i8, x_lo..x_hi, win.pad_left, out_row)
-                {
-                    ox = x_hi;
                     continue;
                 }
                 if full_rows && ox >= x_lo && ox + PIXELS <= x_hi {

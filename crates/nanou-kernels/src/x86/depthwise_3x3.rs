@@ -28,6 +28,9 @@ pub(crate) struct RowPattern {
     mult: [[i32; 16]; 2],
     nudge: [[i64; 16]; 2],
     shift: [[u32; 16]; 2],
+    /// The AVX2 blocks' vectors, built once here rather than once a row (they were 12 % of
+    /// `nanou run`'s time on an AVX2-only host); `None` at other levels.
+    avx2: Option<Avx2Kernel>,
 }
 
 impl RowPattern {
@@ -41,13 +44,19 @@ impl RowPattern {
             return None;
         }
         let params: [(i32, i64, u32); LANES] = core::array::from_fn(|l| requant.floored_params(l % C));
-        Some(Self {
+        let mut pat = Self {
             w: core::array::from_fn(|t| core::array::from_fn(|l| w[t][l % C])),
             bias: core::array::from_fn(|l| folded_bias[l % C]),
             mult: core::array::from_fn(|h| core::array::from_fn(|l| params[16 * h + l].0)),
             nudge: core::array::from_fn(|h| core::array::from_fn(|l| params[16 * h + l].1)),
             shift: core::array::from_fn(|h| core::array::from_fn(|l| params[16 * h + l].2)),
-        })
+            avx2: None,
+        };
+        if crate::cpu::simd_level() == SimdLevel::Avx2 {
+            // SAFETY: the level is only selectable on CPUs with AVX2.
+            pat.avx2 = Some(unsafe { Avx2Kernel::new(&pat) });
+        }
+        Some(pat)
     }
 }
 
@@ -61,20 +70,31 @@ const fn step(c: usize) -> usize {
 /// window row outside the image.
 const MAX_ROW: usize = 4096;
 
-/// Output row `oy` of image `b` (`s` the input shape, `pad_top` the window's), pixels `cols`,
-/// whose taps lie inside the image horizontally: window rows outside the image read a row of
-/// the input zero point, for which `x + input_offset` is 0, exactly TFLite's skipped tap (the
-/// bias has the offset folded in for all 9 taps). Returns `false` (nothing written) when no
-/// build takes the row.
+/// Output row `oy` of image `b` (`s` the input shape, `pad_top` the window's): window rows
+/// outside the image read a row of the input zero point, for which `x + input_offset` is 0,
+/// exactly TFLite's skipped tap (the bias has the offset folded in for all 9 taps). Writes the
+/// pixels `interior`, whose taps lie inside the image horizontally, or with AVX2 all `out_w`
+/// pixels (the border ones read zero-point columns the same way), and returns the pixels it
+/// wrote: `None` when no build takes the row.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-pub(crate) fn row<const C: usize>(pat: &RowPattern, input: &[i8], s: crate::shape::Shape4, b: usize, iy0: isize, zero_point: i8, cols: Range<usize>, pad_left: usize, out_row: &mut [i8]) -> bool {
+pub(crate) fn row<const C: usize>(pat: &RowPattern, input: &[i8], s: crate::shape::Shape4, b: usize, iy0: isize, zero_point: i8, interior: Range<usize>, out_w: usize, pad_left: usize, out_row: &mut [i8]) -> Option<Range<usize>> {
     let row_len = s.w * C;
     let inside = |iy: isize| (0..s.h as isize).contains(&iy);
+    let write = |rows: &[&[i8]; 3], out_row: &mut [i8]| {
+        if let Some(k) = &pat.avx2
+            && crate::cpu::simd_level() == SimdLevel::Avx2
+            // SAFETY: the level is only selectable on CPUs with AVX2.
+            && unsafe { full_row_avx2::<C>(k, rows, out_w, pad_left, zero_point, out_row) }
+        {
+            return Some(0..out_w);
+        }
+        interior_row::<C>(pat, rows, interior.clone(), pad_left, out_row).then_some(interior.clone())
+    };
     if inside(iy0) && inside(iy0 + 2) {
         let at = s.offset(b, iy0 as usize, 0, 0);
         let rows = [&input[at..at + row_len], &input[at + row_len..at + 2 * row_len], &input[at + 2 * row_len..at + 3 * row_len]];
-        return interior_row::<C>(pat, &rows, cols, pad_left, out_row);
+        return write(&rows, out_row);
     }
     // The first and last rows only.
     let zeros = [zero_point; MAX_ROW];
@@ -88,9 +108,9 @@ pub(crate) fn row<const C: usize>(pat: &RowPattern, input: &[i8], s: crate::shap
         }
     });
     if row_len > MAX_ROW && rows.iter().any(|r| r.len() != row_len) {
-        return false;
+        return None;
     }
-    interior_row::<C>(pat, &rows, cols, pad_left, out_row)
+    write(&rows, out_row)
 }
 
 /// Output pixels `cols` of one row from the three window rows `rows` (`w · C` bytes each),
@@ -181,7 +201,8 @@ fn interior_row_avx512<const C: usize>(pat: &RowPattern, rows: &[&[i8]; 3], lo: 
 #[target_feature(enable = "avx2")]
 fn interior_row_avx2<const C: usize>(pat: &RowPattern, rows: &[&[i8]; 3], lo: usize, hi: usize, pad_left: usize, out_row: &mut [i8]) -> bool {
     let step = step(C);
-    let k = Avx2Kernel::new(pat);
+    // Built by `RowPattern::new` whenever the level is AVX2, the only level that calls this.
+    let Some(k) = &pat.avx2 else { return false };
     let mut j = lo;
     while j < hi {
         // Every block start is a multiple of C (lo, hi and step are).
@@ -205,6 +226,44 @@ fn interior_row_avx2<const C: usize>(pat: &RowPattern, rows: &[&[i8]; 3], lo: us
             unsafe { _mm256_storeu_si256(bytes.as_mut_ptr().cast(), k.block::<C>(&runs)) };
             let Some(out) = out_row.get_mut(j0..j0 + step) else { return false };
             out.copy_from_slice(&bytes[..step]);
+        }
+        j = j0 + step;
+    }
+    true
+}
+
+/// All `out_w` output pixels of one row with AVX2 blocks, [`step`] bytes apart as in
+/// [`interior_row_avx2`]: input pixel `ox - pad_left + tx` feeds tap `tx` of output pixel `ox`,
+/// and a block whose taps reach past either end of the row runs on a copy padded with the
+/// input zero point (a skipped tap, as for the rows outside the image). Returns `false`
+/// (nothing written) when the row is narrower than one block.
+#[target_feature(enable = "avx2")]
+fn full_row_avx2<const C: usize>(k: &Avx2Kernel, rows: &[&[i8]; 3], out_w: usize, pad_left: usize, zero_point: i8, out_row: &mut [i8]) -> bool {
+    let (step, hi, row_len, span) = (step(C), out_w * C, rows[0].len(), 2 * C + LANES);
+    if hi < step || out_row.len() < hi || rows.iter().any(|r| r.len() != row_len) {
+        return false;
+    }
+    let mut j = 0;
+    while j < hi {
+        let j0 = j.min(hi - step);
+        let at = j0 as isize - (pad_left * C) as isize;
+        if at >= 0 && at as usize + span <= row_len && j0 + LANES <= hi {
+            let at = at as usize;
+            let runs = [&rows[0][at..at + span], &rows[1][at..at + span], &rows[2][at..at + span]];
+            // SAFETY: `out_row[j0..j0 + LANES]` exists (j0 + LANES <= hi <= its length).
+            unsafe { _mm256_storeu_si256(out_row[j0..j0 + LANES].as_mut_ptr().cast(), k.block::<C>(&runs)) };
+        } else {
+            let mut padded = [[zero_point; 3 * LANES]; 3];
+            let (from, to) = (at.clamp(0, row_len as isize), (at + span as isize).clamp(0, row_len as isize));
+            for (p, row) in padded.iter_mut().zip(rows) {
+                let dst = (from - at) as usize;
+                p[dst..dst + (to - from) as usize].copy_from_slice(&row[from as usize..to as usize]);
+            }
+            let runs = [&padded[0][..span], &padded[1][..span], &padded[2][..span]];
+            let mut bytes = [0_i8; LANES];
+            // SAFETY: `bytes` is LANES = 32 bytes.
+            unsafe { _mm256_storeu_si256(bytes.as_mut_ptr().cast(), k.block::<C>(&runs)) };
+            out_row[j0..j0 + step].copy_from_slice(&bytes[..step]);
         }
         j = j0 + step;
     }
@@ -385,6 +444,63 @@ mod tests {
         check::<8>(13, 7);
         check::<16>(4, 8);
         check::<32>(3, 9);
+    }
+
+    /// [`row`] on a 3-row image, for the top, middle and bottom output rows: every pixel it
+    /// reports written (with AVX2 the border ones too) equals TFLite's reference sum over the
+    /// taps inside the image, and it writes nothing else.
+    fn check_row<const C: usize>(w: usize, seed: u32) {
+        let row_len = w * C;
+        let x = bytes(seed, 3 * row_len);
+        let filter = bytes(seed ^ 0x5a, 9 * C);
+        let input_offset = 11; // input zero point -11
+        let bias: Vec<i32> = (0..C).map(|c| 500 - c as i32 * 97).collect();
+        let m: Vec<FixedMultiplier> = (0..C).map(|c| FixedMultiplier::from_real(0.0009 + c as f64 * 2.3e-4)).collect();
+        let act = ActivationRange::int8(FusedActivation::Relu, QuantParams { scale: 0.1, zero_point: -128 });
+        let requant = ChannelRequant::<C>::new(&m, -128, act);
+        let wt: [[i16; C]; 9] = core::array::from_fn(|t| core::array::from_fn(|c| filter[t * C + c] as i16));
+        let folded: [i32; C] = core::array::from_fn(|c| bias[c] + input_offset * (0..9).map(|t| filter[t * C + c] as i32).sum::<i32>());
+        let Some(pat) = RowPattern::new::<C>(&wt, &folded, &requant) else { return };
+        let s = crate::shape::Shape4::new(1, 3, w, C);
+        for oy in 0..3 {
+            let mut got = std::vec![0x55_i8; row_len];
+            let Some(done) = row::<C>(&pat, &x, s, 0, oy as isize - 1, -input_offset as i8, 1..w - 1, w, 1, &mut got) else { continue };
+            let avx2 = crate::cpu::simd_level() == SimdLevel::Avx2 && row_len >= step(C);
+            assert_eq!(done, if avx2 { 0..w } else { 1..w - 1 }, "C={C} w={w}");
+            for ox in 0..w {
+                for c in 0..C {
+                    let mut acc = bias[c];
+                    for t in 0..9 {
+                        let (iy, ix) = ((oy + t / 3) as isize - 1, (ox + t % 3) as isize - 1);
+                        if (0..3).contains(&iy) && (0..w as isize).contains(&ix) {
+                            acc += (x[iy as usize * row_len + ix as usize * C + c] as i32 + input_offset) * filter[t * C + c] as i32;
+                        }
+                    }
+                    let v = (multiply_by_quantized_multiplier(acc, m[c].multiplier, m[c].shift) - 128).clamp(act.min, act.max);
+                    let want = if done.contains(&ox) { v } else { 0x55 };
+                    assert_eq!(got[ox * C + c] as i32, want, "C={C} w={w} row {oy} pixel {ox} channel {c}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn rows_with_their_border_pixels_equal_the_reference_sum() {
+        let _level = crate::cpu::test_lock::LEVEL.lock().unwrap_or_else(|e| e.into_inner());
+        for level in crate::cpu::simd_levels() {
+            crate::cpu::set_simd_level(level).unwrap();
+            // Rows of exactly one block, of blocks that overlap at the end, and wide ones.
+            check_row::<3>(11, 21);
+            check_row::<3>(80, 22);
+            check_row::<4>(8, 23);
+            check_row::<4>(23, 24);
+            check_row::<8>(5, 25);
+            check_row::<8>(40, 26);
+            check_row::<16>(3, 27);
+            check_row::<16>(20, 28);
+            check_row::<32>(4, 29);
+        }
+        crate::cpu::set_simd_level(crate::cpu::best_simd_level()).unwrap();
     }
 
     #[test]
