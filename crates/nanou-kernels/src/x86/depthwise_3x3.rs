@@ -1,5 +1,5 @@
-//! x86-64: the interior of one output row of the 3×3 stride-1 depthwise conv, vectorized over
-//! the row's bytes instead of pixel by pixel.
+//! x86-64: one output row of the 3×3 stride-1 depthwise conv (its interior; with AVX2 the
+//! border pixels too), vectorized over the row's bytes instead of pixel by pixel.
 //!
 //! Lane `j` of a flattened NHWC row is channel `j % C` of pixel `j / C`. A block of [`LANES`]
 //! consecutive output bytes that starts at a multiple of `C` (and `C` divides [`LANES`]) has
@@ -85,7 +85,7 @@ pub(crate) fn row<const C: usize>(pat: &RowPattern, input: &[i8], s: crate::shap
         if let Some(k) = &pat.avx2
             && crate::cpu::simd_level() == SimdLevel::Avx2
             // SAFETY: the level is only selectable on CPUs with AVX2.
-            && unsafe { full_row_avx2::<C>(k, rows, out_w, pad_left, zero_point, out_row) }
+            && unsafe { row_avx2::<C>(k, rows, 0..out_w, pad_left, zero_point, out_row) }
         {
             return Some(0..out_w);
         }
@@ -129,8 +129,10 @@ pub(crate) fn interior_row<const C: usize>(pat: &RowPattern, rows: &[&[i8]; 3], 
         return true;
     }
     if crate::cpu::simd_level() == SimdLevel::Avx2 {
-        // SAFETY: the level is only selectable on CPUs with AVX2.
-        return unsafe { interior_row_avx2::<C>(pat, rows, lo, hi, pad_left, out_row) };
+        let Some(k) = &pat.avx2 else { return false };
+        // SAFETY: the level is only selectable on CPUs with AVX2. The interior's taps lie
+        // inside the rows, so the fill value only reaches lanes that are not stored.
+        return unsafe { row_avx2::<C>(k, rows, cols, pad_left, 0, out_row) };
     }
     if !LANES.is_multiple_of(C) {
         return false;
@@ -193,58 +195,23 @@ fn interior_row_avx512<const C: usize>(pat: &RowPattern, rows: &[&[i8]; 3], lo: 
     }
 }
 
-/// [`interior_row`]'s blocks with AVX2, [`step`] bytes apart (as the AVX-512 ones). A block
-/// whose 32 lanes end inside `lo..hi` loads and stores them in place (the lanes past `step`
-/// are rewritten by the blocks after it); the others (the last one, when `C` does not divide
-/// [`LANES`]) run on copies padded to full width, so nothing is read or written outside the
-/// row. The same integers as [`block`].
+/// Output pixels `cols` of one row with AVX2 blocks, [`step`] bytes apart (as the AVX-512
+/// ones): input pixel `ox - pad_left + tx` feeds tap `tx` of output pixel `ox`. A block whose
+/// 32 lanes end inside `cols` and whose taps lie inside the row loads and stores in place (the
+/// lanes past `step` are rewritten by the blocks after it); the others (the border pixels, the
+/// last block) run on copies padded with `zero_point`, the input zero point, for which a tap
+/// outside the row is a skipped tap as for the rows outside the image, and store `step`
+/// bytes. Nothing outside the rows is read or outside `cols` written. Returns `false`
+/// (nothing written) when `cols` holds less than one block. The same integers as [`block`].
 #[target_feature(enable = "avx2")]
-fn interior_row_avx2<const C: usize>(pat: &RowPattern, rows: &[&[i8]; 3], lo: usize, hi: usize, pad_left: usize, out_row: &mut [i8]) -> bool {
-    let step = step(C);
-    // Built by `RowPattern::new` whenever the level is AVX2, the only level that calls this.
-    let Some(k) = &pat.avx2 else { return false };
+fn row_avx2<const C: usize>(k: &Avx2Kernel, rows: &[&[i8]; 3], cols: Range<usize>, pad_left: usize, zero_point: i8, out_row: &mut [i8]) -> bool {
+    let (step, lo, hi, row_len, span) = (step(C), cols.start * C, cols.end * C, rows[0].len(), 2 * C + LANES);
+    if hi < lo + step || out_row.len() < hi || rows.iter().any(|r| r.len() != row_len) {
+        return false;
+    }
     let mut j = lo;
     while j < hi {
         // Every block start is a multiple of C (lo, hi and step are).
-        let j0 = j.min(hi - step);
-        let at = j0 - pad_left * C;
-        let span = 2 * C + LANES;
-        if j0 + LANES <= hi {
-            let runs = [&rows[0][at..at + span], &rows[1][at..at + span], &rows[2][at..at + span]];
-            let Some(out) = out_row.get_mut(j0..j0 + LANES) else { return false };
-            // SAFETY: `out` is LANES = 32 bytes.
-            unsafe { _mm256_storeu_si256(out.as_mut_ptr().cast(), k.block::<C>(&runs)) };
-        } else {
-            let mut padded = [[0_i8; 3 * LANES]; 3];
-            for (p, row) in padded.iter_mut().zip(rows) {
-                let have = &row[at.min(row.len())..(at + span).min(row.len())];
-                p[..have.len()].copy_from_slice(have);
-            }
-            let runs = [&padded[0][..span], &padded[1][..span], &padded[2][..span]];
-            let mut bytes = [0_i8; LANES];
-            // SAFETY: `bytes` is LANES = 32 bytes.
-            unsafe { _mm256_storeu_si256(bytes.as_mut_ptr().cast(), k.block::<C>(&runs)) };
-            let Some(out) = out_row.get_mut(j0..j0 + step) else { return false };
-            out.copy_from_slice(&bytes[..step]);
-        }
-        j = j0 + step;
-    }
-    true
-}
-
-/// All `out_w` output pixels of one row with AVX2 blocks, [`step`] bytes apart as in
-/// [`interior_row_avx2`]: input pixel `ox - pad_left + tx` feeds tap `tx` of output pixel `ox`,
-/// and a block whose taps reach past either end of the row runs on a copy padded with the
-/// input zero point (a skipped tap, as for the rows outside the image). Returns `false`
-/// (nothing written) when the row is narrower than one block.
-#[target_feature(enable = "avx2")]
-fn full_row_avx2<const C: usize>(k: &Avx2Kernel, rows: &[&[i8]; 3], out_w: usize, pad_left: usize, zero_point: i8, out_row: &mut [i8]) -> bool {
-    let (step, hi, row_len, span) = (step(C), out_w * C, rows[0].len(), 2 * C + LANES);
-    if hi < step || out_row.len() < hi || rows.iter().any(|r| r.len() != row_len) {
-        return false;
-    }
-    let mut j = 0;
-    while j < hi {
         let j0 = j.min(hi - step);
         let at = j0 as isize - (pad_left * C) as isize;
         if at >= 0 && at as usize + span <= row_len && j0 + LANES <= hi {
@@ -344,7 +311,7 @@ fn tap_half<const C: usize>(runs: &[&[i8]; 3], t: usize, h: usize) -> __m256i {
     _mm256_cvtepi8_epi16(unsafe { _mm_loadu_si128(x.as_ptr().cast()) })
 }
 
-/// The output byte of a block in lane `i` of [`interior_row_avx2`]'s accumulator `k`: `k / 2`
+/// The output byte of a block in lane `i` of [`row_avx2`]'s accumulator `k`: `k / 2`
 /// picks bytes 0..16 or 16..32, `k % 2` the low or high interleave (VPUNPCKLWD / VPUNPCKHWD:
 /// words 0..4 and 8..12, or 4..8 and 12..16, of the 16).
 const fn unpacked_lane(k: usize, i: usize) -> usize {
