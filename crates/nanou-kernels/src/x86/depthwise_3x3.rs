@@ -222,9 +222,13 @@ fn row_avx2<const C: usize>(k: &Avx2Kernel, rows: &[&[i8]; 3], cols: Range<usize
         } else {
             let mut padded = [[zero_point; 3 * LANES]; 3];
             let (from, to) = (at.clamp(0, row_len as isize), (at + span as isize).clamp(0, row_len as isize));
-            for (p, row) in padded.iter_mut().zip(rows) {
+            // A block wholly outside the row (only with a wider padding than 3×3 SAME) reads
+            // zero points alone: its outputs are the bias, as TFLite's with every tap skipped.
+            if to > from {
                 let dst = (from - at) as usize;
-                p[dst..dst + (to - from) as usize].copy_from_slice(&row[from as usize..to as usize]);
+                for (p, row) in padded.iter_mut().zip(rows) {
+                    p[dst..dst + (to - from) as usize].copy_from_slice(&row[from as usize..to as usize]);
+                }
             }
             let runs = [&padded[0][..span], &padded[1][..span], &padded[2][..span]];
             let mut bytes = [0_i8; LANES];
@@ -413,10 +417,11 @@ mod tests {
         check::<32>(3, 9);
     }
 
-    /// [`row`] on a 3-row image, for the top, middle and bottom output rows: every pixel it
-    /// reports written (with AVX2 the border ones too) equals TFLite's reference sum over the
-    /// taps inside the image, and it writes nothing else.
-    fn check_row<const C: usize>(w: usize, seed: u32) {
+    /// [`row`] on a 3-row image, for the top, middle and bottom output rows, with SAME
+    /// (`pad_left` 1, `out_w = w`) or VALID (0, `w - 2`) columns: every pixel it reports written
+    /// (with AVX2 all of them) equals TFLite's reference sum over the taps inside the image,
+    /// and it writes nothing else.
+    fn check_row<const C: usize>(w: usize, pad_left: usize, seed: u32) {
         let row_len = w * C;
         let x = bytes(seed, 3 * row_len);
         let filter = bytes(seed ^ 0x5a, 9 * C);
@@ -429,23 +434,29 @@ mod tests {
         let folded: [i32; C] = core::array::from_fn(|c| bias[c] + input_offset * (0..9).map(|t| filter[t * C + c] as i32).sum::<i32>());
         let Some(pat) = RowPattern::new::<C>(&wt, &folded, &requant) else { return };
         let s = crate::shape::Shape4::new(1, 3, w, C);
+        let out_w = if pad_left == 1 { w } else { w - 2 };
+        let interior = pad_left..w + pad_left - 2;
         for oy in 0..3 {
-            let mut got = std::vec![0x55_i8; row_len];
-            let Some(done) = row::<C>(&pat, &x, s, 0, oy as isize - 1, -input_offset as i8, 1..w - 1, w, 1, &mut got) else { continue };
-            let avx2 = crate::cpu::simd_level() == SimdLevel::Avx2 && row_len >= step(C);
-            assert_eq!(done, if avx2 { 0..w } else { 1..w - 1 }, "C={C} w={w}");
-            for ox in 0..w {
+            let mut got = std::vec![0x55_i8; out_w * C];
+            let done = row::<C>(&pat, &x, s, 0, oy as isize - 1, -input_offset as i8, interior.clone(), out_w, pad_left, &mut got);
+            let avx2 = crate::cpu::simd_level() == SimdLevel::Avx2 && out_w * C >= step(C);
+            if avx2 {
+                assert_eq!(done, Some(0..out_w), "C={C} w={w} pad_left={pad_left}: AVX2 writes whole rows");
+            }
+            let Some(done) = done else { continue };
+            assert_eq!(done, if avx2 { 0..out_w } else { interior.clone() }, "C={C} w={w} pad_left={pad_left}");
+            for ox in 0..out_w {
                 for c in 0..C {
                     let mut acc = bias[c];
                     for t in 0..9 {
-                        let (iy, ix) = ((oy + t / 3) as isize - 1, (ox + t % 3) as isize - 1);
+                        let (iy, ix) = ((oy + t / 3) as isize - 1, (ox + t % 3) as isize - pad_left as isize);
                         if (0..3).contains(&iy) && (0..w as isize).contains(&ix) {
                             acc += (x[iy as usize * row_len + ix as usize * C + c] as i32 + input_offset) * filter[t * C + c] as i32;
                         }
                     }
                     let v = (multiply_by_quantized_multiplier(acc, m[c].multiplier, m[c].shift) - 128).clamp(act.min, act.max);
                     let want = if done.contains(&ox) { v } else { 0x55 };
-                    assert_eq!(got[ox * C + c] as i32, want, "C={C} w={w} row {oy} pixel {ox} channel {c}");
+                    assert_eq!(got[ox * C + c] as i32, want, "C={C} w={w} pad_left={pad_left} row {oy} pixel {ox} channel {c}");
                 }
             }
         }
@@ -456,16 +467,21 @@ mod tests {
         let _level = crate::cpu::test_lock::LEVEL.lock().unwrap_or_else(|e| e.into_inner());
         for level in crate::cpu::simd_levels() {
             crate::cpu::set_simd_level(level).unwrap();
-            // Rows of exactly one block, of blocks that overlap at the end, and wide ones.
-            check_row::<3>(11, 21);
-            check_row::<3>(80, 22);
-            check_row::<4>(8, 23);
-            check_row::<4>(23, 24);
-            check_row::<8>(5, 25);
-            check_row::<8>(40, 26);
-            check_row::<16>(3, 27);
-            check_row::<16>(20, 28);
-            check_row::<32>(4, 29);
+            // Rows of exactly one block, of blocks that overlap at the end, and wide ones, with
+            // SAME and VALID columns.
+            for pad_left in [1, 0] {
+                check_row::<3>(11, pad_left, 21);
+                check_row::<3>(80, pad_left, 22);
+                check_row::<4>(8, pad_left, 23);
+                check_row::<4>(23, pad_left, 24);
+                check_row::<5>(9, pad_left, 30);
+                check_row::<5>(17, pad_left, 31);
+                check_row::<8>(5, pad_left, 25);
+                check_row::<8>(40, pad_left, 26);
+                check_row::<16>(3, pad_left, 27);
+                check_row::<16>(20, pad_left, 28);
+                check_row::<32>(4, pad_left, 29);
+            }
         }
         crate::cpu::set_simd_level(crate::cpu::best_simd_level()).unwrap();
     }
