@@ -53,6 +53,21 @@ impl RunRecord {
 const RESUMABLE_CHANGES: [&str; 2] = ["teacher.epochs", "student.epochs"];
 
 impl RunRecord {
+    /// Why data hashed `dataset_hash` (from `data_root`) is not the data this run was trained
+    /// on, if it is not.
+    pub fn check_data(&self, dataset_hash: &str, data_root: &str) -> std::result::Result<(), String> {
+        if self.dataset_hash == dataset_hash {
+            return Ok(());
+        }
+        Err(format!(
+            "it was trained on other data (dataset sha256 {} from {}; {} has {})",
+            short(&self.dataset_hash),
+            self.data_root,
+            data_root,
+            short(dataset_hash)
+        ))
+    }
+
     /// Why this run may not be resumed with `config` on data hashed `dataset_hash` (from
     /// `data_root`), if it may not: other data, or other settings than the epoch limits.
     pub fn check_resume(&self, config: &TrainConfig, dataset_hash: &str, data_root: &str) -> std::result::Result<(), String> {
@@ -71,23 +86,6 @@ impl RunRecord {
             ));
         }
         Ok(())
-    }
-}
-
-impl RunRecord {
-    /// Why data hashed `dataset_hash` (from `data_root`) is not the data this run was trained
-    /// on, if it is not.
-    pub fn check_data(&self, dataset_hash: &str, data_root: &str) -> std::result::Result<(), String> {
-        if self.dataset_hash == dataset_hash {
-            return Ok(());
-        }
-        Err(format!(
-            "it was trained on other data (dataset sha256 {} from {}; {} has {})",
-            short(&self.dataset_hash),
-            self.data_root,
-            data_root,
-            short(dataset_hash)
-        ))
     }
 }
 
