@@ -15,11 +15,13 @@
 
 use std::fmt::Write as _;
 
+use nanou_kernels::depthwise_conv::dsp_3x3;
 use nanou_kernels::quant::{ActivationRange, FixedMultiplier, requant_form};
 use nanou_kernels::resize_nearest::nearest_index;
 
 use super::optimize::Optimize;
 use super::literal::{nhwc, shape_src};
+use crate::ops::depthwise::DepthwiseStep;
 use crate::program::{Program, Step, StepKind};
 use crate::stream_plan::{PipelineBuffer, RowPipeline};
 
@@ -180,7 +182,7 @@ fn fill_step(s: &mut String, program: &Program, rp: &RowPipeline, k: usize, opti
     if rp.buffers[k].scratch {
         return fill_from_scratch(s, program, rp, k, optimize);
     }
-    let (need, call) = stage(program, rp, k, optimize);
+    let (need, call) = stage(s, program, rp, k, optimize);
     let call = stage_fn(s, step, &call);
     let x = source_of(rp, k);
     let _ = write!(
@@ -221,7 +223,7 @@ fn fill_from_scratch(s: &mut String, program: &Program, rp: &RowPipeline, k: usi
         format!("{K}::stream::pointwise_row(&P{k}, {ci}, {co}, row, &W{k}, Some(&B{k}), y)")
     };
     let conv = op_fn(s, step, "row: &[i8], y: &mut [i8]", "row, y", &conv);
-    let (need, call) = stage(program, rp, k - 1, optimize);
+    let (need, call) = stage(s, program, rp, k - 1, optimize);
     let call = stage_fn(s, producer, &call);
     let (o, q) = (k + 1, source_of(rp, k - 1));
     let _ = write!(
@@ -271,6 +273,20 @@ fn op_fn(s: &mut String, step: &Step, params: &str, args: &str, call: &str) -> S
     format!("{name}({args})")
 }
 
+/// The packed table of a 3×3 depthwise layer that the DSP-extension kernel takes
+/// (`nanou_kernels::depthwise_conv::dsp_3x3`): byte-floored, depth 4 to 16 in fours, folded
+/// biases small enough to double. `None` for every other layer.
+fn dsp_table(d: &DepthwiseStep) -> Option<Vec<u32>> {
+    let c = d.win.input[3];
+    let plain = plain_3x3(d.win.filter, d.win.stride, d.win.dilation) && d.depth_multiplier == 1;
+    if !plain || requant_form::of(&d.filter.multipliers, d.filter.output_offset, d.filter.range) != requant_form::BYTE_FLOORED {
+        return None;
+    }
+    let f = &d.filter;
+    let groups = dsp_3x3::table(&f.weights, Some(&f.bias), f.input_offset, &f.multipliers, c)?;
+    Some(groups[..c / 4].as_flattened().to_vec())
+}
+
 /// The requantization variant a fixed stage compiles in for these parameters (the one
 /// [`requant_form::of`] picks, so the stage's own check always passes), as a path.
 fn form_src(multipliers: &[FixedMultiplier], output_offset: i32, range: ActivationRange) -> String {
@@ -280,7 +296,7 @@ fn form_src(multipliers: &[FixedMultiplier], output_offset: i32, range: Activati
 
 /// Step `k`'s row computation as source: the input rows output row `r` needs (`need`), and
 /// the call that writes that row into `y` reading line buffer `x`.
-fn stage(program: &Program, rp: &RowPipeline, k: usize, optimize: Optimize) -> (String, String) {
+fn stage(s: &mut String, program: &Program, rp: &RowPipeline, k: usize, optimize: Optimize) -> (String, String) {
     // `Size`: each kernel kind's one run-time-parametrised instance; the depthwise conv that
     // reads an upsampling through keeps its const-generic form (the only one it has).
     let size = optimize == Optimize::Size;
@@ -310,6 +326,11 @@ fn stage(program: &Program, rp: &RowPipeline, k: usize, optimize: Optimize) -> (
                 let plain = plain_3x3(d.win.filter, d.win.stride, d.win.dilation) && d.depth_multiplier == 1;
                 let f = if plain { "depthwise_row_3x3_compact" } else { "depthwise_row_compact" };
                 format!("{K}::stream::{f}(&P{k}, {xs}, x, &W{k}, Some(&B{k}), r, y)")
+            } else if let Some(table) = dsp_table(d) {
+                // Cortex-M4/M7 read the layer from this table alone (other targets drop it).
+                let name = format!("T{k}");
+                super::literal::array(s, &name, "u32", &table);
+                format!("{K}::stream::depthwise_row_3x3_table::<{}>(&P{k}, {xs}, x, &W{k}, Some(&B{k}), &{name}, r, y)", d.win.input[3])
             } else if plain_3x3(d.win.filter, d.win.stride, d.win.dilation) && d.depth_multiplier == 1 && d.win.input[3] <= MAX_FIXED_DEPTH {
                 format!(
                     "{K}::stream::depthwise_row_3x3::<{}, {}>(&P{k}, {xs}, x, &W{k}, Some(&B{k}), r, y)",

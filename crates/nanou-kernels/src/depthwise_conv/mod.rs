@@ -9,6 +9,8 @@
 
 #[cfg(feature = "fast-paths")]
 pub(crate) mod fast_3x3;
+#[cfg(feature = "fast-paths")]
+pub mod dsp_3x3;
 pub(crate) mod by_channel_3x3;
 mod general;
 

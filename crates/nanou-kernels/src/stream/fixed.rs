@@ -58,25 +58,64 @@ pub fn pointwise_row_fixed<const CI: usize, const CO: usize, const FORM: u8>(p: 
 pub fn depthwise_row_3x3<const C: usize, const FORM: u8>(p: &DepthwiseParams<'_>, input_shape: Shape4, lines: &LineBuffer<'_>, filter: &[i8], bias: Option<&[i32]>, out_row: usize, out: &mut [i8]) -> Result<(), KernelError> {
     #[cfg(feature = "fast-paths")]
     {
-        let w = &p.window;
         check_3x3_layer::<C, FORM>(p, filter, bias, out_row)?;
-        check_size(DW, "input.n", 1, input_shape.n)?;
-        check_size(DW, "input.c", C, input_shape.c)?;
-        check_size(DW, "line_buffer.row_len", input_shape.w * C, lines.row_len())?;
-        check_size(DW, "output_row", w.out_w * C, out.len())?;
-        let rows = depthwise_input_rows(p, out_row, input_shape.h);
-        let data = lines.rows(DW, rows.clone())?;
-        // The window shifted onto the buffered rows, as in `depthwise_row`.
-        let iy0 = out_row as isize - w.pad_top as isize;
-        let mut shifted = *p;
-        shifted.window.pad_top = (rows.start as isize - iy0) as usize;
-        shifted.window.out_h = 1;
-        let sub = Shape4::new(1, rows.len(), input_shape.w, C);
+        let (shifted, sub, data) = buffered_window::<C>(p, input_shape, lines, out_row, out.len())?;
         crate::depthwise_conv::fast_3x3::depthwise_3x3::<C, FORM>(&shifted, sub, data, filter, bias, 0..1, out);
         Ok(())
     }
     #[cfg(not(feature = "fast-paths"))]
     super::depthwise_row(p, input_shape, lines, filter, bias, out_row, out)
+}
+
+/// [`depthwise_row_3x3`] of a byte-floored layer whose depth `C` is 4, 8, 12 or 16, given also
+/// its [`dsp_3x3::table`](crate::depthwise_conv::dsp_3x3::table) as `table` (groups `0..C / 4`,
+/// flattened): Cortex-M4/M7 compute from the table alone, so a compiled model links neither
+/// the layer's filter and bias nor a second kernel; elsewhere this is the
+/// [`requant_form::BYTE_FLOORED`] stage over `filter` and `bias`.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+pub fn depthwise_row_3x3_table<const C: usize>(p: &DepthwiseParams<'_>, input_shape: Shape4, lines: &LineBuffer<'_>, filter: &[i8], bias: Option<&[i32]>, table: &[u32], out_row: usize, out: &mut [i8]) -> Result<(), KernelError> {
+    #[cfg(all(feature = "fast-paths", nanou_dsp))]
+    {
+        use crate::depthwise_conv::dsp_3x3::{GROUP_WORDS, MAX_C, rows};
+        let _ = (filter, bias);
+        let (groups, []) = table.as_chunks::<GROUP_WORDS>() else {
+            return Err(invalid(DW, "table", "not a whole number of four-channel groups"));
+        };
+        if !C.is_multiple_of(4) || C > MAX_C || groups.len() != C / 4 {
+            return Err(invalid(DW, "table", "its depth differs from the layer's"));
+        }
+        check_3x3_window::<C, { requant_form::BYTE_FLOORED }>(p, out_row)?;
+        let (shifted, sub, data) = buffered_window::<C>(p, input_shape, lines, out_row, out.len())?;
+        rows::<C>(groups, &shifted, sub, data, 0..1, out);
+        Ok(())
+    }
+    #[cfg(not(all(feature = "fast-paths", nanou_dsp)))]
+    {
+        let _ = table;
+        depthwise_row_3x3::<C, { requant_form::BYTE_FLOORED }>(p, input_shape, lines, filter, bias, out_row, out)
+    }
+}
+
+/// The buffered rows that output row `out_row` of a 3×3 depthwise stage reads, as an image of
+/// those rows (`sub`), with the window shifted onto them (one output row), after checking the
+/// line buffer against the input and the output row's length (`out_len`).
+#[cfg(feature = "fast-paths")]
+#[inline(always)]
+fn buffered_window<'a, 'b, const C: usize>(p: &DepthwiseParams<'a>, input_shape: Shape4, lines: &'b LineBuffer<'_>, out_row: usize, out_len: usize) -> Result<(DepthwiseParams<'a>, Shape4, &'b [i8]), KernelError> {
+    let w = &p.window;
+    check_size(DW, "input.n", 1, input_shape.n)?;
+    check_size(DW, "input.c", C, input_shape.c)?;
+    check_size(DW, "line_buffer.row_len", input_shape.w * C, lines.row_len())?;
+    check_size(DW, "output_row", w.out_w * C, out_len)?;
+    let rows = depthwise_input_rows(p, out_row, input_shape.h);
+    let data = lines.rows(DW, rows.clone())?;
+    // The window shifted onto the buffered rows, as in `depthwise_row`.
+    let iy0 = out_row as isize - w.pad_top as isize;
+    let mut shifted = *p;
+    shifted.window.pad_top = (rows.start as isize - iy0) as usize;
+    shifted.window.out_h = 1;
+    Ok((shifted, Shape4::new(1, rows.len(), input_shape.w, C), data))
 }
 
 /// [`depthwise_row_3x3`] over the nearest upsampling (`resize`) of the image whose rows
@@ -145,21 +184,28 @@ pub fn upsampled_depthwise_input_rows(p: &DepthwiseParams<'_>, resize: ResizeNea
     nearest_index(resize, up.start, src_h, up_h)..nearest_index(resize, up.end - 1, src_h, up_h) + 1
 }
 
-/// The checks both 3×3 depthwise row stages make of the layer: a 3×3, stride-1, undilated,
-/// multiplier-1 window over `C` channels, its filter, multipliers and bias sizes, the output
-/// row, and the requantization variant.
+/// The checks the 3×3 depthwise row stages make of the layer: [`check_3x3_window`], and the
+/// filter and bias sizes.
 #[inline(always)]
 fn check_3x3_layer<const C: usize, const FORM: u8>(p: &DepthwiseParams<'_>, filter: &[i8], bias: Option<&[i32]>, out_row: usize) -> Result<(), KernelError> {
+    check_3x3_window::<C, FORM>(p, out_row)?;
+    check_size(DW, "filter", 9 * C, filter.len())?;
+    if let Some(b) = bias {
+        check_size(DW, "bias", C, b.len())?;
+    }
+    Ok(())
+}
+
+/// A 3×3, stride-1, undilated, multiplier-1 window over `C` channels, its multipliers, the
+/// output row, and the requantization variant.
+#[inline(always)]
+fn check_3x3_window<const C: usize, const FORM: u8>(p: &DepthwiseParams<'_>, out_row: usize) -> Result<(), KernelError> {
     let w = &p.window;
     let plain = w.stride_h == 1 && w.stride_w == 1 && w.dilation_h == 1 && w.dilation_w == 1;
     if w.kernel_h != 3 || w.kernel_w != 3 || !plain || p.depth_multiplier != 1 {
         return Err(invalid(DW, "window", "the 3×3 row stages need a 3×3 stride-1 undilated window, multiplier 1"));
     }
-    check_size(DW, "filter", 9 * C, filter.len())?;
     check_size(DW, "multipliers", C, p.multipliers.len())?;
-    if let Some(b) = bias {
-        check_size(DW, "bias", C, b.len())?;
-    }
     if out_row >= w.out_h {
         return Err(invalid(DW, "out_row", "row index past the output height"));
     }
