@@ -52,6 +52,31 @@ pub fn pointwise_row_fixed<const CI: usize, const CO: usize, const FORM: u8>(p: 
     super::pointwise_row(p, CI, CO, in_row, filter, bias, out)
 }
 
+/// In a 3×3 depthwise stage, `(shifted, sub, data)`: the buffered rows that output row
+/// `out_row` reads (`data`), as an image of those rows (`sub`), and the window shifted onto
+/// them for one output row, after checking the line buffer against the input and the output
+/// row `out`. (A macro: as a function, even inlined, it cost the RV32 build 1.7 % more
+/// instructions.)
+#[cfg(feature = "fast-paths")]
+macro_rules! buffered_window {
+    ($c:expr, $p:expr, $input_shape:expr, $lines:expr, $out_row:expr, $out:expr) => {{
+        let (p, input_shape, out_row) = ($p, $input_shape, $out_row);
+        let w = &p.window;
+        check_size(DW, "input.n", 1, input_shape.n)?;
+        check_size(DW, "input.c", $c, input_shape.c)?;
+        check_size(DW, "line_buffer.row_len", input_shape.w * $c, $lines.row_len())?;
+        check_size(DW, "output_row", w.out_w * $c, $out.len())?;
+        let rows = depthwise_input_rows(p, out_row, input_shape.h);
+        let data = $lines.rows(DW, rows.clone())?;
+        // The window shifted onto the buffered rows, as in `depthwise_row`.
+        let iy0 = out_row as isize - w.pad_top as isize;
+        let mut shifted = *p;
+        shifted.window.pad_top = (rows.start as isize - iy0) as usize;
+        shifted.window.out_h = 1;
+        (shifted, Shape4::new(1, rows.len(), input_shape.w, $c), data)
+    }};
+}
+
 /// [`super::depthwise_row`] for a 3×3, stride-1, undilated, depth-multiplier-1 depthwise conv
 /// over exactly `C` channels, with the requantization variants `FORM` (as
 /// [`pointwise_row_fixed`]).
@@ -59,7 +84,7 @@ pub fn depthwise_row_3x3<const C: usize, const FORM: u8>(p: &DepthwiseParams<'_>
     #[cfg(feature = "fast-paths")]
     {
         check_3x3_layer::<C, FORM>(p, filter, bias, out_row)?;
-        let (shifted, sub, data) = buffered_window::<C>(p, input_shape, lines, out_row, out.len())?;
+        let (shifted, sub, data) = buffered_window!(C, p, input_shape, lines, out_row, out);
         crate::depthwise_conv::fast_3x3::depthwise_3x3::<C, FORM>(&shifted, sub, data, filter, bias, 0..1, out);
         Ok(())
     }
@@ -86,7 +111,7 @@ pub fn depthwise_row_3x3_table<const C: usize>(p: &DepthwiseParams<'_>, input_sh
             return Err(invalid(DW, "table", "its depth differs from the layer's"));
         }
         check_3x3_window::<C, { requant_form::BYTE_FLOORED }>(p, out_row)?;
-        let (shifted, sub, data) = buffered_window::<C>(p, input_shape, lines, out_row, out.len())?;
+        let (shifted, sub, data) = buffered_window!(C, p, input_shape, lines, out_row, out);
         rows::<C>(groups, &shifted, sub, data, 0..1, out);
         Ok(())
     }
@@ -95,27 +120,6 @@ pub fn depthwise_row_3x3_table<const C: usize>(p: &DepthwiseParams<'_>, input_sh
         let _ = table;
         depthwise_row_3x3::<C, { requant_form::BYTE_FLOORED }>(p, input_shape, lines, filter, bias, out_row, out)
     }
-}
-
-/// The buffered rows that output row `out_row` of a 3×3 depthwise stage reads, as an image of
-/// those rows (`sub`), with the window shifted onto them (one output row), after checking the
-/// line buffer against the input and the output row's length (`out_len`).
-#[cfg(feature = "fast-paths")]
-#[inline(always)]
-fn buffered_window<'a, 'b, const C: usize>(p: &DepthwiseParams<'a>, input_shape: Shape4, lines: &'b LineBuffer<'_>, out_row: usize, out_len: usize) -> Result<(DepthwiseParams<'a>, Shape4, &'b [i8]), KernelError> {
-    let w = &p.window;
-    check_size(DW, "input.n", 1, input_shape.n)?;
-    check_size(DW, "input.c", C, input_shape.c)?;
-    check_size(DW, "line_buffer.row_len", input_shape.w * C, lines.row_len())?;
-    check_size(DW, "output_row", w.out_w * C, out_len)?;
-    let rows = depthwise_input_rows(p, out_row, input_shape.h);
-    let data = lines.rows(DW, rows.clone())?;
-    // The window shifted onto the buffered rows, as in `depthwise_row`.
-    let iy0 = out_row as isize - w.pad_top as isize;
-    let mut shifted = *p;
-    shifted.window.pad_top = (rows.start as isize - iy0) as usize;
-    shifted.window.out_h = 1;
-    Ok((shifted, Shape4::new(1, rows.len(), input_shape.w, C), data))
 }
 
 /// [`depthwise_row_3x3`] over the nearest upsampling (`resize`) of the image whose rows
