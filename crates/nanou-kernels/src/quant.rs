@@ -5,6 +5,7 @@
 //! The rules follow TFLite's `quantization_util.cc` and `common.h` with double rounding
 //! (TFLite's default build, i.e. without `TFLITE_SINGLE_ROUNDING`).
 
+pub(crate) mod doubled;
 pub mod gemmlowp;
 
 /// Per-tensor affine quantization: `real = scale * (q - zero_point)`.

@@ -15,12 +15,14 @@
 
 use std::fmt::Write as _;
 
+use nanou_kernels::conv::dsp_1x1;
 use nanou_kernels::depthwise_conv::dsp_3x3;
 use nanou_kernels::quant::{ActivationRange, FixedMultiplier, requant_form};
 use nanou_kernels::resize_nearest::nearest_index;
 
 use super::optimize::Optimize;
 use super::literal::{nhwc, shape_src};
+use crate::ops::conv::ConvStep;
 use crate::ops::depthwise::DepthwiseStep;
 use crate::program::{Program, Step, StepKind};
 use crate::stream_plan::{PipelineBuffer, RowPipeline};
@@ -213,15 +215,7 @@ fn fill_from_scratch(s: &mut String, program: &Program, rp: &RowPipeline, k: usi
     let StepKind::Conv2D(c) = &step.kind else {
         unreachable!("row_pipeline puts only pointwise conv inputs in the scratch row")
     };
-    let (ci, co) = (c.win.input[3], c.win.output[3]);
-    let conv = if optimize == Optimize::Size {
-        format!("{K}::stream::pointwise_row_compact(&P{k}, {ci}, {co}, row, &W{k}, Some(&B{k}), y)")
-    } else if ci * co <= MAX_FIXED_FILTER {
-        let form = form_src(&c.filter.multipliers, c.filter.output_offset, c.filter.range);
-        format!("{K}::stream::pointwise_row_fixed::<{ci}, {co}, {form}>(&P{k}, row, &W{k}, Some(&B{k}), y)")
-    } else {
-        format!("{K}::stream::pointwise_row(&P{k}, {ci}, {co}, row, &W{k}, Some(&B{k}), y)")
-    };
+    let conv = pointwise_row(s, k, c, optimize);
     let conv = op_fn(s, step, "row: &[i8], y: &mut [i8]", "row, y", &conv);
     let (need, call) = stage(s, program, rp, k - 1, optimize);
     let call = stage_fn(s, producer, &call);
@@ -271,6 +265,29 @@ fn op_fn(s: &mut String, step: &Step, params: &str, args: &str, call: &str) -> S
         "{K}::op_fn! {{ #[allow(unused_variables)] fn {name}({params}) -> ::core::result::Result<(), {K}::KernelError> {{ {call} }} }}"
     );
     format!("{name}({args})")
+}
+
+/// The row stage call of pointwise conv `k` (`c`), reading `row` and writing `y`: the compact
+/// stage for `Size`, else the table stage where the layer takes one (its table emitted as
+/// `T{k}`), the depth-specialised stage up to [`MAX_FIXED_FILTER`], the general one beyond.
+fn pointwise_row(s: &mut String, k: usize, c: &ConvStep, optimize: Optimize) -> String {
+    let (ci, co) = (c.win.input[3], c.win.output[3]);
+    let f = &c.filter;
+    if optimize == Optimize::Size {
+        return format!("{K}::stream::pointwise_row_compact(&P{k}, {ci}, {co}, row, &W{k}, Some(&B{k}), y)");
+    }
+    if ci * co > MAX_FIXED_FILTER {
+        return format!("{K}::stream::pointwise_row(&P{k}, {ci}, {co}, row, &W{k}, Some(&B{k}), y)");
+    }
+    let floored = requant_form::of(&f.multipliers, f.output_offset, f.range) == requant_form::BYTE_FLOORED;
+    let mut table = vec![0; co * dsp_1x1::channel_words(ci)];
+    if floored && dsp_1x1::table(&f.weights, Some(&f.bias), f.input_offset, &f.multipliers, ci, &mut table).is_some() {
+        // Cortex-M4/M7 read the layer from this table alone (other targets drop it).
+        super::literal::array(s, &format!("T{k}"), "u32", &table);
+        return format!("{K}::stream::pointwise_row_table::<{ci}, {co}>(&P{k}, row, &W{k}, Some(&B{k}), &T{k}, y)");
+    }
+    let form = form_src(&f.multipliers, f.output_offset, f.range);
+    format!("{K}::stream::pointwise_row_fixed::<{ci}, {co}, {form}>(&P{k}, row, &W{k}, Some(&B{k}), y)")
 }
 
 /// The packed table of a 3×3 depthwise layer that the DSP-extension kernel takes
@@ -345,12 +362,7 @@ fn stage(s: &mut String, program: &Program, rp: &RowPipeline, k: usize, optimize
             let (ci, co) = (c.win.input[3], c.win.output[3]);
             let need = format!("{K}::stream::conv_input_rows(&P{k}, r, {})", x.height);
             if is_pointwise(c.win.filter, c.win.stride) && (size || ci * co <= MAX_FIXED_FILTER) {
-                let row = if size {
-                    format!("{K}::stream::pointwise_row_compact(&P{k}, {ci}, {co}, row, &W{k}, Some(&B{k}), y)")
-                } else {
-                    let form = form_src(&c.filter.multipliers, c.filter.output_offset, c.filter.range);
-                    format!("{K}::stream::pointwise_row_fixed::<{ci}, {co}, {form}>(&P{k}, row, &W{k}, Some(&B{k}), y)")
-                };
+                let row = pointwise_row(s, k, c, optimize);
                 (need, format!("match x.rows(\"CONV_2D\", need.clone()) {{ Ok(row) => {row}, Err(e) => Err(e) }}"))
             } else {
                 (

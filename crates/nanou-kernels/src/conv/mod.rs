@@ -9,6 +9,8 @@
 //! stride-1 windows, the fast path `fast_1x1.rs`, which builds on the general kernel's arithmetic.
 
 pub(crate) mod by_channel;
+#[cfg(feature = "fast-paths")]
+pub mod dsp_1x1;
 pub(crate) mod fast_1x1;
 mod general;
 

@@ -6,15 +6,12 @@
 //! changes cut the instructions per pixel and per row:
 //! - the loop over pixels and channel groups runs inside the assembly, so no bounds check,
 //!   spilled pointer or reloaded counter runs per pixel;
-//! - requantization takes SMMLAR's rounded high word. The table doubles the weights and the
-//!   folded bias, so the accumulator holds `2·acc`, and `smmlar(2·acc, m, 2^(rs-1)) >> rs` is
-//!   the byte-floored form `((acc·m + 2^30 + 2^(30+rs)) >> 32) >> (rs-1)`: both are
-//!   `⌊(acc·m + 2^30 + 2^(30+rs)) / 2^(31+rs)⌋`, and no 64-bit nudge is loaded per lane;
+//! - requantization takes SMMLAR's rounded high word on a doubled accumulator
+//!   ([`crate::quant::doubled`]), so no 64-bit nudge is loaded per lane;
 //! - nothing is prepared per row: the weights, biases and lanes are read as packed.
 //!
-//! Doubling is exact while `|acc| < 2^30`; [`table`] declines a layer whose folded bias could
-//! break that. Off the DSP build the same loop runs in Rust, with SMMLAR's arithmetic spelled
-//! out, for the tests that tie the table to the general kernel.
+//! [`table`] declines a layer whose folded bias is too large to double. Off the DSP build the
+//! same loop runs in Rust, for the tests that tie the table to the general kernel.
 
 #[cfg(any(nanou_dsp, test))]
 use core::ops::Range;
@@ -23,6 +20,7 @@ use core::ops::Range;
 use super::general::DepthwiseParams;
 use crate::dual16::pack;
 use crate::quant::FixedMultiplier;
+use crate::quant::doubled::{doubled_bias, lane};
 #[cfg(any(nanou_dsp, test))]
 use crate::shape::{Shape4, valid_taps};
 
@@ -35,9 +33,6 @@ pub const MAX_C: usize = 16;
 pub const GROUP_WORDS: usize = 34;
 const BIAS: usize = 18;
 const LANES: usize = 22;
-
-/// A folded bias beyond this could carry `2·acc` past i32 (taps add at most 9·128·128 < 2^18).
-const MAX_FOLDED_BIAS: u32 = 1 << 29;
 
 /// One four-channel group of a table.
 pub type Group = [u32; GROUP_WORDS];
@@ -61,14 +56,8 @@ pub fn table(filter: &[i8], bias: Option<&[i32]>, input_offset: i32, multipliers
             let ch = 4 * g + k;
             let sum: i32 = (0..9).map(|t| filter[t * c + ch] as i32).sum();
             let folded = bias.map_or(0, |b| b[ch]).wrapping_add(input_offset.wrapping_mul(sum));
-            if folded.unsigned_abs() > MAX_FOLDED_BIAS {
-                return None;
-            }
-            group[BIAS + k] = (2 * folded) as u32;
-            let m = multipliers[ch];
-            // As `LaneScale::new`: a floored lane shifts right by 1 to 31.
-            let rs = (-m.shift).clamp(1, 31) as u32;
-            group[LANES + 3 * k..][..3].copy_from_slice(&[m.multiplier as u32, 1 << (rs - 1), rs]);
+            group[BIAS + k] = doubled_bias(folded)?;
+            group[LANES + 3 * k..][..3].copy_from_slice(&lane(multipliers[ch]));
         }
     }
     Some(groups)
@@ -137,10 +126,7 @@ fn pixels<const C: usize>(t: &[Group], taps: &[i8], row_len: usize, n: usize, ou
                 crate::dual16::quad_tap(&mut acc, &taps[at..], [group[2 * tap], group[2 * tap + 1]]);
             }
             for (k, o) in q.iter_mut().enumerate() {
-                let [m, ra, rs] = [0, 1, 2].map(|j| group[LANES + 3 * k + j]);
-                // SMMLAR: the high word of `ra·2^32 + a·m`, rounded (`+ 2^31`).
-                let high = (((ra as i64) << 32) + acc[k] as i64 * m as i32 as i64 + (1 << 31)) >> 32;
-                *o = ((high as i32 >> rs).clamp(0, 255) - 128) as i8;
+                *o = crate::quant::doubled::apply(acc[k], [0, 1, 2].map(|j| group[LANES + 3 * k + j]));
             }
         }
     }

@@ -32,19 +32,11 @@ const PW: &str = crate::conv::OP;
 pub fn pointwise_row_fixed<const CI: usize, const CO: usize, const FORM: u8>(p: &ConvParams<'_>, in_row: &[i8], filter: &[i8], bias: Option<&[i32]>, out: &mut [i8]) -> Result<(), KernelError> {
     #[cfg(feature = "fast-paths")]
     {
-        let w = &p.window;
-        if w.kernel_h != 1 || w.kernel_w != 1 || w.stride_h != 1 || w.stride_w != 1 {
-            return Err(invalid(PW, "window", "a pointwise row stage needs a 1×1 stride-1 conv"));
-        }
-        let pixels = in_row.len() / CI.max(1);
-        check_size(PW, "input_row", pixels * CI, in_row.len())?;
-        check_size(PW, "output_row", pixels * CO, out.len())?;
+        check_pointwise_row::<CI, CO, FORM>(p, in_row, out)?;
         check_size(PW, "filter", CO * CI, filter.len())?;
-        check_size(PW, "multipliers", CO, p.multipliers.len())?;
         if let Some(b) = bias {
             check_size(PW, "bias", CO, b.len())?;
         }
-        check_form::<FORM>(PW, p.multipliers, p.output_offset, p.activation)?;
         crate::conv::fast_1x1::pointwise_fixed::<CI, CO, FORM>(p, in_row, filter, bias, out);
         Ok(())
     }
@@ -75,6 +67,47 @@ macro_rules! buffered_window {
         shifted.window.out_h = 1;
         (shifted, Shape4::new(1, rows.len(), input_shape.w, $c), data)
     }};
+}
+
+/// [`pointwise_row_fixed`] of a byte-floored layer whose depths the table kernel takes
+/// ([`dsp_1x1::takes`](crate::conv::dsp_1x1::takes)), given also its
+/// [`dsp_1x1::table`](crate::conv::dsp_1x1::table) as `table`: Cortex-M4/M7 compute from the
+/// table alone, so a compiled model links neither the layer's filter and bias nor a second
+/// kernel; elsewhere this is the [`requant_form::BYTE_FLOORED`] stage over `filter` and `bias`.
+#[inline(always)]
+pub fn pointwise_row_table<const CI: usize, const CO: usize>(p: &ConvParams<'_>, in_row: &[i8], filter: &[i8], bias: Option<&[i32]>, table: &[u32], out: &mut [i8]) -> Result<(), KernelError> {
+    #[cfg(all(feature = "fast-paths", nanou_dsp))]
+    {
+        use crate::conv::dsp_1x1::{channel_words, row, takes};
+        let _ = (filter, bias);
+        check_pointwise_row::<CI, CO, { requant_form::BYTE_FLOORED }>(p, in_row, out)?;
+        if !takes(CI, CO) || table.len() != CO * channel_words(CI) {
+            return Err(invalid(PW, "table", "its depths differ from the layer's"));
+        }
+        row::<CI, CO>(table, in_row, out);
+        Ok(())
+    }
+    #[cfg(not(all(feature = "fast-paths", nanou_dsp)))]
+    {
+        let _ = table;
+        pointwise_row_fixed::<CI, CO, { requant_form::BYTE_FLOORED }>(p, in_row, filter, bias, out)
+    }
+}
+
+/// The checks the pointwise row stages make of everything but the filter and bias: a 1×1
+/// stride-1 window, rows of whole pixels, `CO` multipliers, the requantization variant.
+#[cfg(feature = "fast-paths")]
+#[inline(always)]
+fn check_pointwise_row<const CI: usize, const CO: usize, const FORM: u8>(p: &ConvParams<'_>, in_row: &[i8], out: &[i8]) -> Result<(), KernelError> {
+    let w = &p.window;
+    if w.kernel_h != 1 || w.kernel_w != 1 || w.stride_h != 1 || w.stride_w != 1 {
+        return Err(invalid(PW, "window", "a pointwise row stage needs a 1×1 stride-1 conv"));
+    }
+    let pixels = in_row.len() / CI.max(1);
+    check_size(PW, "input_row", pixels * CI, in_row.len())?;
+    check_size(PW, "output_row", pixels * CO, out.len())?;
+    check_size(PW, "multipliers", CO, p.multipliers.len())?;
+    check_form::<FORM>(PW, p.multipliers, p.output_offset, p.activation)
 }
 
 /// [`super::depthwise_row`] for a 3×3, stride-1, undilated, depth-multiplier-1 depthwise conv

@@ -28,7 +28,7 @@ mod upsample;
 mod chain_tests;
 
 pub use compact::{depthwise_row_3x3_compact, depthwise_row_compact, max_pool_row_compact, pointwise_row_compact, upsample_row_compact};
-pub use fixed::{depthwise_row_3x3, depthwise_row_3x3_table, depthwise_row_3x3_upsampled, max_pool_row_fixed, pointwise_row_fixed, upsampled_depthwise_input_rows};
+pub use fixed::{depthwise_row_3x3, depthwise_row_3x3_table, depthwise_row_3x3_upsampled, max_pool_row_fixed, pointwise_row_fixed, pointwise_row_table, upsampled_depthwise_input_rows};
 pub use line_buffer::LineBuffer;
 pub use rows::{conv_input_rows, conv_row, depthwise_input_rows, depthwise_row, max_pool_row, pointwise_row, pool_input_rows};
 pub use upsample::{upsample_row, upsample_row_fixed, upsampled_source_row};
