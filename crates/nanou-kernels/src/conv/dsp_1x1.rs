@@ -22,9 +22,11 @@ pub const fn channel_words(ci: usize) -> usize {
     4 + ci.div_ceil(4) * 2
 }
 
-/// Whether the table kernel has a path for `ci → co`.
+/// Whether the table kernel has a path for `ci → co`: the depths Nano-U has, each checked
+/// byte for byte against LiteRT under QEMU (`scripts/mcu-measure.sh` on the published models
+/// and random-weight Nano-U at 60×80 and 120×160).
 pub const fn takes(ci: usize, co: usize) -> bool {
-    matches!(ci, 3 | 4 | 8 | 12 | 16) && matches!(co, 1 | 2 | 4 | 8 | 12 | 16)
+    matches!(ci, 3 | 4 | 8 | 16) && matches!(co, 4 | 8 | 16)
 }
 
 /// Fills `out` (`co · channel_words(ci)` words) with the table of a byte-floored pointwise
@@ -117,11 +119,8 @@ macro_rules! dot_stacked {
 macro_rules! channels {
     ($co:expr, $run:ident, $c:expr) => {
         match $co {
-            1 => $run!($c),
-            2 => $run!(concat!($c, $c)),
             4 => $run!(concat!($c, $c, $c, $c)),
             8 => $run!(concat!($c, $c, $c, $c, $c, $c, $c, $c)),
-            12 => $run!(concat!($c, $c, $c, $c, $c, $c, $c, $c, $c, $c, $c, $c)),
             _ => $run!(concat!($c, $c, $c, $c, $c, $c, $c, $c, $c, $c, $c, $c, $c, $c, $c, $c)),
         }
     };
@@ -171,7 +170,7 @@ fn dsp_row<const CI: usize, const CO: usize>(t: &[u32], input: &[i8], output: &m
         };
     }
     macro_rules! stacked {
-        ($s:literal, $body:expr) => {
+        ($body:expr) => {
             unsafe {
                 core::arch::asm!(
                     "push {{{w0}}}",
@@ -189,7 +188,7 @@ fn dsp_row<const CI: usize, const CO: usize>(t: &[u32], input: &[i8], output: &m
                     "sxtb16 {x1}, {w0}, ror #8",
                     "sxtb16 {x0}, {w0}",
                     "strd {x0}, {x1}, [sp, #16]",
-                    "ldr {w0}, [{p}, #{last}]",
+                    "ldr {w0}, [{p}, #12]",
                     "sxtb16 {x1}, {w0}, ror #8",
                     "sxtb16 {x0}, {w0}",
                     "strd {x0}, {x1}, [sp, #24]",
@@ -205,8 +204,6 @@ fn dsp_row<const CI: usize, const CO: usize>(t: &[u32], input: &[i8], output: &m
                     t = inout(reg) t.as_ptr() => _,
                     w0 = inout(reg) end => _,
                     ci = const CI,
-                    // CI = 12 reloads word 2 as its fourth (its pairs have no weights there).
-                    last = const if CI == 16 { 12 } else { 8 },
                     rewind = const CO * 4 * channel_words(CI),
                     w1 = out(reg) _,
                     w2 = out(reg) _,
@@ -239,21 +236,15 @@ fn dsp_row<const CI: usize, const CO: usize>(t: &[u32], input: &[i8], output: &m
             in_registers!(concat!("ldr {w0}, [{p}]\nldr {w1}, [{p}, #4]\nadd {p}, {p}, #8\n", pairs_0!(), "sxtb16 {x3}, {w1}, ror #8\nsxtb16 {x2}, {w1}\n"), $body)
         };
     }
-    macro_rules! ci12 {
-        ($body:expr) => {
-            stacked!("40", $body)
-        };
-    }
     macro_rules! ci16 {
         ($body:expr) => {
-            stacked!("48", $body)
+            stacked!($body)
         };
     }
     match CI {
         3 => channels!(CO, ci3, channel_in_registers!("24", dot!("24", "16", "{x0}", "{x1}"))),
         4 => channels!(CO, ci4, channel_in_registers!("24", dot!("24", "16", "{x0}", "{x1}"))),
         8 => channels!(CO, ci8, channel_in_registers!("32", concat!(dot!("32", "16", "{x0}", "{x1}"), dot!("32", "24", "{x2}", "{x3}")))),
-        12 => channels!(CO, ci12, channel_in_registers!("40", concat!(dot_stacked!("40", "16", "0"), dot_stacked!("40", "24", "8"), dot_stacked!("40", "32", "16")))),
         _ => channels!(CO, ci16, channel_in_registers!("48", concat!(dot_stacked!("48", "16", "0"), dot_stacked!("48", "24", "8"), dot_stacked!("48", "32", "16"), dot_stacked!("48", "40", "24")))),
     }
 }
@@ -298,12 +289,9 @@ mod tests {
     fn rows_equal_the_general_kernel() {
         check::<3, 4>(1);
         check::<4, 4>(2);
-        check::<4, 1>(3);
         check::<4, 8>(4);
         check::<8, 8>(5);
         check::<8, 16>(6);
-        check::<8, 2>(7);
-        check::<12, 12>(8);
         check::<16, 16>(9);
         check::<16, 8>(10);
         check::<3, 16>(11);
@@ -317,6 +305,8 @@ mod tests {
         assert!(table(&[1; 16], Some(&[0, (1 << 29) + 1, 0, 0]), 0, &m, 4, &mut t).is_none());
         let mut t5 = vec![0_u32; 4 * channel_words(5)];
         assert!(table(&[1; 20], None, 0, &m, 5, &mut t5).is_none());
+        let mut t1 = vec![0_u32; channel_words(4)];
+        assert!(table(&[1; 4], None, 0, &m[..1], 4, &mut t1).is_none(), "4 → 1 has no path");
         assert!(table(&[1; 12], None, 0, &m, 4, &mut t).is_none(), "a short filter");
     }
 }

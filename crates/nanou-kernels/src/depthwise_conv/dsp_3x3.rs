@@ -1,4 +1,4 @@
-//! The byte-floored 3×3 depthwise conv (stride 1, multiplier 1, depth 4, 8, 12 or 16) on the
+//! The byte-floored 3×3 depthwise conv (stride 1, multiplier 1, depth 4, 8 or 16) on the
 //! Arm DSP extension: a row's pixels in one assembly loop over a table that the code generator
 //! builds once per layer ([`table`]) and the firmware keeps in flash.
 //!
@@ -37,12 +37,18 @@ const LANES: usize = 22;
 /// One four-channel group of a table.
 pub type Group = [u32; GROUP_WORDS];
 
-/// The table of a byte-floored 3×3 depthwise layer of depth `c` (a multiple of 4, at most
-/// [`MAX_C`]), groups `0..c / 4` of the result: `filter` tap-major (`9·c`), the layer's bias,
+/// Whether the table kernel has a path for depth `c`: 4, 8 and 16, the depths Nano-U has, each
+/// checked byte for byte against LiteRT under QEMU (as [`crate::conv::dsp_1x1::takes`]).
+pub const fn takes(c: usize) -> bool {
+    matches!(c, 4 | 8 | 16)
+}
+
+/// The table of a byte-floored 3×3 depthwise layer of depth `c` ([`takes`]), groups
+/// `0..c / 4` of the result: `filter` tap-major (`9·c`), the layer's bias,
 /// input offset and multipliers. `None` if a folded bias is too large to double or the depth
 /// does not fit.
 pub fn table(filter: &[i8], bias: Option<&[i32]>, input_offset: i32, multipliers: &[FixedMultiplier], c: usize) -> Option<[Group; MAX_C / 4]> {
-    if !c.is_multiple_of(4) || c > MAX_C || filter.len() != 9 * c || multipliers.len() != c || bias.is_some_and(|b| b.len() != c) {
+    if !takes(c) || filter.len() != 9 * c || multipliers.len() != c || bias.is_some_and(|b| b.len() != c) {
         return None;
     }
     let mut groups = [[0; GROUP_WORDS]; MAX_C / 4];
@@ -107,8 +113,8 @@ pub(crate) fn rows<const C: usize>(t: &[Group], p: &DepthwiseParams<'_>, s: Shap
 #[inline(never)]
 fn pixels<const C: usize>(t: &[Group], taps: &[i8], row_len: usize, n: usize, out: &mut [i8]) {
     // Other depths are instantiated (the callers' check runs at run time) but never called.
-    debug_assert!(C.is_multiple_of(4) && C <= MAX_C);
-    if n == 0 || !C.is_multiple_of(4) || C > MAX_C {
+    debug_assert!(takes(C));
+    if n == 0 || !takes(C) {
         return;
     }
     let t = &t[..C / 4];
@@ -228,10 +234,9 @@ fn dsp_pixels<const C: usize>(t: &[Group], taps: &[i8], row_len: usize, n: usize
             }
         };
     }
-    match C / 4 {
-        1 => run!("0"),
-        2 => run!("0" "1"),
-        3 => run!("0" "1" "2"),
+    match C {
+        4 => run!("0"),
+        8 => run!("0" "1"),
         _ => run!("0" "1" "2" "3"),
     }
 }
@@ -277,7 +282,7 @@ mod tests {
             let seed = 1 + 10 * i as u32;
             check::<4>(5, 7, padding, seed);
             check::<8>(4, 6, padding, seed + 1);
-            check::<12>(3, 5, padding, seed + 2);
+            check::<16>(3, 5, padding, seed + 2);
             check::<16>(6, 3, padding, seed + 3);
             check::<16>(2, 2, padding, seed + 4);
         }

@@ -125,7 +125,7 @@ pub fn depthwise_row_3x3<const C: usize, const FORM: u8>(p: &DepthwiseParams<'_>
     super::depthwise_row(p, input_shape, lines, filter, bias, out_row, out)
 }
 
-/// [`depthwise_row_3x3`] of a byte-floored layer whose depth `C` is 4, 8, 12 or 16, given also
+/// [`depthwise_row_3x3`] of a byte-floored layer whose depth `C` is 4, 8 or 16, given also
 /// its [`dsp_3x3::table`](crate::depthwise_conv::dsp_3x3::table) as `table` (groups `0..C / 4`,
 /// flattened): Cortex-M4/M7 compute from the table alone, so a compiled model links neither
 /// the layer's filter and bias nor a second kernel; elsewhere this is the
@@ -135,12 +135,12 @@ pub fn depthwise_row_3x3<const C: usize, const FORM: u8>(p: &DepthwiseParams<'_>
 pub fn depthwise_row_3x3_table<const C: usize>(p: &DepthwiseParams<'_>, input_shape: Shape4, lines: &LineBuffer<'_>, filter: &[i8], bias: Option<&[i32]>, table: &[u32], out_row: usize, out: &mut [i8]) -> Result<(), KernelError> {
     #[cfg(all(feature = "fast-paths", nanou_dsp))]
     {
-        use crate::depthwise_conv::dsp_3x3::{GROUP_WORDS, MAX_C, rows};
+        use crate::depthwise_conv::dsp_3x3::{GROUP_WORDS, rows, takes};
         let _ = (filter, bias);
         let (groups, []) = table.as_chunks::<GROUP_WORDS>() else {
             return Err(invalid(DW, "table", "not a whole number of four-channel groups"));
         };
-        if !C.is_multiple_of(4) || C > MAX_C || groups.len() != C / 4 {
+        if !takes(C) || groups.len() != C / 4 {
             return Err(invalid(DW, "table", "its depth differs from the layer's"));
         }
         check_3x3_window::<C, { requant_form::BYTE_FLOORED }>(p, out_row)?;
