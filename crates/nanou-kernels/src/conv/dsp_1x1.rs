@@ -52,8 +52,10 @@ pub fn table(filter: &[i8], bias: Option<&[i32]>, input_offset: i32, multipliers
 }
 
 /// One row: `output` (`n · CO` bytes) from `input` (`n · CI`) and the layer's table `t`. The
-/// callers check the sizes and that [`takes`] holds.
+/// callers check the sizes and that [`takes`] holds. Out of line: one copy per depth pair,
+/// however many layers share it (7 KB less flash for TinyAgri than one per layer).
 #[cfg(any(nanou_dsp, test))]
+#[inline(never)]
 pub(crate) fn row<const CI: usize, const CO: usize>(t: &[u32], input: &[i8], output: &mut [i8]) {
     let n = output.len() / CO.max(1);
     if n == 0 || !takes(CI, CO) {

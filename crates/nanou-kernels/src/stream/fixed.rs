@@ -135,24 +135,32 @@ pub fn depthwise_row_3x3<const C: usize, const FORM: u8>(p: &DepthwiseParams<'_>
 pub fn depthwise_row_3x3_table<const C: usize>(p: &DepthwiseParams<'_>, input_shape: Shape4, lines: &LineBuffer<'_>, filter: &[i8], bias: Option<&[i32]>, table: &[u32], out_row: usize, out: &mut [i8]) -> Result<(), KernelError> {
     #[cfg(all(feature = "fast-paths", nanou_dsp))]
     {
-        use crate::depthwise_conv::dsp_3x3::{GROUP_WORDS, rows, takes};
         let _ = (filter, bias);
-        let (groups, []) = table.as_chunks::<GROUP_WORDS>() else {
-            return Err(invalid(DW, "table", "not a whole number of four-channel groups"));
-        };
-        if !takes(C) || groups.len() != C / 4 {
-            return Err(invalid(DW, "table", "its depth differs from the layer's"));
-        }
-        check_3x3_window::<C, { requant_form::BYTE_FLOORED }>(p, out_row)?;
-        let (shifted, sub, data) = buffered_window!(C, p, input_shape, lines, out_row, out);
-        rows::<C>(groups, &shifted, sub, data, 0..1, out);
-        Ok(())
+        dsp_depthwise_row_3x3::<C>(p, input_shape, lines, table, out_row, out)
     }
     #[cfg(not(all(feature = "fast-paths", nanou_dsp)))]
     {
         let _ = table;
         depthwise_row_3x3::<C, { requant_form::BYTE_FLOORED }>(p, input_shape, lines, filter, bias, out_row, out)
     }
+}
+
+/// [`depthwise_row_3x3_table`] on the DSP extension, out of line: one copy per depth (0.6 KB
+/// less flash for TinyAgri than one per layer, for 0.6 % more instructions).
+#[cfg(all(feature = "fast-paths", nanou_dsp))]
+#[inline(never)]
+fn dsp_depthwise_row_3x3<const C: usize>(p: &DepthwiseParams<'_>, input_shape: Shape4, lines: &LineBuffer<'_>, table: &[u32], out_row: usize, out: &mut [i8]) -> Result<(), KernelError> {
+    use crate::depthwise_conv::dsp_3x3::{GROUP_WORDS, rows, takes};
+    let (groups, []) = table.as_chunks::<GROUP_WORDS>() else {
+        return Err(invalid(DW, "table", "not a whole number of four-channel groups"));
+    };
+    if !takes(C) || groups.len() != C / 4 {
+        return Err(invalid(DW, "table", "its depth differs from the layer's"));
+    }
+    check_3x3_window::<C, { requant_form::BYTE_FLOORED }>(p, out_row)?;
+    let (shifted, sub, data) = buffered_window!(C, p, input_shape, lines, out_row, out);
+    rows::<C>(groups, &shifted, sub, data, 0..1, out);
+    Ok(())
 }
 
 /// [`depthwise_row_3x3`] over the nearest upsampling (`resize`) of the image whose rows

@@ -5,8 +5,8 @@
 /// On Cortex-M4 this is four-word LDM/STM pairs when both ends are word-aligned and the length
 /// is a multiple of 16 (line buffers of Nano-U are): 4 instructions per 16 bytes, where the
 /// `memmove` of `copy_within` takes 17 (measured: 3.3 % of a TinyAgri inference). Elsewhere,
-/// and for other lengths, `copy_within`. Out of line: every line buffer's push calls it, and
-/// inlined copies cost 1.8 KB of flash.
+/// and for other lengths a byte loop; elsewhere `copy_within`. Out of line: every line
+/// buffer's push calls it, and inlined copies cost 1.8 KB of flash.
 #[inline(never)]
 pub(super) fn shift_down(buf: &mut [i8], from: usize) {
     let len = buf.len().saturating_sub(from);
@@ -37,6 +37,29 @@ pub(super) fn shift_down(buf: &mut [i8], from: usize) {
         }
         return;
     }
+    #[cfg(nanou_dsp)]
+    // SAFETY: reads `buf[from + i]` and writes `buf[i]` for `i < len` (in bounds), ascending,
+    // so no byte is overwritten before it is read (`from > 0`).
+    unsafe {
+        // Lengths Nano-U's line buffers never have: a byte loop, which spares the 1.5 KB of
+        // `memmove` that `copy_within` links.
+        if len > 0 {
+            let dst = buf.as_mut_ptr();
+            core::arch::asm!(
+                "2:",
+                "ldrb {b}, [{src}], #1",
+                "strb {b}, [{dst}], #1",
+                "cmp {dst}, {end}",
+                "bne 2b",
+                src = inout(reg) dst.add(from) => _,
+                dst = inout(reg) dst => _,
+                end = in(reg) dst.add(len),
+                b = out(reg) _,
+                options(nostack),
+            );
+        }
+    }
+    #[cfg(not(nanou_dsp))]
     buf.copy_within(from..from + len, 0);
 }
 
