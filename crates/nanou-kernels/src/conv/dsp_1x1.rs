@@ -7,8 +7,8 @@
 //! (4k, 4k+2) and (4k+1, 4k+3), SXTB16's order), so a channel costs one SMLAD per two inputs,
 //! three loads and five instructions of requantization and store, with no loop: the channels
 //! are unrolled and the table pointer walks the records. A pixel's input pairs stay in
-//! registers up to 8 input channels, and go to the stack for 12 and 16. Input depth 3 (an RGB
-//! image) reads as 4 with a zero fourth weight.
+//! registers up to 8 input channels, and go to the stack for 16. Input depth 3 (an RGB image)
+//! reads as 4 with a zero fourth weight.
 
 use crate::quant::FixedMultiplier;
 use crate::quant::doubled::{doubled_bias, lane};
