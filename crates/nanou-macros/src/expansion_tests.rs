@@ -62,6 +62,22 @@ fn size_setting_calls_only_the_compact_stages() {
     assert!(!src.contains("_fixed::<"), "a per-shape instance in the size setting:\n{src}");
 }
 
+/// The speed setting gives TinyAgri's Cortex-M4 kernels their per-layer tables: all 14
+/// pointwise convs of its DWSep blocks and the 13 3×3 depthwise convs of depth 4, 8 or 16 are
+/// byte-floored (ReLU from zero point -128); the first depthwise (3 channels) and the 4 → 1
+/// output conv take none.
+#[test]
+fn speed_setting_gives_the_byte_floored_layers_tables() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../tests/fixtures/models/TinyAgri.tflite");
+    let g = nanou_tflite::read_file(path).expect("the TinyAgri fixture");
+    let src = generate(&g, &CodegenOptions { model_path: None, pipeline: Default::default(), optimize: Default::default() });
+    assert_eq!(src.matches("stream::depthwise_row_3x3_table::<").count(), 13);
+    assert_eq!(src.matches("stream::pointwise_row_table::<").count(), 14);
+    assert_eq!(src.matches("\nstatic T").count(), 27);
+    assert_eq!(src.matches("stream::depthwise_row_3x3::<3,").count(), 1);
+    assert_eq!(src.matches("stream::pointwise_row_fixed::<4, 1,").count(), 1);
+}
+
 /// The same graph with an AVERAGE_POOL_2D (no row stage): the whole-tensor form.
 #[test]
 fn tiny_whole_tensor_model_expansion_snapshot() {

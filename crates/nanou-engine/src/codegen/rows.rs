@@ -291,7 +291,7 @@ fn pointwise_row(s: &mut String, k: usize, c: &ConvStep, optimize: Optimize) -> 
 }
 
 /// The packed table of a 3×3 depthwise layer that the DSP-extension kernel takes
-/// (`nanou_kernels::depthwise_conv::dsp_3x3`): byte-floored, depth 4 to 16 in fours, folded
+/// (`nanou_kernels::depthwise_conv::dsp_3x3`): byte-floored, a depth it has a path for, folded
 /// biases small enough to double. `None` for every other layer.
 fn dsp_table(d: &DepthwiseStep) -> Option<Vec<u32>> {
     let c = d.win.input[3];
