@@ -140,21 +140,24 @@ fn dsp_row<const CI: usize, const CO: usize>(t: &[u32], input: &[i8], output: &m
     // the `CO` records of `t` (word-aligned, `CO · channel_words(CI)` words: `row` checked
     // the length) and writes `output[i·CO..][..CO]`; `row` checked both slices hold `n`
     // pixels. The stack is restored before the block ends.
-    macro_rules! in_registers {
-        ($load:expr, $body:expr) => {
+    // One pixel loop for every depth: `$frame` bytes of stack for the lane pairs (0 when they
+    // stay in registers), `$load` reads the pixel and splits it, `$body` is the channels.
+    macro_rules! pixel_loop {
+        ($frame:literal, $load:expr, $body:expr) => {
             unsafe {
                 core::arch::asm!(
                     "push {{{w0}}}",
-                    // Depths up to 4 leave the pairs of channels 4-7 unused.
+                    concat!("sub sp, sp, #", $frame),
+                    // Depths up to 4 and the stacked depth leave some pair registers unused.
                     "/* {x2} {x3} */",
                     "2:",
                     $load,
                     $body,
                     "sub {t}, {t}, #{rewind}",
-                    "ldr {w0}, [sp]",
+                    concat!("ldr {w0}, [sp, #", $frame, "]"),
                     "cmp {q}, {w0}",
                     "bne 2b",
-                    "add sp, sp, #4",
+                    concat!("add sp, sp, #", $frame, " + 4"),
                     p = inout(reg) input.as_ptr() => _,
                     q = inout(reg) output.as_mut_ptr() => _,
                     t = inout(reg) t.as_ptr() => _,
@@ -171,49 +174,26 @@ fn dsp_row<const CI: usize, const CO: usize>(t: &[u32], input: &[i8], output: &m
             }
         };
     }
+    macro_rules! in_registers {
+        ($load:expr, $body:expr) => {
+            pixel_loop!("0", $load, $body)
+        };
+    }
+    // Depth 16: the four words' lane pairs to `[sp, #0..32)`.
     macro_rules! stacked {
         ($body:expr) => {
-            unsafe {
-                core::arch::asm!(
-                    "push {{{w0}}}",
-                    "sub sp, sp, #32",
-                    "2:",
-                    "ldr {w0}, [{p}]",
-                    "ldr {w1}, [{p}, #4]",
-                    "sxtb16 {x1}, {w0}, ror #8",
-                    "sxtb16 {x0}, {w0}",
-                    "strd {x0}, {x1}, [sp]",
-                    "sxtb16 {x1}, {w1}, ror #8",
-                    "sxtb16 {x0}, {w1}",
-                    "strd {x0}, {x1}, [sp, #8]",
-                    "ldr {w0}, [{p}, #8]",
-                    "sxtb16 {x1}, {w0}, ror #8",
-                    "sxtb16 {x0}, {w0}",
-                    "strd {x0}, {x1}, [sp, #16]",
-                    "ldr {w0}, [{p}, #12]",
-                    "sxtb16 {x1}, {w0}, ror #8",
-                    "sxtb16 {x0}, {w0}",
-                    "strd {x0}, {x1}, [sp, #24]",
-                    "add {p}, {p}, #{ci}",
-                    $body,
-                    "sub {t}, {t}, #{rewind}",
-                    "ldr {w0}, [sp, #32]",
-                    "cmp {q}, {w0}",
-                    "bne 2b",
-                    "add sp, sp, #36",
-                    p = inout(reg) input.as_ptr() => _,
-                    q = inout(reg) output.as_mut_ptr() => _,
-                    t = inout(reg) t.as_ptr() => _,
-                    w0 = inout(reg) end => _,
-                    ci = const CI,
-                    rewind = const CO * 4 * channel_words(CI),
-                    w1 = out(reg) _,
-                    w2 = out(reg) _,
-                    acc = out(reg) _,
-                    x0 = out(reg) _,
-                    x1 = out(reg) _,
-                );
-            }
+            pixel_loop!(
+                "32",
+                concat!(
+                    "ldr {w0}, [{p}]\nldr {w1}, [{p}, #4]\n",
+                    "sxtb16 {x1}, {w0}, ror #8\nsxtb16 {x0}, {w0}\nstrd {x0}, {x1}, [sp]\n",
+                    "sxtb16 {x1}, {w1}, ror #8\nsxtb16 {x0}, {w1}\nstrd {x0}, {x1}, [sp, #8]\n",
+                    "ldr {w0}, [{p}, #8]\nldr {w1}, [{p}, #12]\nadd {p}, {p}, #16\n",
+                    "sxtb16 {x1}, {w0}, ror #8\nsxtb16 {x0}, {w0}\nstrd {x0}, {x1}, [sp, #16]\n",
+                    "sxtb16 {x1}, {w1}, ror #8\nsxtb16 {x0}, {w1}\nstrd {x0}, {x1}, [sp, #24]\n",
+                ),
+                $body
+            )
         };
     }
     // The pixel's input words, split into lane pairs: channels (0, 2) in x0, (1, 3) in x1,
