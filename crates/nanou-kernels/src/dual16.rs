@@ -89,6 +89,8 @@ macro_rules! lane_macs {
         "sxtb16 {o}, {x}, ror #8\nsxtb16 {x}, {x}\nsmlabb {a0}, {x}, {wa}, {a0}\nsmlatt {a2}, {x}, {wa}, {a2}\nsmlabb {a1}, {o}, {wb}, {a1}\nsmlatt {a3}, {o}, {wb}, {a3}"
     };
 }
+#[cfg(nanou_dsp)]
+pub(crate) use lane_macs;
 
 /// A whole 3×3 depthwise window over four channels: adds to `acc[k]` the products of the
 /// channel-`k` bytes of the nine pixels `taps[at + ty · row_len + tx · C..]` with their weights,

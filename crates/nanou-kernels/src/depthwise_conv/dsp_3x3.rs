@@ -23,6 +23,8 @@ use crate::quant::FixedMultiplier;
 use crate::quant::doubled::{doubled_bias, lane};
 #[cfg(any(nanou_dsp, test))]
 use crate::shape::{Shape4, valid_taps};
+#[cfg(nanou_dsp)]
+use crate::dual16::lane_macs;
 
 /// Deepest layer a table holds.
 pub const MAX_C: usize = 16;
@@ -170,12 +172,8 @@ macro_rules! tap {
         concat!(
             "ldr {x}, [{p}, #", $g, "*4 + ", $col, "]\n",
             "ldrd {wa}, {wb}, [{w}, #", $g, "*136 + ", $wat, "]\n",
-            "sxtb16 {od}, {x}, ror #8\n",
-            "sxtb16 {x}, {x}\n",
-            "smlabb {a0}, {x}, {wa}, {a0}\n",
-            "smlatt {a2}, {x}, {wa}, {a2}\n",
-            "smlabb {a1}, {od}, {wb}, {a1}\n",
-            "smlatt {a3}, {od}, {wb}, {a3}\n",
+            lane_macs!(),
+            "\n",
         )
     };
 }
@@ -185,9 +183,9 @@ macro_rules! tap {
 macro_rules! lane {
     ($g:literal, $acc:literal, $at:literal) => {
         concat!(
-            "ldrd {x}, {od}, [{w}, #", $g, "*136 + 88 + ", $at, "]\n",
+            "ldrd {x}, {o}, [{w}, #", $g, "*136 + 88 + ", $at, "]\n",
             "ldr {wa}, [{w}, #", $g, "*136 + 96 + ", $at, "]\n",
-            "smmlar ", $acc, ", ", $acc, ", {x}, {od}\n",
+            "smmlar ", $acc, ", ", $acc, ", {x}, {o}\n",
             "asr ", $acc, ", ", $acc, ", {wa}\n",
             "usat ", $acc, ", #8, ", $acc, "\n",
         )
@@ -223,7 +221,7 @@ fn dsp_pixels<const C: usize>(t: &[Group], taps: &[i8], row_len: usize, n: usize
                     rl = in(reg) row_len,
                     c1 = const C,
                     c2 = const 2 * C,
-                    od = out(reg) _,
+                    o = out(reg) _,
                     wa = out(reg) _,
                     wb = out(reg) _,
                     a0 = out(reg) _,
