@@ -311,6 +311,26 @@ fn a_signal_saves_a_checkpoint_and_stops_the_chain(sig: &str, times: usize, code
     assert!(!ckpt.state.finished);
 }
 
+/// Predictions written into a dataset's `img/` (the images' own folder) would be read as
+/// training images and break the image/mask pairing: refused before any work, as is `mask/`.
+#[test]
+fn predict_refuses_a_datasets_image_and_mask_folders() {
+    let t = trained();
+    let tmp = tempfile::tempdir().unwrap();
+    let data = tmp.path().join("data");
+    copy_tree(&t.data, &data);
+    let before = snapshot(&data);
+    let image = data.join("test/img").read_dir().unwrap().next().unwrap().unwrap().path();
+    for folder in ["test/img", "test/mask"] {
+        let out = data.join(folder);
+        let (_, se) = refused(&["predict", s(&t.model), s(&image), "--out", s(&out)]);
+        assert!(se.contains("image or mask folder") && se.contains(s(&out)), "{se}");
+    }
+    assert_eq!(snapshot(&data), before, "a refused predict wrote into the dataset");
+    // Beside the splits is fine: the loader reads only img/ and mask/.
+    ok(&["predict", s(&t.model), s(&image), "--out", s(&data.join("predictions"))]);
+}
+
 /// Case 8: two images with one stem would write the same files: refused before any work.
 #[test]
 fn predict_refuses_two_images_with_one_stem() {

@@ -31,6 +31,20 @@ impl Pair {
     }
 }
 
+/// Whether `dir` is the image or mask folder of a dataset (`img/` beside `mask/`, in a split
+/// folder or at a flat root): files written into it would be read as samples, or break the
+/// pairing of the ones there.
+pub fn is_sample_folder(dir: &Path) -> bool {
+    let Ok(dir) = dir.canonicalize() else { return false };
+    let (Some(name), Some(parent)) = (dir.file_name(), dir.parent()) else { return false };
+    let sibling = match name.to_str() {
+        Some(IMG_DIR) => MASK_DIR,
+        Some(MASK_DIR) => IMG_DIR,
+        _ => return false,
+    };
+    parent.join(sibling).is_dir()
+}
+
 pub(crate) fn file_name(p: &Path) -> String {
     p.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default()
 }
@@ -88,3 +102,24 @@ pub fn pair_folders(context: &Path, img_dir: &Path, mask_dir: &Path) -> Result<V
         .collect())
 }
 
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sample_folders_are_img_and_mask_side_by_side() {
+        let tmp = tempfile::tempdir().unwrap();
+        let root = tmp.path();
+        for d in ["split/train/img", "split/train/mask", "flat/img", "flat/mask", "lone/img", "split/train/preds"] {
+            std::fs::create_dir_all(root.join(d)).unwrap();
+        }
+        for yes in ["split/train/img", "split/train/mask", "flat/img", "flat/mask", "split/train/img/../mask"] {
+            assert!(is_sample_folder(&root.join(yes)), "{yes}");
+        }
+        // A lone `img/`, a folder beside the pair, a split folder and a missing folder are not.
+        for no in ["lone/img", "split/train/preds", "split/train", "split/val/img"] {
+            assert!(!is_sample_folder(&root.join(no)), "{no}");
+        }
+    }
+}

@@ -21,20 +21,26 @@ pub const LOCK_FILE: &str = ".nanou-lock";
 pub struct RunLock {
     _file: File,
     dir: PathBuf,
+    /// Whether [`RunLock::acquire`] made the folder: then a run that fails before writing
+    /// anything into it leaves none behind.
+    created: bool,
 }
 
 impl RunLock {
     /// Creates `dir` if needed and locks it, or fails with [`Error::InUse`] naming the holder.
     /// Temporaries left in `dir` by a killed writer are removed (nobody else writes there now).
+    /// A folder it creates is removed again on drop if the lock file is all it holds then.
     pub fn acquire(dir: &Path) -> Result<Self> {
-        if std::fs::metadata(dir).is_ok_and(|m| !m.is_dir()) {
-            return Err(Error::Io { op: "use as an output folder", path: dir.to_path_buf(), source: std::io::Error::other("a file is in the way") });
-        }
-        std::fs::create_dir_all(dir).map_err(Error::io("create", dir))?;
+        let created = match std::fs::metadata(dir) {
+            Ok(m) if !m.is_dir() => return Err(Error::Io { op: "use as an output folder", path: dir.to_path_buf(), source: std::io::Error::other("a file is in the way") }),
+            Ok(_) => false,
+            Err(_) => true,
+        };
         let path = dir.join(LOCK_FILE);
-        // A folder moved aside between open and lock leaves us holding its old lock file:
-        // retry on the file now at `path`.
+        // A folder moved aside (or an empty one removed by its creator) between open and lock
+        // leaves us holding its old lock file: retry on the file now at `path`.
         for _ in 0..8 {
+            std::fs::create_dir_all(dir).map_err(Error::io("create", dir))?;
             let file = OpenOptions::new().read(true).write(true).create(true).truncate(false).open(&path).map_err(Error::io("open", &path))?;
             match file.try_lock() {
                 Ok(()) => {}
@@ -47,7 +53,7 @@ impl RunLock {
             file.set_len(0).map_err(Error::io("write", &path))?;
             (&file).write_all(format!("{}\n", std::process::id()).as_bytes()).map_err(Error::io("write", &path))?;
             remove_stale(dir, is_temp_name);
-            return Ok(Self { _file: file, dir: dir.to_path_buf() });
+            return Ok(Self { _file: file, dir: dir.to_path_buf(), created });
         }
         Err(Error::InUse { path: dir.to_path_buf(), holder: None })
     }
@@ -63,9 +69,30 @@ impl RunLock {
     pub fn set_aside(self) -> Result<(Self, PathBuf)> {
         let old = set_aside(&self.dir)?;
         let fresh = Self::acquire(&self.dir)?;
-        drop(self);
+        // `self.dir` is the fresh folder now: this lock must not remove it.
+        let mut moved = self;
+        moved.created = false;
+        drop(moved);
         Ok((fresh, old))
     }
+}
+
+impl Drop for RunLock {
+    /// Removes a folder this lock created if nothing but the lock file is in it, unlinking the
+    /// file while still holding it: a process that opened it meanwhile finds it gone
+    /// ([`still_at`]) and retries.
+    fn drop(&mut self) {
+        if self.created && holds_only_the_lock_file(&self.dir) {
+            let _ = std::fs::remove_file(self.dir.join(LOCK_FILE));
+            let _ = std::fs::remove_dir(&self.dir);
+        }
+    }
+}
+
+fn holds_only_the_lock_file(dir: &Path) -> bool {
+    let Ok(entries) = std::fs::read_dir(dir) else { return false };
+    let names: Vec<_> = entries.map(|e| e.map(|e| e.file_name())).collect::<std::io::Result<_>>().unwrap_or_default();
+    names.len() == 1 && names[0] == LOCK_FILE
 }
 
 /// Fails with [`Error::InUse`] when a live process holds `dir`'s lock; otherwise returns its
@@ -111,6 +138,28 @@ mod tests {
         assert_eq!(err.to_string(), format!("{} is in use by pid {}", run.display(), std::process::id()));
         drop(lock);
         RunLock::acquire(&run).unwrap();
+    }
+
+    #[test]
+    fn a_folder_it_made_goes_again_unless_something_was_written() {
+        let dir = tempfile::tempdir().unwrap();
+        let run = dir.path().join("run");
+        drop(RunLock::acquire(&run).unwrap());
+        assert!(!run.exists(), "an empty folder of a run that wrote nothing was left");
+        let lock = RunLock::acquire(&run).unwrap();
+        std::fs::write(run.join("metrics.csv"), b"epoch\n").unwrap();
+        drop(lock);
+        assert_eq!(std::fs::read(run.join("metrics.csv")).unwrap(), b"epoch\n");
+        // A folder the user made stays, empty or not.
+        let mine = dir.path().join("mine");
+        std::fs::create_dir(&mine).unwrap();
+        drop(RunLock::acquire(&mine).unwrap());
+        assert!(mine.is_dir());
+        // Setting aside a folder it made keeps the fresh one while that is held.
+        let lock = RunLock::acquire(&dir.path().join("again")).unwrap();
+        let (fresh, _old) = lock.set_aside().unwrap();
+        assert!(fresh.dir().join(LOCK_FILE).is_file());
+        assert!(RunLock::acquire(fresh.dir()).is_err(), "the fresh folder is still locked");
     }
 
     #[test]
