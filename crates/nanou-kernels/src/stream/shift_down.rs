@@ -4,8 +4,9 @@
 ///
 /// On Cortex-M4 this is four-word LDM/STM pairs when both ends are word-aligned and the length
 /// is a multiple of 16 (line buffers of Nano-U are): 4 instructions per 16 bytes, where the
-/// `memmove` of `copy_within` takes 17 (measured: 3.3 % of a TinyAgri inference). Elsewhere,
-/// and for other lengths a byte loop; elsewhere `copy_within`. Out of line: every line
+/// `memmove` of `copy_within` takes 17 (measured: 3.3 % of a TinyAgri inference), and for
+/// other lengths a byte loop. RV32 takes the same four-word steps as 11 instructions (its
+/// `memmove`: about 1.5 a byte); elsewhere, `copy_within`. Out of line: every line
 /// buffer's push calls it, and inlined copies cost 1.8 KB of flash.
 #[inline(never)]
 pub(super) fn shift_down(buf: &mut [i8], from: usize) {
@@ -58,6 +59,37 @@ pub(super) fn shift_down(buf: &mut [i8], from: usize) {
                 options(nostack),
             );
         }
+    }
+    #[cfg(target_arch = "riscv32")]
+    if len > 0 && len.is_multiple_of(16) && (buf.as_ptr() as usize).is_multiple_of(4) && from.is_multiple_of(4) {
+        // SAFETY: as the Cortex-M4 loop above: word-aligned, 16 bytes a step, each block read
+        // whole before any of it is written, and written only below the next source block.
+        unsafe {
+            let dst = buf.as_mut_ptr();
+            core::arch::asm!(
+                "2:",
+                "lw {a}, 0({src})",
+                "lw {b}, 4({src})",
+                "lw {c}, 8({src})",
+                "lw {d}, 12({src})",
+                "addi {src}, {src}, 16",
+                "sw {a}, 0({dst})",
+                "sw {b}, 4({dst})",
+                "sw {c}, 8({dst})",
+                "sw {d}, 12({dst})",
+                "addi {dst}, {dst}, 16",
+                "bne {dst}, {end}, 2b",
+                src = inout(reg) dst.add(from) => _,
+                dst = inout(reg) dst => _,
+                end = in(reg) dst.add(len),
+                a = out(reg) _,
+                b = out(reg) _,
+                c = out(reg) _,
+                d = out(reg) _,
+                options(nostack),
+            );
+        }
+        return;
     }
     #[cfg(not(nanou_dsp))]
     buf.copy_within(from..from + len, 0);
