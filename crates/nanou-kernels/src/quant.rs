@@ -6,6 +6,8 @@
 //! (TFLite's default build, i.e. without `TFLITE_SINGLE_ROUNDING`).
 
 pub(crate) mod doubled;
+#[cfg(feature = "fast-paths")]
+pub(crate) mod quadrupled;
 pub mod gemmlowp;
 
 /// Per-tensor affine quantization: `real = scale * (q - zero_point)`.

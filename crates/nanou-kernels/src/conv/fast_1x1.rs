@@ -8,6 +8,8 @@
 
 use super::general::{ConvParams, dot_with_offset, finish};
 #[cfg(feature = "fast-paths")]
+use crate::quant::quadrupled::{self, Quadrupled};
+#[cfg(feature = "fast-paths")]
 use crate::quant::{ChannelRequant, requant_form};
 
 /// Widest input depth the stack-transposed filter supports.
@@ -148,6 +150,37 @@ const DOTS: bool = cfg!(target_arch = "riscv32");
 #[cfg(feature = "fast-paths")]
 fn pointwise_dots<const CI: usize, const CO: usize, const BYTE_FLOORED: bool>(input: &[i8], filter: &[i8], folded_bias: &[i32; CO], requant: &ChannelRequant<CO>, output: &mut [i8]) {
     let filter = &filter[..CI * CO];
+    // Byte-floored layers whose accumulators stay below 2^29 requantize in the 32-bit form.
+    let quads: [Option<Quadrupled>; CO] = core::array::from_fn(|oc| requant.quadrupled(oc).filter(|_| quadrupled::bounded(folded_bias[oc], filter[oc * CI..][..CI].iter().map(|&w| w as i32))));
+    if BYTE_FLOORED && quads.iter().all(Option::is_some) {
+        let quads = quads.map(Option::unwrap_or_default);
+        return dots::<CI, CO>(input, filter, folded_bias, output, |oc, acc| quads[oc].apply(acc));
+    }
+    if !BYTE_FLOORED {
+        return dots::<CI, CO>(input, filter, folded_bias, output, |oc, acc| requant.apply_lane_as::<false>(oc, acc));
+    }
+    floored_dots_in_64_bits::<CO>(CI, input, filter, folded_bias, requant, output);
+}
+
+/// [`pointwise_dots`] of a byte-floored layer in the 64-bit form, for accumulators that could
+/// reach 2^29 (no real layer's): one loop over a run-time input depth, out of line, so the
+/// unrolled loop is not compiled twice into every layer.
+#[inline(never)]
+#[cfg(feature = "fast-paths")]
+fn floored_dots_in_64_bits<const CO: usize>(ci: usize, input: &[i8], filter: &[i8], folded_bias: &[i32; CO], requant: &ChannelRequant<CO>, output: &mut [i8]) {
+    for (x, out) in input.chunks_exact(ci).zip(output.chunks_exact_mut(CO)) {
+        for (oc, (o, w)) in out.iter_mut().zip(filter.chunks_exact(ci)).enumerate() {
+            let acc = x.iter().zip(w).fold(folded_bias[oc], |acc, (&x, &w)| acc.wrapping_add(x as i32 * w as i32));
+            *o = requant.apply_lane_as::<true>(oc, acc);
+        }
+    }
+}
+
+/// [`pointwise_dots`]'s unrolled loop, each channel `oc`'s accumulator requantized by
+/// `requant(oc, acc)`.
+#[inline(always)]
+#[cfg(feature = "fast-paths")]
+fn dots<const CI: usize, const CO: usize>(input: &[i8], filter: &[i8], folded_bias: &[i32; CO], output: &mut [i8], requant: impl Fn(usize, i32) -> i8) {
     for (x, out) in input.chunks_exact(CI).zip(output.chunks_exact_mut(CO)) {
         let x: [i32; CI] = core::array::from_fn(|i| x[i] as i32);
         for (oc, (o, w)) in out.iter_mut().zip(filter.chunks_exact(CI)).enumerate() {
@@ -155,7 +188,7 @@ fn pointwise_dots<const CI: usize, const CO: usize, const BYTE_FLOORED: bool>(in
             for i in 0..CI {
                 acc = acc.wrapping_add(x[i] * w[i] as i32);
             }
-            *o = requant.apply_lane_as::<BYTE_FLOORED>(oc, acc);
+            *o = requant(oc, acc);
         }
     }
 }
@@ -292,12 +325,18 @@ mod tests {
     /// The lane-pair form (what Cortex-M4 runs) and the dot products (RISC-V) equal the plain
     /// dot product per output channel, for both requantization forms (ReLU at zero point -128: byte-floored; otherwise general).
     fn check<const CI: usize, const CO: usize>(seed: u32) {
+        check_with::<CI, CO>(seed, 0);
+    }
+
+    /// [`check`] with `big` added to channel 0's bias, and its scale made small enough to keep
+    /// its outputs in range: a `big` near 2^29 takes RV32's 32-bit requantization out.
+    fn check_with<const CI: usize, const CO: usize>(seed: u32, big: i32) {
         let pixels = 7;
         let s = Shape4::new(1, 1, pixels, CI);
         let x = bytes(seed, pixels * CI);
         let filter = bytes(seed ^ 0x5a5a, CO * CI);
-        let bias: Vec<i32> = (0..CO).map(|c| c as i32 * 131 - 700).collect();
-        let scales: Vec<f32> = (0..CO).map(|c| 0.002 + c as f32 * 1e-4).collect();
+        let bias: Vec<i32> = (0..CO).map(|c| c as i32 * 131 - 700 + if c == 0 { big } else { 0 }).collect();
+        let scales: Vec<f32> = (0..CO).map(|c| if c == 0 && big != 0 { 1e-8 } else { 0.002 + c as f32 * 1e-4 }).collect();
         for act in [FusedActivation::Relu, FusedActivation::None] {
             let mut m = vec![FixedMultiplier::default(); CO];
             let qi = QuantParams { scale: 0.05, zero_point: -128 };
@@ -329,6 +368,15 @@ mod tests {
                 pointwise_dots::<CI, CO, false>(&x, &filter, &folded, &requant, &mut got);
             }
             assert_eq!(got, want, "dots {CI}→{CO} {act:?}");
+        }
+    }
+
+    #[test]
+    fn dots_beyond_the_32_bit_bound_equal_the_dot_product() {
+        // Channel 0's accumulators could pass 2^29 in magnitude: the 64-bit form.
+        for big in [(1 << 29) - 1000, -(1 << 29) + 1000] {
+            check_with::<8, 4>(11, big);
+            check_with::<16, 16>(12, big);
         }
     }
 

@@ -16,7 +16,8 @@ use core::ops::Range;
 
 use super::general::DepthwiseParams;
 use crate::dual16::{pack, quad_tap, quad_window_3x3};
-use crate::quant::{ChannelRequant, requant_form};
+use crate::quant::quadrupled;
+use crate::quant::{ChannelRequant, LaneRequant, requant_form};
 use crate::shape::{Shape4, valid_taps};
 
 /// Interior output pixels computed together. Their products `x · w` (both int8, offset
@@ -88,7 +89,8 @@ const SLIDING: bool = cfg!(target_arch = "riscv32");
 /// column `j`'s three column sums go to outputs `j`, `j - 1` and `j - 2`, and two running
 /// partial sums carry them (as `by_channel_3x3`). Two partials instead of the last two columns'
 /// six values free the registers that the nine weights need on RV32 (TinyAgri: 16.69 M →
-/// 15.86 M instructions with the pointer walk below).
+/// 15.86 M instructions with the pointer walk below). Byte-floored channels whose accumulators
+/// stay below 2^29 requantize in the 32-bit [`quadrupled`] form.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn interior_sliding<const C: usize, const BYTE_FLOORED: bool>(rows: [&[i8]; 3], w: &[[i16; C]; 9], folded_bias: &[i32; C], requant: &ChannelRequant<C>, cols: Range<usize>, pad_left: usize, out_row: &mut [i8]) {
@@ -97,42 +99,66 @@ fn interior_sliding<const C: usize, const BYTE_FLOORED: bool>(rows: [&[i8]; 3], 
     }
     let start = (cols.start - pad_left) * C;
     let width = (cols.len() + 2) * C;
-    let [r0, r1, r2] = rows.map(|r| &r[start..start + width]);
+    let rows = rows.map(|r| &r[start..start + width]);
     let out_row = &mut out_row[cols.start * C..cols.end * C];
     for c in 0..C {
         let wc: [i32; 9] = core::array::from_fn(|t| w[t][c] as i32);
-        let lane = requant.lane(c);
         let bias = folded_bias[c];
-        // Column sums of window column 0, 1, 2 for one input column.
-        let sums = |a: i8, b: i8, d: i8| {
-            let (a, b, d) = (a as i32, b as i32, d as i32);
-            [a * wc[0] + b * wc[3] + d * wc[6], a * wc[1] + b * wc[4] + d * wc[7], a * wc[2] + b * wc[5] + d * wc[8]]
-        };
-        // Column `j`'s channel-`c` bytes lie at `c + j·C` in the three rows (`j < cols.len() + 2`)
-        // and output `o`'s at `c + o·C` (`o < cols.len()`): the loop walks one pointer into
-        // each, with no index, bounds check or counter (the output pointer ends it), which keeps
-        // the nine weights and the partials in registers.
-        let [p0, p1, p2] = [r0, r1, r2].map(|r| r[c..].as_ptr());
-        // SAFETY (both closures): `j·C + c < width` for `j < cols.len() + 2` and `c < C`, the
-        // length of all three rows.
-        let column = |j: usize| {
-            debug_assert!(j * C + c < width);
-            unsafe { sums(*p0.add(j * C), *p1.add(j * C), *p2.add(j * C)) }
-        };
-        let (q, q1) = (column(0), column(1));
-        // `pend1`: bias + the sums output `j - 2` has from columns `j - 2` and `j - 1`;
-        // `pend0`: bias + what output `j - 1` has from column `j - 1`.
-        let mut pend1 = bias.wrapping_add(q[0]).wrapping_add(q1[1]);
-        let mut pend0 = bias.wrapping_add(q1[0]);
-        let out = out_row[c..].as_mut_ptr();
-        for o in 0..cols.len() {
-            let q = column(o + 2);
-            debug_assert!(o * C + c < cols.len() * C);
-            // SAFETY: `o·C + c < cols.len()·C`, the length of `out_row`.
-            unsafe { *out.add(o * C) = lane.apply_as::<BYTE_FLOORED>(pend1.wrapping_add(q[2])) };
-            pend1 = pend0.wrapping_add(q[1]);
-            pend0 = bias.wrapping_add(q[0]);
+        match requant.quadrupled(c).filter(|_| BYTE_FLOORED && quadrupled::bounded(bias, wc.into_iter())) {
+            Some(q) => slide_channel::<C>(rows, &wc, bias, c, cols.len(), out_row, |acc| q.apply(acc)),
+            None if !BYTE_FLOORED => {
+                let lane = requant.lane(c);
+                slide_channel::<C>(rows, &wc, bias, c, cols.len(), out_row, |acc| lane.apply_as::<false>(acc));
+            }
+            None => floored_slide_in_64_bits::<C>(rows, &wc, bias, c, cols.len(), out_row, requant.lane(c)),
         }
+    }
+}
+
+/// [`slide_channel`] of a byte-floored channel in the 64-bit form, for accumulators that could
+/// reach 2^29 (no real layer's): out of line, so the loop is not compiled twice into every
+/// call site.
+#[allow(clippy::too_many_arguments)]
+#[inline(never)]
+fn floored_slide_in_64_bits<const C: usize>(rows: [&[i8]; 3], wc: &[i32; 9], bias: i32, c: usize, n: usize, out_row: &mut [i8], lane: LaneRequant) {
+    slide_channel::<C>(rows, wc, bias, c, n, out_row, |acc| lane.apply_as::<true>(acc));
+}
+
+/// Channel `c` of [`interior_sliding`]'s `n` outputs (rows `n + 2` columns wide), each
+/// accumulator requantized by `requant`.
+#[inline(always)]
+fn slide_channel<const C: usize>(rows: [&[i8]; 3], wc: &[i32; 9], bias: i32, c: usize, n: usize, out_row: &mut [i8], requant: impl Fn(i32) -> i8) {
+    let width = (n + 2) * C;
+    // Column sums of window column 0, 1, 2 for one input column.
+    let sums = |a: i8, b: i8, d: i8| {
+        let (a, b, d) = (a as i32, b as i32, d as i32);
+        [a * wc[0] + b * wc[3] + d * wc[6], a * wc[1] + b * wc[4] + d * wc[7], a * wc[2] + b * wc[5] + d * wc[8]]
+    };
+    // Column `j`'s channel-`c` bytes lie at `c + j·C` in the three rows (`j < n + 2`) and output
+    // `o`'s at `c + o·C` (`o < n`): the loop walks one pointer into each, with no index, bounds
+    // check or counter (the output pointer ends it), which keeps the nine weights and the
+    // partials in registers.
+    assert!(c < C && rows.iter().all(|r| r.len() >= width) && out_row.len() >= n * C);
+    let [p0, p1, p2] = rows.map(|r| r[c..].as_ptr());
+    // SAFETY (both closures): `j·C + c < width` for `j < n + 2` and `c < C`, within all three
+    // rows (asserted above).
+    let column = |j: usize| {
+        debug_assert!(j * C + c < width);
+        unsafe { sums(*p0.add(j * C), *p1.add(j * C), *p2.add(j * C)) }
+    };
+    let (q, q1) = (column(0), column(1));
+    // `pend1`: bias + the sums output `j - 2` has from columns `j - 2` and `j - 1`;
+    // `pend0`: bias + what output `j - 1` has from column `j - 1`.
+    let mut pend1 = bias.wrapping_add(q[0]).wrapping_add(q1[1]);
+    let mut pend0 = bias.wrapping_add(q1[0]);
+    let out = out_row[c..].as_mut_ptr();
+    for o in 0..n {
+        let q = column(o + 2);
+        debug_assert!(o * C + c < n * C);
+        // SAFETY: `o·C + c < n·C`, within `out_row` (asserted above).
+        unsafe { *out.add(o * C) = requant(pend1.wrapping_add(q[2])) };
+        pend1 = pend0.wrapping_add(q[1]);
+        pend0 = bias.wrapping_add(q[0]);
     }
 }
 
@@ -527,11 +553,17 @@ mod tests {
     /// The channel-major, sliding and four-channel interiors (what Cortex-M and RISC-V run) equal the
     /// kernel's output on every interior pixel, whichever form the host build runs.
     fn check<const C: usize>(h: usize, w: usize, seed: u32, out_zero_point: i32) {
+        check_with::<C>(h, w, seed, out_zero_point, 0);
+    }
+
+    /// [`check`] with `big` added to channel 0's bias, and its scale made small enough to keep
+    /// its outputs in range: a `big` near 2^29 takes RV32's 32-bit requantization out.
+    fn check_with<const C: usize>(h: usize, w: usize, seed: u32, out_zero_point: i32, big: i32) {
         let s = Shape4::new(1, h, w, C);
         let x = bytes(seed, s.len());
         let filter = bytes(seed ^ 0xabcd, 9 * C);
-        let bias: Vec<i32> = (0..C).map(|c| c as i32 * 211 - 900).collect();
-        let scales: Vec<f32> = (0..C).map(|c| 0.003 + c as f32 * 2e-4).collect();
+        let bias: Vec<i32> = (0..C).map(|c| c as i32 * 211 - 900 + if c == 0 { big } else { 0 }).collect();
+        let scales: Vec<f32> = (0..C).map(|c| if c == 0 && big != 0 { 1e-8 } else { 0.003 + c as f32 * 2e-4 }).collect();
         let mut m = vec![FixedMultiplier::default(); C];
         let qi = QuantParams { scale: 0.05, zero_point: -11 };
         let qo = QuantParams { scale: 0.2, zero_point: out_zero_point };
@@ -662,6 +694,15 @@ mod tests {
         check_border::<4>(3, 5, 11);
         check_border::<8>(4, 3, 9);
         check_border::<16>(2, 2, 10);
+    }
+
+    #[test]
+    fn interiors_beyond_the_32_bit_bound_equal_the_kernel() {
+        // Channel 0's accumulators could pass 2^29 in magnitude: the 64-bit form.
+        for big in [(1 << 29) - 1000, -(1 << 29) + 1000] {
+            check_with::<4>(4, 6, 7, -128, big);
+            check_with::<8>(3, 5, 8, -128, big);
+        }
     }
 
     #[test]

@@ -1,0 +1,96 @@
+//! The byte-floored requantization in 32-bit arithmetic, for cores whose 64-bit
+//! multiply-accumulate is several instructions (RV32IMC: MUL, MULH, then a carry by hand).
+//! With the accumulator scaled by 4, the floored form
+//! `⌊(acc·m + 2^30 + 2^(30+rs)) / 2^(31+rs)⌋` is `(mulh(4·acc, m) + 1 + 2^rs) >> (rs + 1)`:
+//! four times the nudge is `2^32·(1 + 2^rs)`, a whole number in the high word, so the low word
+//! of the product is never needed. Exact while `4·acc` fits i32 (`|acc| < 2^29`, which the
+//! kernels check per row from the weights and the bias) and for `rs ≤ 29`, where the sum
+//! cannot overflow.
+
+use super::ChannelRequant;
+
+/// One channel's parameters of the quadrupled form.
+#[derive(Clone, Copy, Debug, Default)]
+pub(crate) struct Quadrupled {
+    multiplier: i32,
+    add: i32,
+    shift: u32,
+}
+
+impl Quadrupled {
+    /// The output byte of accumulator `acc` (`|acc| < 2^29`), as the floored form gives it.
+    #[inline(always)]
+    pub(crate) fn apply(self, acc: i32) -> i8 {
+        let high = ((acc.wrapping_shl(2) as i64 * self.multiplier as i64) >> 32) as i32;
+        ((high.wrapping_add(self.add) >> self.shift).clamp(0, 255) - 128) as i8
+    }
+}
+
+impl<const C: usize> ChannelRequant<C> {
+    /// Lane `c` in the quadrupled form, if the layer is byte-floored and the lane's right
+    /// shift is at most 29.
+    #[inline(always)]
+    pub(crate) fn quadrupled(&self, c: usize) -> Option<Quadrupled> {
+        let s = &self.scales[c];
+        let rs = s.right_shift;
+        (self.byte_floored && (1..=29).contains(&rs)).then(|| Quadrupled { multiplier: s.multiplier, add: 1 + (1 << rs), shift: rs + 1 })
+    }
+}
+
+/// Whether every accumulator of a channel with folded bias `bias` and weights `weights` stays
+/// below 2^29 in magnitude, whatever the int8 input (`|x| ≤ 128`).
+#[inline(always)]
+pub(crate) fn bounded(bias: i32, weights: impl Iterator<Item = i32>) -> bool {
+    let reach: u64 = weights.map(|w| 128 * w.unsigned_abs() as u64).sum();
+    bias.unsigned_abs() as u64 + reach < 1 << 29
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::quant::{ActivationRange, FixedMultiplier};
+
+    /// Against the floored form (`ChannelRequant::apply_lane_as::<true>`), over accumulators
+    /// and multipliers from a xorshift stream, the edges of the range, and every shift from 1
+    /// to 29; shifts of 30 and 31 are declined.
+    #[test]
+    fn equals_the_byte_floored_form() {
+        let full = ActivationRange { min: -128, max: 127 };
+        let mut s = 0x2545_f491_u32;
+        let mut next = move || {
+            s ^= s << 13;
+            s ^= s >> 17;
+            s ^= s << 5;
+            s
+        };
+        let edge = (1 << 29) - 1;
+        for rs in 1..=31 {
+            for i in 0..3000 {
+                let m = FixedMultiplier { multiplier: (1 << 30) | (next() >> 2) as i32, shift: -rs };
+                let r = ChannelRequant::<1>::new(&[m], -128, full);
+                assert!(r.byte_floored());
+                let Some(q) = r.quadrupled(0) else {
+                    assert!(rs >= 30, "shift {rs} declined");
+                    break;
+                };
+                let acc = match i {
+                    0 => edge,
+                    1 => -edge,
+                    _ => (next() as i32) >> (3 + next() % 24),
+                };
+                assert_eq!(q.apply(acc), r.apply_lane_as::<true>(0, acc), "acc {acc} m {m:?}");
+            }
+        }
+        // A layer that is not byte-floored has no quadrupled lanes.
+        let m = FixedMultiplier { multiplier: 1 << 30, shift: -3 };
+        assert!(ChannelRequant::<1>::new(&[m], 0, full).quadrupled(0).is_none());
+    }
+
+    #[test]
+    fn the_bound_holds_every_input() {
+        // 9 taps of weight 127 reach 9·128·127 = 146,304.
+        assert!(bounded((1 << 29) - 146_305, [127; 9].into_iter()));
+        assert!(!bounded((1 << 29) - 146_304, [127; 9].into_iter()));
+        assert!(!bounded(-(1 << 29) + 146_304, [-127; 9].into_iter()));
+    }
+}
