@@ -41,13 +41,7 @@ mod tests {
     #[test]
     fn equals_the_byte_floored_form() {
         let full = ActivationRange { min: -128, max: 127 };
-        let mut s = 0x9e37_79b9_u32;
-        let mut next = move || {
-            s ^= s << 13;
-            s ^= s >> 17;
-            s ^= s << 5;
-            s
-        };
+        let mut next = crate::test_bytes::xorshift32(0x9e37_79b9);
         for rs in 1..=31 {
             for _ in 0..2000 {
                 let m = FixedMultiplier { multiplier: (1 << 30) | (next() >> 2) as i32, shift: -rs };

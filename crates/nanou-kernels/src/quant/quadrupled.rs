@@ -56,13 +56,7 @@ mod tests {
     #[test]
     fn equals_the_byte_floored_form() {
         let full = ActivationRange { min: -128, max: 127 };
-        let mut s = 0x2545_f491_u32;
-        let mut next = move || {
-            s ^= s << 13;
-            s ^= s >> 17;
-            s ^= s << 5;
-            s
-        };
+        let mut next = crate::test_bytes::xorshift32(0x2545_f491);
         let edge = (1 << 29) - 1;
         for rs in 1..=31 {
             for i in 0..3000 {

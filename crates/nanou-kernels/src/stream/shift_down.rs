@@ -12,7 +12,7 @@
 pub(super) fn shift_down(buf: &mut [i8], from: usize) {
     let len = buf.len().saturating_sub(from);
     #[cfg(nanou_dsp)]
-    if len > 0 && len.is_multiple_of(16) && (buf.as_ptr() as usize).is_multiple_of(4) && from.is_multiple_of(4) {
+    if in_word_steps(buf, from, len) {
         // SAFETY: reads `buf[from..from + len]` and writes `buf[..len]` (in bounds: `len =
         // buf.len() - from`), word-aligned as LDM/STM need (checked just above), 16 bytes a step
         // for `len / 16 > 0` steps. Each step reads its whole source block before writing, and
@@ -61,7 +61,7 @@ pub(super) fn shift_down(buf: &mut [i8], from: usize) {
         }
     }
     #[cfg(target_arch = "riscv32")]
-    if len > 0 && len.is_multiple_of(16) && (buf.as_ptr() as usize).is_multiple_of(4) && from.is_multiple_of(4) {
+    if in_word_steps(buf, from, len) {
         // SAFETY: as the Cortex-M4 loop above: word-aligned, 16 bytes a step, each block read
         // whole before any of it is written, and written only below the next source block.
         unsafe {
@@ -93,6 +93,13 @@ pub(super) fn shift_down(buf: &mut [i8], from: usize) {
     }
     #[cfg(not(nanou_dsp))]
     buf.copy_within(from..from + len, 0);
+}
+
+/// Whether the copy can move four words a step: `len` a non-zero multiple of 16, and both
+/// ends word-aligned.
+#[cfg(any(nanou_dsp, target_arch = "riscv32"))]
+fn in_word_steps(buf: &[i8], from: usize, len: usize) -> bool {
+    len > 0 && len.is_multiple_of(16) && (buf.as_ptr() as usize).is_multiple_of(4) && from.is_multiple_of(4)
 }
 
 #[cfg(test)]
