@@ -175,7 +175,12 @@ fn max_pool_words<const C: usize>(p: &PoolParams, input_shape: Shape4, input: &[
     use crate::dual16::{max_bytes, min_bytes, word};
     let (lo, hi) = (u32::from_le_bytes([lo as u8; 4]), u32::from_le_bytes([hi as u8; 4]));
     for_each_window(p, input_shape, output, |b, iy0, ix0, (fy0, fy1, fx0, fx1), out| {
-        let mut acc = [0x8080_8080_u32; MAX_WORDS];
+        // Only the `C / 4` words in use start at -128: the whole array's fill was a `memset`
+        // call per window (1.3 % of a TinyAgri inference).
+        let mut acc = [0_u32; MAX_WORDS];
+        for a in acc.iter_mut().take(C / 4) {
+            *a = 0x8080_8080;
+        }
         for fy in fy0..fy1 {
             let row = input_shape.offset(b, (iy0 + fy as isize) as usize, 0, 0);
             for fx in fx0..fx1 {
