@@ -40,8 +40,8 @@ pub fn table(filter: &[i8], bias: Option<&[i32]>, input_offset: i32, multipliers
     }
     for (oc, (rec, w)) in out.chunks_exact_mut(words).zip(filter.chunks_exact(ci)).enumerate() {
         let sum: i32 = w.iter().map(|&v| v as i32).sum();
-        rec[0] = doubled_bias(bias.map_or(0, |b| b[oc]).wrapping_add(input_offset.wrapping_mul(sum)))?;
-        rec[1..4].copy_from_slice(&lane(multipliers[oc]));
+        rec[0] = doubled_bias(bias.map_or(0, |b| b[oc]).wrapping_add(input_offset.wrapping_mul(sum)), w.iter().map(|&v| v as i32))?;
+        rec[1..4].copy_from_slice(&lane(multipliers[oc])?);
         let w2 = |i: usize| w.get(i).map_or(0, |&v| 2 * v as i16);
         for (k, pair) in rec[4..].chunks_exact_mut(2).enumerate() {
             pair[0] = crate::dual16::pack(w2(4 * k), w2(4 * k + 2));
@@ -244,14 +244,14 @@ mod tests {
     use crate::test_bytes::bytes;
 
     /// The table's rows equal the general pointwise kernel's for every depth pair it takes,
-    /// with shifts from 1 to 31 and biases of both signs.
+    /// with shifts from 1 to 29 and biases of both signs.
     fn check<const CI: usize, const CO: usize>(seed: u32) {
         let px = 7;
         let s = Shape4::new(1, 1, px, CI);
         let x = bytes(seed, px * CI);
         let filter = bytes(seed ^ 0x3c3c, CI * CO);
         let bias: Vec<i32> = (0..CO).map(|c| (c as i32 * 7919 - 30_000) * if c % 3 == 0 { 61 } else { 1 }).collect();
-        let shift = |c: usize| if c == CO - 1 { 31 } else { 1 + (7 * c as i32 + seed as i32) % 18 };
+        let shift = |c: usize| if c == CO - 1 { 29 } else { 1 + (7 * c as i32 + seed as i32) % 18 };
         // Filter scales that make the multipliers 0.75 · 2^-k: right shifts k.
         let scales: Vec<f32> = (0..CO).map(|c| 0.75 * 12.0 * (2.0_f32).powi(-shift(c))).collect();
         let (qi, qo) = (QuantParams { scale: 0.05, zero_point: 9 }, QuantParams { scale: 0.6, zero_point: -128 });
@@ -280,11 +280,15 @@ mod tests {
     }
 
     #[test]
-    fn depths_without_a_path_and_large_biases_are_declined() {
+    fn depths_without_a_path_large_biases_and_shifts_past_29_are_declined() {
         let m = [FixedMultiplier { multiplier: 1 << 30, shift: -3 }; 4];
         let mut t = vec![0_u32; 4 * channel_words(4)];
-        assert!(table(&[1; 16], Some(&[0, 1 << 29, 0, 0]), 0, &m, 4, &mut t).is_some());
-        assert!(table(&[1; 16], Some(&[0, (1 << 29) + 1, 0, 0]), 0, &m, 4, &mut t).is_none());
+        // Four weights of 1 reach 4·128 = 512: an accumulator could reach 2^29 from 2^29 - 512.
+        assert!(table(&[1; 16], Some(&[0, (1 << 29) - 513, 0, 0]), 0, &m, 4, &mut t).is_some());
+        assert!(table(&[1; 16], Some(&[0, (1 << 29) - 512, 0, 0]), 0, &m, 4, &mut t).is_none());
+        assert!(table(&[1; 16], Some(&[0, 0, 512 - (1 << 29), 0]), 0, &m, 4, &mut t).is_none());
+        let tiny = [m[0], m[1], FixedMultiplier { multiplier: 1 << 30, shift: -30 }, m[3]];
+        assert!(table(&[1; 16], None, 0, &tiny, 4, &mut t).is_none(), "a shift of 30");
         let mut t5 = vec![0_u32; 4 * channel_words(5)];
         assert!(table(&[1; 20], None, 0, &m, 5, &mut t5).is_none());
         let mut t1 = vec![0_u32; channel_words(4)];

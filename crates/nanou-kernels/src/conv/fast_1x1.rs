@@ -8,7 +8,9 @@
 
 use super::general::{ConvParams, dot_with_offset, finish};
 #[cfg(feature = "fast-paths")]
-use crate::quant::quadrupled::{self, Quadrupled};
+use crate::quant::doubled;
+#[cfg(feature = "fast-paths")]
+use crate::quant::quadrupled::Quadrupled;
 #[cfg(feature = "fast-paths")]
 use crate::quant::{ChannelRequant, requant_form};
 
@@ -151,7 +153,7 @@ const DOTS: bool = cfg!(target_arch = "riscv32");
 fn pointwise_dots<const CI: usize, const CO: usize, const BYTE_FLOORED: bool>(input: &[i8], filter: &[i8], folded_bias: &[i32; CO], requant: &ChannelRequant<CO>, output: &mut [i8]) {
     let filter = &filter[..CI * CO];
     // Byte-floored layers whose accumulators stay below 2^29 requantize in the 32-bit form.
-    let quads: [Option<Quadrupled>; CO] = core::array::from_fn(|oc| requant.quadrupled(oc).filter(|_| quadrupled::bounded(folded_bias[oc], filter[oc * CI..][..CI].iter().map(|&w| w as i32))));
+    let quads: [Option<Quadrupled>; CO] = core::array::from_fn(|oc| requant.quadrupled(oc).filter(|_| doubled::bounded(folded_bias[oc], filter[oc * CI..][..CI].iter().map(|&w| w as i32))));
     if BYTE_FLOORED && quads.iter().all(Option::is_some) {
         let quads = quads.map(Option::unwrap_or_default);
         return dots::<CI, CO>(input, filter, folded_bias, output, |oc, acc| quads[oc].apply(acc));
@@ -160,6 +162,20 @@ fn pointwise_dots<const CI: usize, const CO: usize, const BYTE_FLOORED: bool>(in
         return dots::<CI, CO>(input, filter, folded_bias, output, |oc, acc| requant.apply_lane_as::<false>(oc, acc));
     }
     floored_dots_in_64_bits::<CO>(CI, input, filter, folded_bias, requant, output);
+}
+
+/// A byte-floored layer's pointwise conv from its [`dsp_1x1::table`](super::dsp_1x1::table)
+/// (`CI → CO` a pair the table takes) and its `filter`: [`pointwise_dots`] without the set-up
+/// per row, the folded biases and 32-bit requantization lanes read from the table, whose
+/// channels are [`doubled::bounded`] and shift at most 29 by construction.
+#[cfg(all(feature = "fast-paths", any(target_arch = "riscv32", test)))]
+#[inline(always)]
+pub(crate) fn pointwise_from_table<const CI: usize, const CO: usize>(table: &[u32], filter: &[i8], input: &[i8], output: &mut [i8]) {
+    let words = super::dsp_1x1::channel_words(CI);
+    let rec = |oc: usize| &table[oc * words..][..4];
+    let folded_bias: [i32; CO] = core::array::from_fn(|oc| rec(oc)[0] as i32 >> 1);
+    let quads: [Quadrupled; CO] = core::array::from_fn(|oc| Quadrupled::of_lane(rec(oc)[1], rec(oc)[3]));
+    dots::<CI, CO>(input, &filter[..CI * CO], &folded_bias, output, |oc, acc| quads[oc].apply(acc));
 }
 
 /// [`pointwise_dots`] of a byte-floored layer in the 64-bit form, for accumulators that could
@@ -368,6 +384,18 @@ mod tests {
                 pointwise_dots::<CI, CO, false>(&x, &filter, &folded, &requant, &mut got);
             }
             assert_eq!(got, want, "dots {CI}→{CO} {act:?}");
+            // RV32's stage for a layer with a table: its biases and lanes from the table.
+            let mut t = vec![0_u32; CO * crate::conv::dsp_1x1::channel_words(CI)];
+            let table = crate::conv::dsp_1x1::table(&filter, Some(&bias), p.input_offset, p.multipliers, CI, &mut t);
+            if requant.byte_floored() && crate::conv::dsp_1x1::takes(CI, CO) && big == 0 {
+                assert!(table.is_some(), "{CI}→{CO}: a table");
+            }
+            // The code generator builds tables for byte-floored layers only.
+            if requant.byte_floored() && table.is_some() {
+                got.fill(0x55);
+                pointwise_from_table::<CI, CO>(&t, &filter, &x, &mut got);
+                assert_eq!(got, want, "from the table {CI}→{CO}");
+            }
         }
     }
 

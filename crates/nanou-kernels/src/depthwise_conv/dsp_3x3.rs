@@ -64,8 +64,8 @@ pub fn table(filter: &[i8], bias: Option<&[i32]>, input_offset: i32, multipliers
             let ch = 4 * g + k;
             let sum: i32 = (0..9).map(|t| filter[t * c + ch] as i32).sum();
             let folded = bias.map_or(0, |b| b[ch]).wrapping_add(input_offset.wrapping_mul(sum));
-            group[BIAS + k] = doubled_bias(folded)?;
-            group[LANES + 3 * k..][..3].copy_from_slice(&lane(multipliers[ch]));
+            group[BIAS + k] = doubled_bias(folded, (0..9).map(|t| filter[t * c + ch] as i32))?;
+            group[LANES + 3 * k..][..3].copy_from_slice(&lane(multipliers[ch])?);
         }
     }
     Some(groups)
@@ -251,14 +251,14 @@ mod tests {
     use crate::test_bytes::bytes;
 
     /// The table's rows equal the general kernel's, border pixels included, for SAME and
-    /// VALID windows, every depth the table takes, and shifts from 1 to 31.
+    /// VALID windows, every depth the table takes, and shifts from 1 to 29.
     fn check<const C: usize>(h: usize, w: usize, padding: Padding, seed: u32) {
         let s = Shape4::new(1, h, w, C);
         let x = bytes(seed, s.len());
         let filter = bytes(seed ^ 0x5a5a, 9 * C);
         let bias: Vec<i32> = (0..C).map(|c| (c as i32 * 7919 - 40_000) * if c % 3 == 0 { 97 } else { 1 }).collect();
-        // Filter scales that make the multipliers 0.75 · 2^-k: right shifts k from 1 to 31.
-        let shift = |c: usize| if c == C - 1 { 31 } else { 1 + (5 * c as i32 + seed as i32) % 20 };
+        // Filter scales that make the multipliers 0.75 · 2^-k: right shifts k from 1 to 29.
+        let shift = |c: usize| if c == C - 1 { 29 } else { 1 + (5 * c as i32 + seed as i32) % 20 };
         let scales: Vec<f32> = (0..C).map(|c| 0.75 * 12.0 * (2.0_f32).powi(-shift(c))).collect();
         let qi = QuantParams { scale: 0.05, zero_point: -11 };
         let qo = QuantParams { scale: 0.6, zero_point: -128 };
@@ -287,16 +287,17 @@ mod tests {
     }
 
     #[test]
-    fn a_folded_bias_too_large_to_double_is_declined() {
+    fn a_channel_whose_accumulators_could_reach_2_to_29_is_declined() {
         let s = Shape4::new(1, 3, 3, 4);
         let mut m = [FixedMultiplier::default(); 4];
         let qo = QuantParams { scale: 1.0, zero_point: -128 };
         let p = DepthwiseParams::new(WindowSpec::new(Padding::Same, 3, 3, 1, 1), 1, s, QuantParams { scale: 0.5, zero_point: 0 }, &[0.25; 4], qo, FusedActivation::None, &mut m).unwrap();
         let filter = [1_i8; 36];
         let t = |b: [i32; 4]| table(&filter, Some(&b), p.input_offset, p.multipliers, 4);
-        assert!(t([0, 1 << 29, 0, 0]).is_some());
-        assert!(t([0, (1 << 29) + 1, 0, 0]).is_none());
-        assert!(t([0, 0, -(1 << 29) - 1, 0]).is_none());
+        // Nine weights of 1 reach 9·128 = 1,152: from 2^29 - 1,152 an accumulator could reach 2^29.
+        assert!(t([0, (1 << 29) - 1153, 0, 0]).is_some());
+        assert!(t([0, (1 << 29) - 1152, 0, 0]).is_none());
+        assert!(t([0, 0, 1152 - (1 << 29), 0]).is_none());
         // Depths the kernel has no path for.
         assert!(table(&[1; 27], None, 0, &p.multipliers[..3], 3).is_none());
     }

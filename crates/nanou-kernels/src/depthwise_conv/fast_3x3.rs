@@ -16,7 +16,7 @@ use core::ops::Range;
 
 use super::general::DepthwiseParams;
 use crate::dual16::{pack, quad_tap, quad_window_3x3};
-use crate::quant::quadrupled;
+use crate::quant::doubled;
 use crate::quant::{ChannelRequant, LaneRequant, requant_form};
 use crate::shape::{Shape4, valid_taps};
 
@@ -104,7 +104,7 @@ fn interior_sliding<const C: usize, const BYTE_FLOORED: bool>(rows: [&[i8]; 3], 
     for c in 0..C {
         let wc: [i32; 9] = core::array::from_fn(|t| w[t][c] as i32);
         let bias = folded_bias[c];
-        match requant.quadrupled(c).filter(|_| BYTE_FLOORED && quadrupled::bounded(bias, wc.into_iter())) {
+        match requant.quadrupled(c).filter(|_| BYTE_FLOORED && doubled::bounded(bias, wc.into_iter())) {
             Some(q) => slide_channel::<C>(rows, &wc, bias, c, cols.len(), out_row, |acc| q.apply(acc)),
             None if !BYTE_FLOORED => {
                 let lane = requant.lane(c);

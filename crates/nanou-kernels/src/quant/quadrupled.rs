@@ -4,8 +4,8 @@
 //! `⌊(acc·m + 2^30 + 2^(30+rs)) / 2^(31+rs)⌋` is `(mulh(4·acc, m) + 1 + 2^rs) >> (rs + 1)`:
 //! four times the nudge is `2^32·(1 + 2^rs)`, a whole number in the high word, so the low word
 //! of the product is never needed. Exact while `4·acc` fits i32 (`|acc| < 2^29`, which the
-//! kernels check per row from the weights and the bias) and for `rs ≤ 29`, where the sum
-//! cannot overflow.
+//! kernels check from the weights and the bias: [`super::doubled::bounded`]) and for
+//! `rs ≤ 29`, where the sum cannot overflow.
 
 use super::ChannelRequant;
 
@@ -18,6 +18,14 @@ pub(crate) struct Quadrupled {
 }
 
 impl Quadrupled {
+    /// The form of a table's lane words `[m, _, rs]` ([`super::doubled::lane`]: `rs ≤ 29`).
+    #[cfg(any(target_arch = "riscv32", test))]
+    #[inline(always)]
+    pub(crate) fn of_lane(m: u32, rs: u32) -> Self {
+        debug_assert!((1..=29).contains(&rs));
+        Self { multiplier: m as i32, add: 1 + (1 << rs), shift: rs + 1 }
+    }
+
     /// The output byte of accumulator `acc` (`|acc| < 2^29`), as the floored form gives it.
     #[inline(always)]
     pub(crate) fn apply(self, acc: i32) -> i8 {
@@ -35,14 +43,6 @@ impl<const C: usize> ChannelRequant<C> {
         let rs = s.right_shift;
         (self.byte_floored && (1..=29).contains(&rs)).then(|| Quadrupled { multiplier: s.multiplier, add: 1 + (1 << rs), shift: rs + 1 })
     }
-}
-
-/// Whether every accumulator of a channel with folded bias `bias` and weights `weights` stays
-/// below 2^29 in magnitude, whatever the int8 input (`|x| ≤ 128`).
-#[inline(always)]
-pub(crate) fn bounded(bias: i32, weights: impl Iterator<Item = i32>) -> bool {
-    let reach: u64 = weights.map(|w| 128 * w.unsigned_abs() as u64).sum();
-    bias.unsigned_abs() as u64 + reach < 1 << 29
 }
 
 #[cfg(test)]
@@ -80,11 +80,4 @@ mod tests {
         assert!(ChannelRequant::<1>::new(&[m], 0, full).quadrupled(0).is_none());
     }
 
-    #[test]
-    fn the_bound_holds_every_input() {
-        // 9 taps of weight 127 reach 9·128·127 = 146,304.
-        assert!(bounded((1 << 29) - 146_305, [127; 9].into_iter()));
-        assert!(!bounded((1 << 29) - 146_304, [127; 9].into_iter()));
-        assert!(!bounded(-(1 << 29) + 146_304, [-127; 9].into_iter()));
-    }
 }

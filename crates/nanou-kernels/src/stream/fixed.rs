@@ -73,21 +73,32 @@ macro_rules! buffered_window {
 /// ([`dsp_1x1::takes`](crate::conv::dsp_1x1::takes)), given also its
 /// [`dsp_1x1::table`](crate::conv::dsp_1x1::table) as `table`: Cortex-M4/M7 compute from the
 /// table alone, so a compiled model links neither the layer's filter and bias nor a second
-/// kernel; elsewhere this is the [`requant_form::BYTE_FLOORED`] stage over `filter` and `bias`.
+/// kernel; RV32 takes the folded biases and requantization lanes from the table and the
+/// weights from `filter` (no set-up per row); elsewhere this is the
+/// [`requant_form::BYTE_FLOORED`] stage over `filter` and `bias`.
 #[inline(always)]
 pub fn pointwise_row_table<const CI: usize, const CO: usize>(p: &ConvParams<'_>, in_row: &[i8], filter: &[i8], bias: Option<&[i32]>, table: &[u32], out: &mut [i8]) -> Result<(), KernelError> {
-    #[cfg(all(feature = "fast-paths", nanou_dsp))]
+    #[cfg(all(feature = "fast-paths", any(nanou_dsp, target_arch = "riscv32")))]
     {
-        use crate::conv::dsp_1x1::{channel_words, row, takes};
-        let _ = (filter, bias);
+        use crate::conv::dsp_1x1::{channel_words, takes};
+        let _ = bias;
         check_pointwise_row::<CI, CO, { requant_form::BYTE_FLOORED }>(p, in_row, out)?;
         if !takes(CI, CO) || table.len() != CO * channel_words(CI) {
             return Err(invalid(PW, "table", "its depths differ from the layer's"));
         }
-        row::<CI, CO>(table, in_row, out);
+        #[cfg(nanou_dsp)]
+        {
+            let _ = filter;
+            crate::conv::dsp_1x1::row::<CI, CO>(table, in_row, out);
+        }
+        #[cfg(not(nanou_dsp))]
+        {
+            check_size(PW, "filter", CO * CI, filter.len())?;
+            crate::conv::fast_1x1::pointwise_from_table::<CI, CO>(table, filter, in_row, out);
+        }
         Ok(())
     }
-    #[cfg(not(all(feature = "fast-paths", nanou_dsp)))]
+    #[cfg(not(all(feature = "fast-paths", any(nanou_dsp, target_arch = "riscv32"))))]
     {
         let _ = table;
         pointwise_row_fixed::<CI, CO, { requant_form::BYTE_FLOORED }>(p, in_row, filter, bias, out)
