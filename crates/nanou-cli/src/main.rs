@@ -4,6 +4,7 @@
 mod console;
 mod cmd;
 mod device;
+mod replace;
 mod run_dir;
 mod stop;
 

@@ -331,6 +331,63 @@ fn predict_refuses_a_datasets_image_and_mask_folders() {
     ok(&["predict", s(&t.model), s(&image), "--out", s(&data.join("predictions"))]);
 }
 
+/// `export --out` and `run --output` replace only an older file of their own kind (a careless
+/// path onto a dataset's `split.json` or an image is refused), and `train --score-out` may not
+/// point into the run folder, where it could replace a checkpoint: refused before any work.
+#[test]
+fn outputs_replace_only_files_of_their_own_kind() {
+    let t = trained();
+    let tmp = tempfile::tempdir().unwrap();
+    let data = tmp.path().join("data");
+    copy_tree(&t.data, &data);
+    let before = snapshot(&data);
+    let split = data.join("split.json");
+    let (_, se) = refused(&["export", "--checkpoint", s(&t.student), "--out", s(&split)]);
+    assert!(se.contains("refusing to replace --out") && se.contains("not a .tflite model"), "{se}");
+    let x = tmp.path().join("x.npy");
+    nanou_engine::npy::NpyArray::from_i8(vec![1, 60, 80, 3], &vec![5i8; 60 * 80 * 3]).write(&x).unwrap();
+    let image = data.join("test/img").read_dir().unwrap().next().unwrap().unwrap().path();
+    let (_, se) = refused(&["run", s(&t.model), "--input", s(&x), "--output", s(&image)]);
+    assert!(se.contains("refusing to replace --output") && se.contains("not a .npy array"), "{se}");
+    assert_eq!(snapshot(&data), before, "a refused export or run changed the dataset");
+    // Over an older file of their own kind both go ahead.
+    let (model, y) = (tmp.path().join("m.tflite"), tmp.path().join("y.npy"));
+    std::fs::copy(&t.model, &model).unwrap();
+    std::fs::copy(&x, &y).unwrap();
+    ok(&["export", "--checkpoint", s(&t.student), "--out", s(&model)]);
+    ok(&["run", s(&t.model), "--input", s(&x), "--output", s(&y)]);
+    let run = tmp.path().join("run");
+    for score in [run.join("best.ckpt"), run.clone()] {
+        let args = ["train", "student", "--data", s(&t.data), "--out", s(&run), "--config", s(&t.config), "--teacher", s(&t.teacher), "--score-out", s(&score)];
+        let (_, se) = refused(&args);
+        assert!(se.contains("lies in the run folder"), "{se}");
+    }
+    assert!(!run.exists(), "a refused train made its --out");
+}
+
+/// `--continue` says "done already" only for this job: a finished teacher run is not a
+/// student's, and a file at --score-out that is not this job's score is refused, not taken
+/// as one.
+#[test]
+fn continue_takes_only_its_own_job_as_done() {
+    let t = trained();
+    let tmp = tempfile::tempdir().unwrap();
+    let run = tmp.path().join("run");
+    copy_tree(t.teacher.parent().unwrap(), &run);
+    let student = ["train", "student", "--data", s(&t.data), "--out", s(&run), "--config", s(&t.config), "--teacher", s(&t.teacher), "--continue"];
+    let (_, se) = refused(&student);
+    assert!(se.contains("holds a finished Teacher run, not a Student one"), "{se}");
+    ok(&["train", "teacher", "--data", s(&t.data), "--out", s(&run), "--config", s(&t.config), "--continue"]);
+    let notes = tmp.path().join("notes.txt");
+    std::fs::write(&notes, b"hi").unwrap();
+    let fresh = tmp.path().join("fresh");
+    let scored = ["train", "student", "--data", s(&t.data), "--out", s(&fresh), "--config", s(&t.config), "--teacher", s(&t.teacher), "--continue", "--score-out", s(&notes)];
+    let (_, se) = refused(&scored);
+    assert!(se.contains("is not a score file"), "{se}");
+    assert_eq!(std::fs::read(&notes).unwrap(), b"hi");
+    assert!(!fresh.exists(), "a refused train left its --out");
+}
+
 /// Case 8: two images with one stem would write the same files: refused before any work.
 #[test]
 fn predict_refuses_two_images_with_one_stem() {

@@ -1,6 +1,7 @@
 //! End-to-end smoke test of the `nanou` binary: a tiny synthetic set, one epoch per phase,
 //! export, eval against LiteRT, predict, resume, and the errors users meet first.
 
+use std::path::Path;
 use std::process::{Command, Output};
 
 fn nanou(args: &[&str]) -> Output {
@@ -62,6 +63,15 @@ fn tiny_pipeline_exports_evaluates_predicts_and_resumes() {
     for stage in ["data", "teacher", "student", "export"] {
         assert!(again.lines().any(|l| l.contains(&format!("{stage}:")) && l.contains("skipped")), "{stage} not skipped:\n{again}");
     }
+
+    // A model.tflite that is not the student's export (here a published model) is replaced by
+    // it on resume, so the deploy copy is the run's own model.
+    let exported = std::fs::read(out.join("model.tflite")).unwrap();
+    std::fs::copy(Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/fixtures/models/TinyAgri.tflite"), out.join("model.tflite")).unwrap();
+    let again = ok(&[&args[..], &["--no-compiled"][..]].concat());
+    assert!(again.contains("is not the export of") && again.contains("replaced by it"), "{again}");
+    assert_eq!(std::fs::read(out.join("model.tflite")).unwrap(), exported);
+    assert_eq!(std::fs::read(out.join("deploy/nano_u_int8.tflite")).unwrap(), exported);
 
     // Another seed is another run: refused, naming both settings, instead of "done" by skipping.
     let e = fails(&[&args[..], &["--seed", "5"][..]].concat());

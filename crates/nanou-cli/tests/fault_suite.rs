@@ -110,11 +110,12 @@ fn a_full_disk_leaves_no_partial_output_and_a_rerun_with_space_works() {
 
     // export over an older model: the old bytes survive the failure.
     let model = d.join("model.tflite");
-    std::fs::write(&model, b"an older model").unwrap();
+    let older = std::fs::read(Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/fixtures/models/BotanicGarden.tflite")).unwrap();
+    std::fs::write(&model, &older).unwrap();
     let export = ["export", "--checkpoint", s(&t.student), "--out", s(&model)];
     disk.fill(4 << 10);
     fails_for_space(&export);
-    assert_eq!(std::fs::read(&model).unwrap(), b"an older model");
+    assert_eq!(std::fs::read(&model).unwrap(), older);
     disk.free();
     ok(&export);
     assert_eq!(std::fs::read(&model).unwrap(), std::fs::read(&t.model).unwrap());
@@ -123,11 +124,12 @@ fn a_full_disk_leaves_no_partial_output_and_a_rerun_with_space_works() {
     let x = d.join("x.npy");
     nanou_engine::npy::NpyArray::from_i8(vec![1, 60, 80, 3], &vec![5i8; 60 * 80 * 3]).write(&x).unwrap();
     let y = d.join("y.npy");
-    std::fs::write(&y, b"older output").unwrap();
+    nanou_engine::npy::NpyArray::from_i8(vec![1, 2], &[7, 7]).write(&y).unwrap();
+    let older = std::fs::read(&y).unwrap();
     let run = ["run", s(&t.model), "--input", s(&x), "--output", s(&y)];
     disk.fill(0);
     fails_for_space(&run);
-    assert_eq!(std::fs::read(&y).unwrap(), b"older output");
+    assert_eq!(std::fs::read(&y).unwrap(), older);
     disk.free();
     ok(&run);
 

@@ -52,6 +52,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         sigmoid: args.sigmoid,
     };
     let exported = export_checkpoint(&req)?;
+    crate::replace::refuse_replacing_other("--out", &args.out, &crate::replace::TFLITE)?;
     write_model(&args.out, &exported.bytes)?;
     let constants: usize = exported.graph.tensors.iter().filter(|t| t.is_constant()).map(|t| t.byte_len()).sum();
     let calibration = match &exported.calibration {

@@ -191,15 +191,22 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let teacher = train_phase(2, "teacher", &config, &train, &val, &args.out.join("teacher"), &data_root, None)?;
     let student = train_phase(3, "student", &config, &train, &val, &args.out.join("student"), &data_root, Some(&teacher))?;
 
+    // Exported on every start (seconds): a resumed run ships the export of its own student,
+    // never a model.tflite that something else left in the folder.
     let model = args.out.join("model.tflite");
-    if model.is_file() {
-        stage(4, "export", &format!("{} exists, skipped", model.display()))?;
-    } else {
-        stage(4, "export", "INT8 TFLite from the QAT observers")?;
-        let root = data_root.display().to_string();
-        let req = ExportRequest { checkpoint: &student, calibration: Some((val.samples(), &root)), recalibrate: false, sigmoid: false };
-        let exported = export_checkpoint(&req)?;
-        write_model(&model, &exported.bytes)?;
+    let root = data_root.display().to_string();
+    let req = ExportRequest { checkpoint: &student, calibration: Some((val.samples(), &root)), recalibrate: false, sigmoid: false };
+    let exported = export_checkpoint(&req)?;
+    match std::fs::read(&model) {
+        Ok(old) if old == exported.bytes => stage(4, "export", &format!("{} exists, the student's export byte for byte, skipped", model.display()))?,
+        Ok(_) => {
+            stage(4, "export", &format!("{} is not the export of {}: replaced by it", model.display(), student.display()))?;
+            write_model(&model, &exported.bytes)?;
+        }
+        Err(_) => {
+            stage(4, "export", "INT8 TFLite from the QAT observers")?;
+            write_model(&model, &exported.bytes)?;
+        }
     }
 
     stage(5, "eval", &format!("{} test images: teacher FP32, student QAT-float, student INT8 host and compiled engines", test.len()))?;

@@ -40,6 +40,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         }
     }
     refuse_overlap(Role::new("--output", &args.output), &inputs)?;
+    crate::replace::refuse_replacing_other("--output", &args.output, &crate::replace::NPY)?;
     let model = Model::load(&args.model)?;
     let info = model.input().clone();
     if info.dtype != DType::Int8 || model.output().dtype != DType::Int8 {

@@ -22,8 +22,8 @@ use nanou_data::{Dataset, LoadOptions, Split};
 use nanou_train::cv::{FoldResult, path_from};
 use nanou_io::{Role, RunLock, refuse_overlap};
 use nanou_train::{
-    Event, Freeze, RunContents, RunSpec, StudentInit, TrainConfig, TrainSummary, continue_flag, job_done, run_contents, train_student_from,
-    train_teacher,
+    Checkpoint, Event, Freeze, ModelKind, RunContents, RunSpec, StudentInit, TrainConfig, TrainSummary, continue_flag, job_done, run_contents,
+    train_student_from, train_teacher,
 };
 
 use crate::device::{DeviceArg, device};
@@ -155,14 +155,15 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let device = device(args.device)?;
     refuse_overlaps(&args)?;
     let lock = RunLock::acquire(&args.out)?;
-    if args.carry_on && job_done(&args.out, args.score_out.as_deref())? {
-        let what = args.score_out.as_ref().map_or(format!("{} holds a finished run", args.out.display()), |p| format!("{} exists", p.display()));
-        return outln!("train {}: done already ({what}); nothing to run", format!("{:?}", args.phase).to_lowercase());
-    }
     // Also before --force moves the old run aside: unreadable data leaves it in place.
     let opts = LoadOptions::default();
     let train = Dataset::open(&args.data, Split::Train, &opts).with_context(|| format!("loading {}", args.data.display()))?;
     let val = Dataset::open(&args.data, Split::Val, &opts).with_context(|| format!("loading {}", args.data.display()))?;
+    if args.carry_on && job_done(&args.out, args.score_out.as_deref())? {
+        check_same_job(&args, &config, &train, &val)?;
+        let what = args.score_out.as_ref().map_or(format!("{} holds a finished run", args.out.display()), |p| format!("{} exists", p.display()));
+        return outln!("train {}: done already ({what}); nothing to run", format!("{:?}", args.phase).to_lowercase());
+    }
     let (resume, force) = if args.carry_on {
         let flag = continue_flag(&args.out)?;
         (flag == Some("--resume"), flag == Some("--force"))
@@ -218,8 +219,54 @@ fn refuse_overlaps(args: &Args) -> anyhow::Result<()> {
     refuse_overlap(Role::new("--out", &args.out), &inputs)?;
     if let Some(score) = &args.score_out {
         refuse_overlap(Role::new("--score-out", score), &inputs)?;
+        // In the run folder a score could replace a checkpoint, and would be a file no run
+        // writes there to every later start.
+        if refuse_overlap(Role::new("--score-out", score), &[Role::new("--out", &args.out)]).is_err() {
+            bail!(
+                "--score-out {} lies in the run folder --out {} (or is it): write the score beside the folder, e.g. {}",
+                score.display(),
+                args.out.display(),
+                args.out.with_extension("score.json").display()
+            );
+        }
     }
     Ok(())
+}
+
+/// `--continue` found the job done: only if it is this job. A score file must score this
+/// (T, α) on this `--data`, from the checkpoint in `--out`; a finished run must be of this
+/// phase, data and config (what `--resume` checks).
+fn check_same_job(args: &Args, config: &TrainConfig, train: &Dataset, val: &Dataset) -> anyhow::Result<()> {
+    if let Some(score) = &args.score_out {
+        let found = FoldResult::read(score).with_context(|| format!("--continue: {} exists but is not a score file; move it or choose another --score-out", score.display()))?;
+        let point = nanou_train::cv::GridPoint::new(config.distill.temperature, config.distill.alpha)?.id();
+        let data = path_from(score, &args.data)?;
+        let checkpoint = path_from(score, &args.out.join("best.ckpt")).unwrap_or_default();
+        if (&found.point, &found.data, &found.checkpoint) != (&point, &data, &checkpoint) {
+            bail!(
+                "--continue: {} scores {} on {} from {}, not this job ({point} on {data} from {checkpoint}): move it or choose another --score-out",
+                score.display(),
+                found.point,
+                found.data,
+                found.checkpoint
+            );
+        }
+        return Ok(());
+    }
+    let last = args.out.join("last.ckpt");
+    let state = Checkpoint::load(&last)?.state;
+    let kind = match args.phase {
+        Phase::Teacher => ModelKind::Teacher,
+        Phase::Student => ModelKind::Student,
+    };
+    if state.kind != kind {
+        bail!("--continue: {} holds a finished {:?} run, not a {kind:?} one: choose another --out", args.out.display(), state.kind);
+    }
+    let hash = nanou_train::store::run_record::dataset_hash([train.samples(), val.samples()]);
+    state
+        .manifest
+        .check_resume(config, &hash, &args.data.display().to_string())
+        .map_err(|reason| anyhow::anyhow!("--continue: {} holds a finished run of other settings: {reason}", last.display()))
 }
 
 /// Checks what the locked `--out` holds: a fresh start needs a folder with no run in it (or
