@@ -366,8 +366,8 @@ fn outputs_replace_only_files_of_their_own_kind() {
 }
 
 /// `--continue` says "done already" only for this job: a finished teacher run is not a
-/// student's, and a file at --score-out that is not this job's score is refused, not taken
-/// as one.
+/// student's, a student run goes on only with its own teacher, and a file at --score-out that
+/// is not this job's score is refused, not taken as one.
 #[test]
 fn continue_takes_only_its_own_job_as_done() {
     let t = trained();
@@ -378,6 +378,18 @@ fn continue_takes_only_its_own_job_as_done() {
     let (_, se) = refused(&student);
     assert!(se.contains("holds a finished Teacher run, not a Student one"), "{se}");
     ok(&["train", "teacher", "--data", s(&t.data), "--out", s(&run), "--config", s(&t.config), "--continue"]);
+    // A student run goes on only with the teacher it distilled from (its sha256 is recorded).
+    let st = tmp.path().join("student");
+    copy_tree(t.student.parent().unwrap(), &st);
+    let other = t.teacher.with_file_name("last.ckpt");
+    assert_ne!(sha256(&std::fs::read(&other).unwrap()), sha256(&std::fs::read(&t.teacher).unwrap()));
+    let before = snapshot(&st);
+    for flag in ["--resume", "--continue"] {
+        let args = ["train", "student", "--data", s(&t.data), "--out", s(&st), "--config", s(&t.config), "--teacher", s(&other), "--epochs", "2", flag];
+        let (_, se) = refused(&args);
+        assert!(se.contains("distilled from another teacher") && se.contains(s(&t.teacher)), "{flag}: {se}");
+    }
+    assert_eq!(snapshot(&st), before);
     let notes = tmp.path().join("notes.txt");
     std::fs::write(&notes, b"hi").unwrap();
     let fresh = tmp.path().join("fresh");

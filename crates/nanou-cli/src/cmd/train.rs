@@ -172,6 +172,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     };
     let _lock = claim(lock, &args.out, resume, force)?;
     check_transfer_record(&args.out, init.as_ref(), resume)?;
+    if let Some(teacher) = &teacher_ckpt {
+        check_teacher_record(&args.out, teacher, resume)?;
+    }
 
     let stop = stop::flag()?;
     let spec = RunSpec {
@@ -262,6 +265,9 @@ fn check_same_job(args: &Args, config: &TrainConfig, train: &Dataset, val: &Data
     if state.kind != kind {
         bail!("--continue: {} holds a finished {:?} run, not a {kind:?} one: choose another --out", args.out.display(), state.kind);
     }
+    if let Some(teacher) = &args.teacher {
+        refuse_other_teacher(&args.out, &nanou_data::manifest::sha256_file(teacher)?)?;
+    }
     let hash = nanou_train::store::run_record::dataset_hash([train.samples(), val.samples()]);
     state
         .manifest
@@ -289,6 +295,39 @@ fn claim(lock: RunLock, out: &Path, resume: bool, force: bool) -> anyhow::Result
     errln!("moved the previous contents of {} to {}", out.display(), old.display())?;
     Ok(lock)
 }
+
+/// `OUT/teacher.json` records the sha256 of the checkpoint a student run distils from, so that
+/// `--resume` and `--continue` cannot carry on with another teacher (a run from before the
+/// record gets one).
+fn check_teacher_record(out: &Path, teacher: &Path, resume: bool) -> anyhow::Result<()> {
+    let path = out.join(TEACHER_RECORD);
+    let sha256 = nanou_data::manifest::sha256_file(teacher)?;
+    if resume {
+        refuse_other_teacher(out, &sha256)?;
+    }
+    let record = serde_json::json!({ "teacher": teacher, "sha256": sha256 });
+    nanou_io::write_atomic(&path, record.to_string().as_bytes())?;
+    Ok(())
+}
+
+/// Fails if `OUT/teacher.json` names a teacher other than the one whose sha256 is `sha256`.
+fn refuse_other_teacher(out: &Path, sha256: &str) -> anyhow::Result<()> {
+    let path = out.join(TEACHER_RECORD);
+    let Ok(bytes) = std::fs::read(&path) else { return Ok(()) };
+    let before: serde_json::Value = serde_json::from_slice(&bytes).with_context(|| format!("reading {}", path.display()))?;
+    if before["sha256"].as_str() != Some(sha256) {
+        bail!(
+            "{} distilled from another teacher ({}, sha256 {}): pass that --teacher, or --force to start afresh",
+            out.display(),
+            before["teacher"].as_str().unwrap_or("?"),
+            before["sha256"].as_str().unwrap_or("?")
+        );
+    }
+    Ok(())
+}
+
+/// The teacher record's name in a student's run folder.
+const TEACHER_RECORD: &str = "teacher.json";
 
 /// `OUT/transfer.json` records `--init`/`--freeze` of a transfer run, so that `--resume`
 /// cannot silently continue it with a different (or no) frozen part.

@@ -9,7 +9,7 @@ use crate::error::{Result, TrainError};
 
 /// Top-level names a run folder may hold: the trainer's, `nanou train`'s and the restarts'.
 const RUN_NAMES: &[&str] =
-    &["last.ckpt", "best.ckpt", "metrics.csv", "curves.png", "manifest.json", "transfer.json", "restarts.json", "restarts"];
+    &["last.ckpt", "best.ckpt", "metrics.csv", "curves.png", "manifest.json", "transfer.json", "teacher.json", "restarts.json", "restarts"];
 
 /// What a prospective run folder holds.
 #[derive(Clone, Debug, PartialEq, Eq)]
