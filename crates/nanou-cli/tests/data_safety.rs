@@ -360,9 +360,16 @@ fn outputs_replace_only_files_of_their_own_kind() {
     for score in [run.join("best.ckpt"), run.clone()] {
         let args = ["train", "student", "--data", s(&t.data), "--out", s(&run), "--config", s(&t.config), "--teacher", s(&t.teacher), "--score-out", s(&score)];
         let (_, se) = refused(&args);
-        assert!(se.contains("lies in the run folder"), "{se}");
+        assert!(se.contains("is a folder") || se.contains("overlaps the run folder"), "{se}");
     }
-    assert!(!run.exists(), "a refused train made its --out");
+    // What scoring needs is checked before any epoch: a folder as --score-out, or no test split.
+    let (_, se) = refused(&["train", "student", "--data", s(&t.data), "--out", s(&run), "--config", s(&t.config), "--teacher", s(&t.teacher), "--score-out", s(tmp.path())]);
+    assert!(se.contains("is a folder"), "{se}");
+    std::fs::remove_dir_all(data.join("test")).unwrap();
+    let score = tmp.path().join("score.json");
+    let (_, se) = refused(&["train", "student", "--data", s(&data), "--out", s(&run), "--config", s(&t.config), "--teacher", s(&t.teacher), "--score-out", s(&score)]);
+    assert!(se.contains("test"), "{se}");
+    assert!(!run.exists() && !score.exists(), "a refused train made its --out or score");
 }
 
 /// `--continue` says "done already" only for this job: a finished teacher run is not a

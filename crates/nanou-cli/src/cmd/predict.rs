@@ -38,6 +38,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if !nanou_tflite::is_tflite_file(&args.model) {
         bail!("{}: predict runs INT8 .tflite models; export a checkpoint first with `nanou export`", args.model.display());
     }
+    if args.out.is_file() {
+        bail!("--out {} is a file: predict writes a folder of mask and overlay PNGs", args.out.display());
+    }
     if nanou_data::layout::is_sample_folder(&args.out) {
         bail!(
             "--out {} is a dataset's image or mask folder: masks and overlays written there would be read as samples and break its image/mask pairing; predict into a folder outside the dataset",

@@ -159,6 +159,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let opts = LoadOptions::default();
     let train = Dataset::open(&args.data, Split::Train, &opts).with_context(|| format!("loading {}", args.data.display()))?;
     let val = Dataset::open(&args.data, Split::Val, &opts).with_context(|| format!("loading {}", args.data.display()))?;
+    // What scoring needs is checked before training, not found missing after it.
+    let test = match &args.score_out {
+        Some(_) => Some(nanou_score::load_split(&args.data, Split::Test)?),
+        None => None,
+    };
     if args.carry_on && job_done(&args.out, args.score_out.as_deref())? {
         check_same_job(&args, &config, &train, &val)?;
         let what = args.score_out.as_ref().map_or(format!("{} holds a finished run", args.out.display()), |p| format!("{} exists", p.display()));
@@ -205,9 +210,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         return Err(err);
     }
     print_summary(args.phase, &summary, args.json)?;
-    match &args.score_out {
-        Some(path) => score(&args.data, &config, &summary, path),
-        None => Ok(()),
+    match (&args.score_out, &test) {
+        (Some(path), Some(test)) => score(&args.data, test, &config, &summary, path),
+        _ => Ok(()),
     }
 }
 
@@ -221,12 +226,15 @@ fn refuse_overlaps(args: &Args) -> anyhow::Result<()> {
     }
     refuse_overlap(Role::new("--out", &args.out), &inputs)?;
     if let Some(score) = &args.score_out {
+        if score.is_dir() {
+            bail!("--score-out {} is a folder: give the score file's path", score.display());
+        }
         refuse_overlap(Role::new("--score-out", score), &inputs)?;
         // In the run folder a score could replace a checkpoint, and would be a file no run
         // writes there to every later start.
         if refuse_overlap(Role::new("--score-out", score), &[Role::new("--out", &args.out)]).is_err() {
             bail!(
-                "--score-out {} lies in the run folder --out {} (or is it): write the score beside the folder, e.g. {}",
+                "--score-out {} overlaps the run folder --out {}: write the score beside the folder, e.g. {}",
                 score.display(),
                 args.out.display(),
                 args.out.with_extension("score.json").display()
@@ -362,8 +370,7 @@ fn check_transfer_record(out: &std::path::Path, init: Option<&StudentInit<'_>>, 
 
 /// Scores the selected checkpoint on `data`'s test split (the QAT fake-quantized twin, which
 /// equals the INT8 export) and writes a [`FoldResult`].
-fn score(data: &std::path::Path, config: &TrainConfig, summary: &TrainSummary, path: &std::path::Path) -> anyhow::Result<()> {
-    let test = nanou_score::load_split(data, Split::Test)?;
+fn score(data: &Path, test: &Dataset, config: &TrainConfig, summary: &TrainSummary, path: &Path) -> anyhow::Result<()> {
     let o = nanou_score::evaluate(&summary.best_checkpoint, test.samples(), 0.5, false)?;
     let point = nanou_train::cv::GridPoint::new(config.distill.temperature, config.distill.alpha)?;
     let m = o.summary.metrics;
