@@ -23,11 +23,18 @@ pub const TFLITE: Kind = Kind { name: ".tflite model", starts: |h| h.get(4..8) =
 pub const NPY: Kind = Kind { name: ".npy array", starts: |h| h.starts_with(b"\x93NUMPY") };
 
 /// Refuses `path` (the value of `flag`) if it exists and is not a `kind` file: a folder, a link
-/// to one, or a file of other content.
+/// to one, a device or pipe, or a non-empty file of other content.
 pub fn refuse_replacing_other(flag: &str, path: &Path, kind: &Kind) -> anyhow::Result<()> {
     let Ok(meta) = std::fs::metadata(path) else { return Ok(()) };
     if meta.is_dir() {
         bail!("{flag} {} is a folder: give the {} file's path", path.display(), kind.name);
+    }
+    if !meta.is_file() {
+        // A device or a pipe: the atomic rename would replace it with a file.
+        bail!("{flag} {} is not a regular file: give the {} file's path", path.display(), kind.name);
+    }
+    if meta.len() == 0 {
+        return Ok(()); // an empty placeholder (`mktemp`) holds nothing to lose
     }
     let mut head = Vec::with_capacity(8);
     let read = std::fs::File::open(path).and_then(|f| f.take(8).read_to_end(&mut head));
@@ -53,6 +60,10 @@ mod tests {
         std::fs::write(p("split.json"), b"{\"train\": []}").unwrap();
         std::fs::write(p("old.npy"), b"\x93NUMPY\x01\0 header").unwrap();
         std::fs::write(p("short"), b"TF").unwrap();
+        std::fs::write(p("empty"), b"").unwrap();
+        refuse_replacing_other("--out", &p("empty"), &TFLITE).unwrap();
+        let err = refuse_replacing_other("--output", Path::new("/dev/null"), &NPY).unwrap_err().to_string();
+        assert!(err.contains("not a regular file"), "{err}");
         refuse_replacing_other("--out", &p("old.tflite"), &TFLITE).unwrap();
         refuse_replacing_other("--out", &p("new.tflite"), &TFLITE).unwrap();
         refuse_replacing_other("--output", &p("old.npy"), &NPY).unwrap();

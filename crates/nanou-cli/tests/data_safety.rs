@@ -357,10 +357,10 @@ fn outputs_replace_only_files_of_their_own_kind() {
     ok(&["export", "--checkpoint", s(&t.student), "--out", s(&model)]);
     ok(&["run", s(&t.model), "--input", s(&x), "--output", s(&y)]);
     let run = tmp.path().join("run");
-    for score in [run.join("best.ckpt"), run.clone()] {
+    for (score, relation) in [(run.join("best.ckpt"), "lies inside"), (run.clone(), "is the same as")] {
         let args = ["train", "student", "--data", s(&t.data), "--out", s(&run), "--config", s(&t.config), "--teacher", s(&t.teacher), "--score-out", s(&score)];
         let (_, se) = refused(&args);
-        assert!(se.contains("is a folder") || se.contains("overlaps the run folder"), "{se}");
+        assert!(se.contains(&format!("{relation} the run folder")), "{se}");
     }
     // What scoring needs is checked before any epoch: a folder as --score-out, or no test split.
     let (_, se) = refused(&["train", "student", "--data", s(&t.data), "--out", s(&run), "--config", s(&t.config), "--teacher", s(&t.teacher), "--score-out", s(tmp.path())]);
@@ -384,7 +384,10 @@ fn continue_takes_only_its_own_job_as_done() {
     let student = ["train", "student", "--data", s(&t.data), "--out", s(&run), "--config", s(&t.config), "--teacher", s(&t.teacher), "--continue"];
     let (_, se) = refused(&student);
     assert!(se.contains("holds a finished Teacher run, not a Student one"), "{se}");
-    ok(&["train", "teacher", "--data", s(&t.data), "--out", s(&run), "--config", s(&t.config), "--continue"]);
+    let before = snapshot(&run);
+    let log = ok(&["train", "teacher", "--data", s(&t.data), "--out", s(&run), "--config", s(&t.config), "--continue"]);
+    assert!(log.contains("done already"), "{log}");
+    assert_eq!(snapshot(&run), before, "a done job was trained again");
     // A student run goes on only with the teacher it distilled from (its sha256 is recorded).
     let st = tmp.path().join("student");
     copy_tree(t.student.parent().unwrap(), &st);
@@ -405,6 +408,21 @@ fn continue_takes_only_its_own_job_as_done() {
     assert!(se.contains("is not a score file"), "{se}");
     assert_eq!(std::fs::read(&notes).unwrap(), b"hi");
     assert!(!fresh.exists(), "a refused train left its --out");
+    // A scored job is done for the same point, also once its checkpoints are pruned; another
+    // point or teacher is not this job.
+    let (scored_run, score) = (tmp.path().join("scored"), tmp.path().join("score.json"));
+    let job = |alpha: &str, teacher: &Path| -> Vec<String> {
+        let args = ["train", "student", "--data", s(&t.data), "--out", s(&scored_run), "--config", s(&t.config), "--teacher", s(teacher), "--epochs", "1", "--alpha", alpha, "--score-out", s(&score), "--continue"];
+        args.iter().map(|a| a.to_string()).collect()
+    };
+    let run_job = |alpha: &str, teacher: &Path| ok(&job(alpha, teacher).iter().map(String::as_str).collect::<Vec<_>>());
+    assert!(run_job("0.5", &t.teacher).contains("score on"));
+    std::fs::remove_file(scored_run.join("best.ckpt")).unwrap();
+    assert!(run_job("0.5", &t.teacher).contains("done already"));
+    let (_, se) = refused(&job("0.25", &t.teacher).iter().map(String::as_str).collect::<Vec<_>>());
+    assert!(se.contains("not this job"), "{se}");
+    let (_, se) = refused(&job("0.5", &other).iter().map(String::as_str).collect::<Vec<_>>());
+    assert!(se.contains("distilled from another teacher"), "{se}");
 }
 
 /// Case 8: two images with one stem would write the same files: refused before any work.

@@ -13,7 +13,9 @@ use crate::set_aside::set_aside;
 use crate::temp_name::{is_temp_name, remove_stale};
 
 /// The lock file inside a run folder; it holds the pid of the process that owns the folder.
-/// It is never deleted: deleting a lock file lets two processes lock two different files.
+/// Only the lock's holder deletes it, while holding it, and only with the folder it created
+/// (see `Drop`): a process that opened the file meanwhile finds it gone and retries, so two
+/// processes never hold two different lock files of one folder.
 pub const LOCK_FILE: &str = ".nanou-lock";
 
 /// An exclusive lock on a run folder, released on drop.
@@ -41,7 +43,10 @@ impl RunLock {
         // leaves us holding its old lock file: retry on the file now at `path`.
         for _ in 0..8 {
             std::fs::create_dir_all(dir).map_err(Error::io("create", dir))?;
-            let file = OpenOptions::new().read(true).write(true).create(true).truncate(false).open(&path).map_err(Error::io("open", &path))?;
+            let file = match OpenOptions::new().read(true).write(true).create(true).truncate(false).open(&path) {
+                Err(e) if e.kind() == std::io::ErrorKind::NotFound => continue, // its creator just removed it
+                r => r.map_err(Error::io("open", &path))?,
+            };
             match file.try_lock() {
                 Ok(()) => {}
                 Err(TryLockError::WouldBlock) => return Err(Error::InUse { path: dir.to_path_buf(), holder: holder(&path) }),
@@ -67,11 +72,12 @@ impl RunLock {
     /// writing into it meanwhile) and locks a fresh empty folder in its place. Returns the new
     /// lock and where the old folder went.
     pub fn set_aside(self) -> Result<(Self, PathBuf)> {
-        let old = set_aside(&self.dir)?;
-        let fresh = Self::acquire(&self.dir)?;
-        // `self.dir` is the fresh folder now: this lock must not remove it.
+        // Once moved, `self.dir` names the fresh folder (or, if acquiring fails, another
+        // process's): this lock must never remove it.
         let mut moved = self;
         moved.created = false;
+        let old = set_aside(&moved.dir)?;
+        let fresh = Self::acquire(&moved.dir)?;
         drop(moved);
         Ok((fresh, old))
     }

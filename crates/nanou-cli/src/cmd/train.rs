@@ -175,10 +175,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     } else {
         (args.resume, args.force)
     };
+    // Hashed before --force moves the old run aside: an unreadable --teacher leaves it in place.
+    let teacher_sha256 = teacher_ckpt.as_deref().map(nanou_data::manifest::sha256_file).transpose()?;
     let _lock = claim(lock, &args.out, resume, force)?;
     check_transfer_record(&args.out, init.as_ref(), resume)?;
-    if let Some(teacher) = &teacher_ckpt {
-        check_teacher_record(&args.out, teacher, resume)?;
+    if let (Some(teacher), Some(sha256)) = (&teacher_ckpt, &teacher_sha256) {
+        check_teacher_record(&args.out, teacher, sha256, resume)?;
     }
 
     let stop = stop::flag()?;
@@ -232,13 +234,11 @@ fn refuse_overlaps(args: &Args) -> anyhow::Result<()> {
         refuse_overlap(Role::new("--score-out", score), &inputs)?;
         // In the run folder a score could replace a checkpoint, and would be a file no run
         // writes there to every later start.
-        if refuse_overlap(Role::new("--score-out", score), &[Role::new("--out", &args.out)]).is_err() {
-            bail!(
-                "--score-out {} overlaps the run folder --out {}: write the score beside the folder, e.g. {}",
-                score.display(),
-                args.out.display(),
-                args.out.with_extension("score.json").display()
-            );
+        match refuse_overlap(Role::new("--score-out", score), &[Role::new("--out", &args.out)]) {
+            Err(nanou_io::Error::Overlap { relation, .. }) => {
+                bail!("--score-out {} {relation} the run folder --out {}: write the score beside the folder", score.display(), args.out.display())
+            }
+            r => r?,
         }
     }
     Ok(())
@@ -252,7 +252,9 @@ fn check_same_job(args: &Args, config: &TrainConfig, train: &Dataset, val: &Data
         let found = FoldResult::read(score).with_context(|| format!("--continue: {} exists but is not a score file; move it or choose another --score-out", score.display()))?;
         let point = nanou_train::cv::GridPoint::new(config.distill.temperature, config.distill.alpha)?.id();
         let data = path_from(score, &args.data)?;
-        let checkpoint = path_from(score, &args.out.join("best.ckpt")).unwrap_or_default();
+        // From the folder, not the file: a job whose checkpoints were pruned after scoring is
+        // still done.
+        let checkpoint = path_from(score, &args.out).map(|dir| Path::new(&dir).join("best.ckpt").display().to_string()).unwrap_or_default();
         if (&found.point, &found.data, &found.checkpoint) != (&point, &data, &checkpoint) {
             bail!(
                 "--continue: {} scores {} on {} from {}, not this job ({point} on {data} from {checkpoint}): move it or choose another --score-out",
@@ -261,6 +263,9 @@ fn check_same_job(args: &Args, config: &TrainConfig, train: &Dataset, val: &Data
                 found.data,
                 found.checkpoint
             );
+        }
+        if let Some(teacher) = &args.teacher {
+            refuse_other_teacher(&args.out, &nanou_data::manifest::sha256_file(teacher)?)?;
         }
         return Ok(());
     }
@@ -307,11 +312,10 @@ fn claim(lock: RunLock, out: &Path, resume: bool, force: bool) -> anyhow::Result
 /// `OUT/teacher.json` records the sha256 of the checkpoint a student run distils from, so that
 /// `--resume` and `--continue` cannot carry on with another teacher (a run from before the
 /// record gets one).
-fn check_teacher_record(out: &Path, teacher: &Path, resume: bool) -> anyhow::Result<()> {
+fn check_teacher_record(out: &Path, teacher: &Path, sha256: &str, resume: bool) -> anyhow::Result<()> {
     let path = out.join(TEACHER_RECORD);
-    let sha256 = nanou_data::manifest::sha256_file(teacher)?;
     if resume {
-        refuse_other_teacher(out, &sha256)?;
+        refuse_other_teacher(out, sha256)?;
     }
     let record = serde_json::json!({ "teacher": teacher, "sha256": sha256 });
     nanou_io::write_atomic(&path, record.to_string().as_bytes())?;

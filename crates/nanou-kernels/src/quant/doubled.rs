@@ -58,8 +58,8 @@ mod tests {
                 let m = FixedMultiplier { multiplier: (1 << 30) | (next() >> 2) as i32, shift: -rs };
                 let r = ChannelRequant::<1>::new(&[m], -128, full);
                 assert!(r.byte_floored());
-                // |acc| < 2^30 (what `doubled_bias` keeps), biased toward the output range.
-                let acc = (next() as i32) >> (1 + next() % 24);
+                // |acc| < 2^29 (what `doubled_bias` keeps), biased toward the output range.
+                let acc = (next() as i32) >> (3 + next() % 24);
                 assert_eq!(apply(2 * acc, lane(m).unwrap()), r.apply_lane_as::<true>(0, acc), "acc {acc} m {m:?}");
             }
         }

@@ -29,6 +29,7 @@ impl Quadrupled {
     /// The output byte of accumulator `acc` (`|acc| < 2^29`), as the floored form gives it.
     #[inline(always)]
     pub(crate) fn apply(self, acc: i32) -> i8 {
+        debug_assert!(acc.unsigned_abs() < 1 << 29, "acc {acc} past the bound");
         let high = ((acc.wrapping_shl(2) as i64 * self.multiplier as i64) >> 32) as i32;
         ((high.wrapping_add(self.add) >> self.shift).clamp(0, 255) - 128) as i8
     }
