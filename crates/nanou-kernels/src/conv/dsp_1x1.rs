@@ -12,6 +12,8 @@
 
 use crate::quant::FixedMultiplier;
 use crate::quant::doubled::{doubled_bias, lane};
+#[cfg(all(feature = "fast-paths", any(target_arch = "riscv32", test)))]
+use crate::quant::quadrupled::Quadrupled;
 
 /// Deepest input a table holds.
 pub const MAX_CI: usize = 16;
@@ -49,6 +51,20 @@ pub fn table(filter: &[i8], bias: Option<&[i32]>, input_offset: i32, multipliers
         }
     }
     Some(())
+}
+
+/// [`row`] on RV32, from the table's folded biases and 32-bit requantization lanes
+/// ([`Quadrupled`]: every tabled channel is bounded and shifts at most 29) and the layer's
+/// `filter` (the table's doubled weight pairs would cost shifts to unpack): one dot product
+/// per output channel with the pixel in registers, and no set-up per row.
+#[cfg(all(feature = "fast-paths", any(target_arch = "riscv32", test)))]
+#[inline(always)]
+pub(crate) fn rv32_row<const CI: usize, const CO: usize>(t: &[u32], filter: &[i8], input: &[i8], output: &mut [i8]) {
+    let words = channel_words(CI);
+    let rec = |oc: usize| &t[oc * words..][..4];
+    let folded_bias: [i32; CO] = core::array::from_fn(|oc| rec(oc)[0] as i32 >> 1);
+    let quads: [Quadrupled; CO] = core::array::from_fn(|oc| Quadrupled::of_lane(rec(oc)[1], rec(oc)[3]));
+    crate::conv::fast_1x1::dots::<CI, CO>(input, &filter[..CI * CO], &folded_bias, output, |oc, acc| quads[oc].apply(acc));
 }
 
 /// One row: `output` (`n · CO` bytes) from `input` (`n · CI`) and the layer's table `t`. The
@@ -243,8 +259,8 @@ mod tests {
     use crate::shape::{Padding, Shape4, WindowSpec};
     use crate::test_bytes::bytes;
 
-    /// The table's rows equal the general pointwise kernel's for every depth pair it takes,
-    /// with shifts from 1 to 29 and biases of both signs.
+    /// The table's rows (the Cortex-M4 kernel's twin and RV32's) equal the general pointwise
+    /// kernel's for every depth pair it takes, with shifts from 1 to 29 and biases of both signs.
     fn check<const CI: usize, const CO: usize>(seed: u32) {
         let px = 7;
         let s = Shape4::new(1, 1, px, CI);
@@ -265,6 +281,9 @@ mod tests {
         let mut got = vec![0x55_i8; px * CO];
         row::<CI, CO>(&t, &x, &mut got);
         assert_eq!(got, want, "{CI} → {CO}");
+        got.fill(0x55);
+        rv32_row::<CI, CO>(&t, &filter, &x, &mut got);
+        assert_eq!(got, want, "RV32's from the table: {CI} → {CO}");
     }
 
     #[test]

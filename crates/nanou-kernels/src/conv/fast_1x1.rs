@@ -164,20 +164,6 @@ fn pointwise_dots<const CI: usize, const CO: usize, const BYTE_FLOORED: bool>(in
     floored_dots_in_64_bits::<CO>(CI, input, filter, folded_bias, requant, output);
 }
 
-/// A byte-floored layer's pointwise conv from its [`dsp_1x1::table`](super::dsp_1x1::table)
-/// (`CI → CO` a pair the table takes) and its `filter`: [`pointwise_dots`] without the set-up
-/// per row, the folded biases and 32-bit requantization lanes read from the table, whose
-/// channels are [`doubled::bounded`] and shift at most 29 by construction.
-#[cfg(all(feature = "fast-paths", any(target_arch = "riscv32", test)))]
-#[inline(always)]
-pub(crate) fn pointwise_from_table<const CI: usize, const CO: usize>(table: &[u32], filter: &[i8], input: &[i8], output: &mut [i8]) {
-    let words = super::dsp_1x1::channel_words(CI);
-    let rec = |oc: usize| &table[oc * words..][..4];
-    let folded_bias: [i32; CO] = core::array::from_fn(|oc| rec(oc)[0] as i32 >> 1);
-    let quads: [Quadrupled; CO] = core::array::from_fn(|oc| Quadrupled::of_lane(rec(oc)[1], rec(oc)[3]));
-    dots::<CI, CO>(input, &filter[..CI * CO], &folded_bias, output, |oc, acc| quads[oc].apply(acc));
-}
-
 /// [`pointwise_dots`] of a byte-floored layer in the 64-bit form, for accumulators that could
 /// reach 2^29 (no real layer's): one loop over a run-time input depth, out of line, so the
 /// unrolled loop is not compiled twice into every layer.
@@ -196,7 +182,7 @@ fn floored_dots_in_64_bits<const CO: usize>(ci: usize, input: &[i8], filter: &[i
 /// `requant(oc, acc)`.
 #[inline(always)]
 #[cfg(feature = "fast-paths")]
-fn dots<const CI: usize, const CO: usize>(input: &[i8], filter: &[i8], folded_bias: &[i32; CO], output: &mut [i8], requant: impl Fn(usize, i32) -> i8) {
+pub(crate) fn dots<const CI: usize, const CO: usize>(input: &[i8], filter: &[i8], folded_bias: &[i32; CO], output: &mut [i8], requant: impl Fn(usize, i32) -> i8) {
     for (x, out) in input.chunks_exact(CI).zip(output.chunks_exact_mut(CO)) {
         let x: [i32; CI] = core::array::from_fn(|i| x[i] as i32);
         for (oc, (o, w)) in out.iter_mut().zip(filter.chunks_exact(CI)).enumerate() {
@@ -384,18 +370,6 @@ mod tests {
                 pointwise_dots::<CI, CO, false>(&x, &filter, &folded, &requant, &mut got);
             }
             assert_eq!(got, want, "dots {CI}→{CO} {act:?}");
-            // RV32's stage for a layer with a table: its biases and lanes from the table.
-            let mut t = vec![0_u32; CO * crate::conv::dsp_1x1::channel_words(CI)];
-            let table = crate::conv::dsp_1x1::table(&filter, Some(&bias), p.input_offset, p.multipliers, CI, &mut t);
-            if requant.byte_floored() && crate::conv::dsp_1x1::takes(CI, CO) && big == 0 {
-                assert!(table.is_some(), "{CI}→{CO}: a table");
-            }
-            // The code generator builds tables for byte-floored layers only.
-            if requant.byte_floored() && table.is_some() {
-                got.fill(0x55);
-                pointwise_from_table::<CI, CO>(&t, &filter, &x, &mut got);
-                assert_eq!(got, want, "from the table {CI}→{CO}");
-            }
         }
     }
 

@@ -94,7 +94,7 @@ pub fn pointwise_row_table<const CI: usize, const CO: usize>(p: &ConvParams<'_>,
         #[cfg(not(nanou_dsp))]
         {
             check_size(PW, "filter", CO * CI, filter.len())?;
-            crate::conv::fast_1x1::pointwise_from_table::<CI, CO>(table, filter, in_row, out);
+            crate::conv::dsp_1x1::rv32_row::<CI, CO>(table, filter, in_row, out);
         }
         Ok(())
     }
