@@ -244,10 +244,13 @@ fn refuse_overlaps(args: &Args) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// `--continue` found the job done: only if it is this job. A score file must score this
-/// (T, α) on this `--data`, from the checkpoint in `--out`; a finished run must be of this
-/// phase, data and config (what `--resume` checks).
+/// `--continue` found the job done: only if it is this job. A student's teacher must be the
+/// one recorded; a score file must score this (T, α) on this `--data`, from the checkpoint in
+/// `--out`; a finished run must be of this phase, data and config (what `--resume` checks).
 fn check_same_job(args: &Args, config: &TrainConfig, train: &Dataset, val: &Dataset) -> anyhow::Result<()> {
+    if let Some(teacher) = &args.teacher {
+        refuse_other_teacher(&args.out, &nanou_data::manifest::sha256_file(teacher)?)?;
+    }
     if let Some(score) = &args.score_out {
         let found = FoldResult::read(score).with_context(|| format!("--continue: {} exists but is not a score file; move it or choose another --score-out", score.display()))?;
         let point = nanou_train::cv::GridPoint::new(config.distill.temperature, config.distill.alpha)?.id();
@@ -264,9 +267,6 @@ fn check_same_job(args: &Args, config: &TrainConfig, train: &Dataset, val: &Data
                 found.checkpoint
             );
         }
-        if let Some(teacher) = &args.teacher {
-            refuse_other_teacher(&args.out, &nanou_data::manifest::sha256_file(teacher)?)?;
-        }
         return Ok(());
     }
     let last = args.out.join("last.ckpt");
@@ -277,9 +277,6 @@ fn check_same_job(args: &Args, config: &TrainConfig, train: &Dataset, val: &Data
     };
     if state.kind != kind {
         bail!("--continue: {} holds a finished {:?} run, not a {kind:?} one: choose another --out", args.out.display(), state.kind);
-    }
-    if let Some(teacher) = &args.teacher {
-        refuse_other_teacher(&args.out, &nanou_data::manifest::sha256_file(teacher)?)?;
     }
     let hash = nanou_train::store::run_record::dataset_hash([train.samples(), val.samples()]);
     state
