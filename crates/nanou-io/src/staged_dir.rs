@@ -24,10 +24,14 @@ pub fn is_occupied(dir: &Path) -> Result<bool> {
     match std::fs::symlink_metadata(dir) {
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(false),
         Err(e) => Err(Error::Io { op: "inspect", path: dir.to_path_buf(), source: e }),
+        // A link is not followed: publishing renames the new folder over the link itself.
         Ok(m) if !m.is_dir() => Err(Error::Io {
             op: "use as an output folder",
             path: dir.to_path_buf(),
-            source: std::io::Error::new(std::io::ErrorKind::AlreadyExists, "a file is in the way"),
+            source: std::io::Error::new(
+                std::io::ErrorKind::AlreadyExists,
+                if m.file_type().is_symlink() { "a symbolic link is in the way (give the folder it points to)" } else { "a file is in the way" },
+            ),
         }),
         Ok(_) => Ok(std::fs::read_dir(dir).map_err(Error::io("read", dir))?.next().is_some()),
     }
@@ -157,5 +161,11 @@ mod tests {
         let file = dir.path().join("f");
         std::fs::write(&file, b"x").unwrap();
         assert!(StagedDir::new(&file, IfOccupied::SetAside).unwrap_err().to_string().contains("a file is in the way"));
+        #[cfg(unix)]
+        {
+            let link = file.with_file_name("link");
+            std::os::unix::fs::symlink(file.parent().unwrap(), &link).unwrap();
+            assert!(StagedDir::new(&link, IfOccupied::SetAside).unwrap_err().to_string().contains("a symbolic link is in the way"));
+        }
     }
 }

@@ -114,7 +114,13 @@ impl ClassMap {
 
     /// Reads a map file: JSON if it ends in `.json`, else TOML.
     pub fn from_file(path: &Path, dataset: &str) -> Result<Self, FormatError> {
-        let text = std::fs::read_to_string(path).map_err(|e| FormatError::io(path, e))?;
+        let text = std::fs::read_to_string(path).map_err(|e| match e.kind() {
+            std::io::ErrorKind::NotFound => FormatError::ClassMap {
+                source_name: path.display().to_string(),
+                reason: "no such map file (give a TOML/JSON map, or a preset: path-only, drivable)".into(),
+            },
+            _ => FormatError::io(path, e),
+        })?;
         let json = path
             .extension()
             .is_some_and(|e| e.eq_ignore_ascii_case("json"));
@@ -214,6 +220,12 @@ impl ClassMap {
 mod tests {
     use super::*;
     use crate::formats::tables::{RELLIS_IDS, RUGD_COLOURS};
+
+    #[test]
+    fn a_missing_map_file_names_the_presets() {
+        let err = ClassMap::from_file(Path::new("nonsense"), "rugd").unwrap_err().to_string();
+        assert!(err.contains("nonsense") && err.contains("path-only, drivable"), "{err}");
+    }
 
     #[test]
     fn every_preset_parses_and_covers_its_class_table() {
