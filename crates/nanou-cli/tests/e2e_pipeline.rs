@@ -58,8 +58,20 @@ fn tiny_pipeline_exports_evaluates_predicts_and_resumes() {
         assert!(log.contains("byte-identical on the whole test split"), "{log}");
     }
 
+    // The compiled engine's scratch folder lives in the run folder and goes with the run; one
+    // left by a killed run (a temporary no process holds) goes with the next start.
+    let scratch = |out: &Path| -> Vec<String> {
+        let names = std::fs::read_dir(out).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned());
+        names.filter(|n| n.contains("compiled-engine-io")).collect()
+    };
+    assert_eq!(scratch(&out), Vec::<String>::new());
+    let killed = out.join(".compiled-engine-io.tmp-999999-0");
+    std::fs::create_dir(&killed).unwrap();
+    std::fs::write(killed.join("x.npy"), b"left by a killed run").unwrap();
+
     // Resumable: every stage is found complete and skipped.
     let again = ok(&args);
+    assert_eq!(scratch(&out), Vec::<String>::new(), "{again}");
     for stage in ["data", "teacher", "student", "export"] {
         assert!(again.lines().any(|l| l.contains(&format!("{stage}:")) && l.contains("skipped")), "{stage} not skipped:\n{again}");
     }

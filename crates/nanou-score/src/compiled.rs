@@ -9,6 +9,7 @@ use anyhow::{Context, bail};
 use nanou_data::Sample;
 use nanou_engine::npy::NpyArray;
 use nanou_eval::Agreement;
+use nanou_io::{IfOccupied, StagedDir};
 
 use crate::engine::{EngineRun, score_int8};
 use crate::oracle::workspace_root;
@@ -22,10 +23,10 @@ pub fn run_compiled(model: &Path, xs: &[i8], n: usize) -> anyhow::Result<Result<
         return Ok(Err(format!("no source checkout at {} to compile the model into", workspace_root().display())));
     }
     let model = model.canonicalize().with_context(|| format!("resolving {}", model.display()))?;
-    // Removed when dropped, on every return and error path.
-    let dir = tempfile::Builder::new()
-        .prefix("nanou-compiled-")
-        .tempdir()
+    // Beside the model (in a run folder, which its lock makes ours), not in /tmp: a staged
+    // folder that is never published is removed when dropped, and one a killed run left
+    // behind is removed by the next start.
+    let dir = StagedDir::new(&model.with_file_name("compiled-engine-io"), IfOccupied::Refuse)
         .context("creating a scratch folder for the compiled engine's input and output")?;
     let (input, output) = (dir.path().join("x.npy"), dir.path().join("y.npy"));
     NpyArray::from_i8(vec![n, xs.len() / n.max(1)], xs).write(&input)?;
