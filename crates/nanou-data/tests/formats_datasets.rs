@@ -514,7 +514,10 @@ fn folder_of_binary_masks_with_subfolder_sequences() {
         }
     }
     let out = t.path().join("out");
-    prepare(&src, &out, &PrepareOptions::new(Format::Folder), &|| {}).unwrap();
+    let s = prepare(&src, &out, &PrepareOptions::new(Format::Folder), &|| {}).unwrap();
+    // Three sequences: one for each split, so none is empty and nothing is warned of.
+    assert_eq!(s.sequences, [1, 1, 1]);
+    assert!(s.warnings.is_empty(), "{:?}", s.warnings);
     assert_eq!(
         mask_of(&out, "run1"),
         expect(3, 2, |x, y| if (x + y + 1) % 2 == 0 { 255 } else { 0 })
@@ -529,8 +532,24 @@ fn folder_of_binary_masks_with_subfolder_sequences() {
     );
 }
 
+/// A source of one sequence fills only train, as sequences are never divided: `prepare` says
+/// so, since `train` would refuse the empty val split and `eval` the empty test split.
+#[test]
+fn one_sequence_leaves_val_and_test_empty_and_says_so() {
+    let t = tempfile::tempdir().unwrap();
+    let src = t.path().join("mine");
+    mkdir(&src.join("img"));
+    mkdir(&src.join("mask"));
+    photo(3, 2, 1).save(src.join("img/a.png")).unwrap();
+    GrayImage::from_fn(3, 2, |x, _| Luma([if x == 0 { 255 } else { 0 }])).save(src.join("mask/a.png")).unwrap();
+    let s = prepare(&src, &t.path().join("out"), &PrepareOptions::new(Format::Folder), &|| {}).unwrap();
+    assert_eq!((s.frames, s.sequences), ([1, 0, 0], [1, 0, 0]));
+    assert_eq!(s.warnings.len(), 1, "{:?}", s.warnings);
+    assert!(s.warnings[0].starts_with("val and test empty: the source's 1 sequence(s)"), "{:?}", s.warnings);
+}
+
 /// The most common layout users have, `{train,val,test}/{img,mask}`, keeps the split it came
-/// with instead of being re-split by sequence (the ratios would put these 3 sequences 2/1/0).
+/// with instead of being re-split by sequence.
 #[test]
 fn folder_already_split_keeps_its_split() {
     let t = tempfile::tempdir().unwrap();
@@ -549,7 +568,8 @@ fn folder_already_split_keeps_its_split() {
         }
     }
     let out = t.path().join("out");
-    prepare(&src, &out, &PrepareOptions::new(Format::Folder), &|| {}).unwrap();
+    let s = prepare(&src, &out, &PrepareOptions::new(Format::Folder), &|| {}).unwrap();
+    assert!(s.warnings.is_empty(), "{:?}", s.warnings);
     let m = check_split_integrity(&out);
     assert_eq!(m.files.len(), 6);
     for (split, seq) in given {

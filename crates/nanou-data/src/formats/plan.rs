@@ -76,6 +76,19 @@ impl std::fmt::Display for PrepareSummary {
     }
 }
 
+/// A warning when a split has no frames: sequences are never divided, so a source of few
+/// sequences leaves val or test empty, and `train` (val) or `eval` (test) would refuse it.
+fn empty_splits(frames: &[usize; 3], sequences: usize) -> Option<String> {
+    let empty: Vec<&str> = Split::ALL.iter().filter(|sp| frames[**sp as usize] == 0).map(|sp| sp.dir_name()).collect();
+    (!empty.is_empty() && sequences > 0).then(|| {
+        format!(
+            "{} empty: the source's {sequences} sequence(s) cannot fill train, val and test, since a sequence is never divided \
+             (`nanou train` needs val, `nanou eval` test); give the source more sequences",
+            empty.join(" and ")
+        )
+    })
+}
+
 fn examples<T: AsRef<Path>>(paths: &[T]) -> Vec<String> {
     paths
         .iter()
@@ -434,7 +447,7 @@ impl Plan {
         root: &Path,
         out: &Path,
         mut results: Vec<Written>,
-        warnings: Vec<String>,
+        mut warnings: Vec<String>,
     ) -> Result<PrepareSummary, FormatError> {
         results.sort_by(|a, b| {
             (
@@ -458,6 +471,7 @@ impl Plan {
             frames[w.entry.split as usize] += 1;
             seqs[w.entry.split as usize].insert(&w.entry.sequence);
         }
+        warnings.extend(empty_splits(&frames, seqs.iter().map(|s| s.len()).sum()));
         let (trav, ign, total) = results.iter().fold((0, 0, 0), |a, w| {
             (a.0 + w.traversable, a.1 + w.ignored, a.2 + w.total)
         });
