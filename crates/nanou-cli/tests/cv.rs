@@ -207,7 +207,7 @@ fn cv_resumes_after_a_kill_recomputes_only_missing_results_and_ranks_by_them() {
 
     // A rerun into the same folder with another schedule is refused, not mixed in.
     let err = fails(&[&args[..], &["--epochs", "3"]].concat());
-    assert!(err.contains("another training schedule"), "{err}");
+    assert!(err.contains("another training schedule: --epochs: the config's → 3;"), "{err}");
 }
 
 /// Result files name their fold and checkpoint from their own folder, so that a run folder
@@ -264,7 +264,7 @@ fn check_scheduler_plans(args: &[&str], out: &Path, ranking: &serde_json::Value)
     assert_eq!(&json(&out.join("ranking.json")), ranking);
     std::fs::rename(out.join("results/T2_a0.5_fold0.json"), out.join("aside.json")).unwrap();
     let err = fails(&[args, &["--rank-only"]].concat());
-    assert!(err.contains("--rank-only") && err.contains("T2_a0.5_fold0"), "{err}");
+    assert!(err.contains("--rank-only") && err.contains("no result yet for T2_a0.5_fold0:"), "{err}");
     assert_eq!(results(out).len(), 3, "--rank-only ran a job");
     std::fs::rename(out.join("aside.json"), out.join("results/T2_a0.5_fold0.json")).unwrap();
 

@@ -110,6 +110,30 @@ struct RunRecord {
     folds: Vec<Fold>,
 }
 
+impl RunRecord {
+    /// What differs from `now`, each as "what: recorded → now".
+    fn differences(&self, now: &Self) -> String {
+        let opt = |v: &Option<String>| v.clone().unwrap_or_else(|| "none".into());
+        let epochs = |v: Option<usize>| v.map_or("the config's".into(), |e| e.to_string());
+        let mut d = Vec::new();
+        let mut differs = |what: &str, was: String, is: String| {
+            if was != is {
+                d.push(format!("{what}: {was} → {is}"));
+            }
+        };
+        differs("--data", self.data.clone(), now.data.clone());
+        differs("--k", self.k.to_string(), now.k.to_string());
+        differs("--early-stop-fraction", self.early_stop_fraction.to_string(), now.early_stop_fraction.to_string());
+        differs("--config sha256", opt(&self.config_sha256), opt(&now.config_sha256));
+        differs("--epochs", epochs(self.epochs), epochs(now.epochs));
+        if d.is_empty() {
+            // Same arguments, other folds: the data's sequences changed since.
+            d.push("the folds (the data's sequences changed since)".into());
+        }
+        d.join("; ")
+    }
+}
+
 /// Runs the verb.
 pub fn run(args: Args) -> anyhow::Result<()> {
     if args.jobs == 0 {
@@ -272,9 +296,9 @@ fn ensure_folds(args: &Args, layout: &CvPaths) -> anyhow::Result<RunRecord> {
             let what = if before.folds != record.folds || before.data != record.data {
                 format!("other folds (data {}, k {}, early-stop fraction {})", before.data, before.k, before.early_stop_fraction)
             } else {
-                "another training schedule (--config contents or --epochs differ)".to_string()
+                "another training schedule".to_string()
             };
-            bail!("{} holds a CV run over {what}; use a new --out or the same arguments", layout.root.display());
+            bail!("{} holds a CV run over {what}: {}; use a new --out or the same arguments", layout.root.display(), before.differences(&record));
         }
         return Ok(record);
     }

@@ -53,7 +53,7 @@ pub fn rank(grid: &[GridPoint], k: usize, score: impl Fn(&GridPoint, usize) -> O
         ranked.push(RankedPoint { rank: 0, point: id, temperature: p.temperature, alpha: p.alpha, mean_f05, mean_miou, f05, miou });
     }
     if !missing.is_empty() {
-        return Err(TrainError::Config { field: "results", reason: format!("missing results: {}", missing.join(", ")) });
+        return Err(TrainError::MissingResults(missing));
     }
     ranked.sort_by(|a, b| b.mean_f05.total_cmp(&a.mean_f05).then(b.mean_miou.total_cmp(&a.mean_miou)).then(a.point.cmp(&b.point)));
     for (i, r) in ranked.iter_mut().enumerate() {
@@ -115,6 +115,6 @@ mod tests {
         let g = GridPoint::grid(&[2.0], &[0.5]).unwrap();
         let s = table(&[(&g[0], 0, 0.5, 0.5)]);
         let err = rank(&g, 2, |p, f| s.get(&(p.id(), f)).copied()).unwrap_err().to_string();
-        assert!(err.contains("T2_a0.5_fold1"), "{err}");
+        assert!(err.starts_with("no result yet for T2_a0.5_fold1:"), "{err}");
     }
 }
