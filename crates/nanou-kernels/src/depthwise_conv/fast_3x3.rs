@@ -17,8 +17,9 @@ use core::ops::Range;
 use super::general::DepthwiseParams;
 use crate::dual16::{pack, quad_tap, quad_window_3x3};
 use crate::quant::doubled;
+use crate::quant::quadrupled::Quadrupled;
 use crate::quant::{ChannelRequant, LaneRequant, requant_form};
-use crate::shape::{Shape4, valid_taps};
+use crate::shape::{Shape4, Window, valid_taps};
 
 /// Interior output pixels computed together. Their products `x · w` (both int8, offset
 /// folded into the bias) are at most 128·127 in magnitude, so they are formed in i16.
@@ -42,7 +43,9 @@ pub(crate) fn try_depthwise_3x3(p: &DepthwiseParams<'_>, s: Shape4, input: &[i8]
 crate::cpu::dispatch_simd! {
     /// The 3×3 kernel for exactly `C` channels (any `C`; the stream stages call it directly),
     /// with the requantization variants `FORM` ([`requant_form`]; the caller has checked that
-    /// the parameters take a fixed one).
+    /// the parameters take a fixed one). Inlined into the MCUs' row stages: out of line, the
+    /// RV32 build ran 4 % more instructions.
+    #[cfg_attr(not(target_arch = "x86_64"), inline(always))]
     pub(crate) fn depthwise_3x3<const C: usize, const FORM: u8>(p: &DepthwiseParams<'_>, s: Shape4, input: &[i8], filter: &[i8], bias: Option<&[i32]>, rows: Range<usize>, output: &mut [i8]) => depthwise_3x3_impl;
 }
 
@@ -63,7 +66,7 @@ fn interior_channel_major<const C: usize, const BYTE_FLOORED: bool>(taps: &[i8],
     let (r0, rest) = taps.split_at(row_len);
     let (r1, r2) = rest.split_at(row_len);
     if SLIDING {
-        return interior_sliding::<C, BYTE_FLOORED>([r0, r1, r2], w, folded_bias, requant, cols, pad_left, out_row);
+        return interior_sliding::<C, BYTE_FLOORED>([r0, r1, r2], w, folded_bias, requant, cols, pad_left, Outside::NONE, out_row);
     }
     for c in 0..C {
         let wc: [i32; 9] = core::array::from_fn(|t| w[t][c] as i32);
@@ -93,25 +96,87 @@ const SLIDING: bool = cfg!(target_arch = "riscv32");
 /// stay below 2^29 requantize in the 32-bit [`quadrupled`] form.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn interior_sliding<const C: usize, const BYTE_FLOORED: bool>(rows: [&[i8]; 3], w: &[[i16; C]; 9], folded_bias: &[i32; C], requant: &ChannelRequant<C>, cols: Range<usize>, pad_left: usize, out_row: &mut [i8]) {
+fn interior_sliding<const C: usize, const BYTE_FLOORED: bool>(rows: [&[i8]; 3], w: &[[i16; C]; 9], folded_bias: &[i32; C], requant: &ChannelRequant<C>, cols: Range<usize>, pad_left: usize, outside: Outside, out_row: &mut [i8]) {
     if cols.is_empty() || C == 0 {
         return;
     }
-    let start = (cols.start - pad_left) * C;
-    let width = (cols.len() + 2) * C;
+    let start = (cols.start + outside.left as usize - pad_left) * C;
+    let width = outside.real_columns(cols.len()) * C;
     let rows = rows.map(|r| &r[start..start + width]);
     let out_row = &mut out_row[cols.start * C..cols.end * C];
     for c in 0..C {
-        let wc: [i32; 9] = core::array::from_fn(|t| w[t][c] as i32);
-        let bias = folded_bias[c];
+        let (wc, bias) = outside.fold(core::array::from_fn(|t| w[t][c] as i32), folded_bias[c]);
+        let edges = outside.edges(&wc);
         match requant.quadrupled(c).filter(|_| BYTE_FLOORED && doubled::bounded(bias, wc.into_iter())) {
-            Some(q) => slide_channel::<C>(rows, &wc, bias, c, cols.len(), out_row, |acc| q.apply(acc)),
+            Some(q) => slide_channel::<C>(rows, &wc, bias, c, cols.len(), edges, out_row, |acc| q.apply(acc), Some(q)),
             None if !BYTE_FLOORED => {
                 let lane = requant.lane(c);
-                slide_channel::<C>(rows, &wc, bias, c, cols.len(), out_row, |acc| lane.apply_as::<false>(acc));
+                slide_channel::<C>(rows, &wc, bias, c, cols.len(), edges, out_row, |acc| lane.apply_as::<false>(acc), None);
             }
-            None => floored_slide_in_64_bits::<C>(rows, &wc, bias, c, cols.len(), out_row, requant.lane(c)),
+            None => floored_slide_in_64_bits::<C>(rows, &wc, bias, c, cols.len(), edges, out_row, requant.lane(c)),
         }
+    }
+}
+
+/// What of one output row's windows lies outside the image, for [`interior_sliding`]: window
+/// rows (`rows[t]`) and a column left of the first output's window and right of the last's.
+/// Their taps hold the input zero point `zp` (TFLite skips them; `zp + input_offset` is 0),
+/// so an outside row's weights become zero with `zp` times them folded into the bias, and an
+/// outside column's sums are `zp` times the weights, known without reading it.
+#[derive(Clone, Copy)]
+struct Outside {
+    rows: [bool; 3],
+    left: bool,
+    right: bool,
+    zp: i32,
+}
+
+/// One channel's sums of an outside column for window columns 0, 1 and 2, and whether such a
+/// column stands left and right of the row's real ones.
+#[derive(Clone, Copy)]
+struct Edges {
+    sums: [i32; 3],
+    left: bool,
+    right: bool,
+}
+
+impl Outside {
+    /// Every tap inside: the interior.
+    const NONE: Self = Self { rows: [false; 3], left: false, right: false, zp: 0 };
+
+    /// The row's window over an image `w` columns wide (3×3, stride 1) when the row runs whole
+    /// through [`interior_sliding`]: at most one outside column on either side. `None` for
+    /// other paddings, or a row with no window row inside.
+    fn of_row(win: &Window, w: usize, rows: (usize, usize), zp: i32) -> Option<Self> {
+        let last = (win.out_w + 1).checked_sub(win.pad_left)?;
+        (win.pad_left <= 1 && last <= w && win.out_w > 0 && rows.0 < rows.1).then(|| Self {
+            rows: core::array::from_fn(|t| !(rows.0..rows.1).contains(&t)),
+            left: win.pad_left == 1,
+            right: last == w,
+            zp,
+        })
+    }
+
+    /// The input columns `n` outputs read.
+    fn real_columns(&self, n: usize) -> usize {
+        n + 2 - self.left as usize - self.right as usize
+    }
+
+    /// One channel's weights and folded bias with the outside rows' taps moved into the bias.
+    fn fold(&self, mut wc: [i32; 9], mut bias: i32) -> ([i32; 9], i32) {
+        for (t, wt) in wc.iter_mut().enumerate() {
+            if self.rows[t / 3] {
+                bias = bias.wrapping_add(self.zp.wrapping_mul(*wt));
+                *wt = 0;
+            }
+        }
+        (wc, bias)
+    }
+
+    /// The outside column's sums under the (folded) weights `wc`.
+    fn edges(&self, wc: &[i32; 9]) -> Edges {
+        let sums = core::array::from_fn(|k| self.zp.wrapping_mul(wc[k] + wc[k + 3] + wc[k + 6]));
+        Edges { sums, left: self.left, right: self.right }
     }
 }
 
@@ -120,45 +185,72 @@ fn interior_sliding<const C: usize, const BYTE_FLOORED: bool>(rows: [&[i8]; 3], 
 /// call site.
 #[allow(clippy::too_many_arguments)]
 #[inline(never)]
-fn floored_slide_in_64_bits<const C: usize>(rows: [&[i8]; 3], wc: &[i32; 9], bias: i32, c: usize, n: usize, out_row: &mut [i8], lane: LaneRequant) {
-    slide_channel::<C>(rows, wc, bias, c, n, out_row, |acc| lane.apply_as::<true>(acc));
+fn floored_slide_in_64_bits<const C: usize>(rows: [&[i8]; 3], wc: &[i32; 9], bias: i32, c: usize, n: usize, edges: Edges, out_row: &mut [i8], lane: LaneRequant) {
+    slide_channel::<C>(rows, wc, bias, c, n, edges, out_row, |acc| lane.apply_as::<true>(acc), None);
 }
 
-/// Channel `c` of [`interior_sliding`]'s `n` outputs (rows `n + 2` columns wide), each
-/// accumulator requantized by `requant`.
+/// Channel `c` of [`interior_sliding`]'s `n` outputs, each accumulator requantized by
+/// `requant`. The rows hold the real columns ([`Outside::real_columns`]); an outside column
+/// `edges` puts beside them is its sums, read from no memory. `quadrupled`: `requant` is that
+/// form, which RV32 runs in assembly.
+#[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn slide_channel<const C: usize>(rows: [&[i8]; 3], wc: &[i32; 9], bias: i32, c: usize, n: usize, out_row: &mut [i8], requant: impl Fn(i32) -> i8) {
-    let width = (n + 2) * C;
+fn slide_channel<const C: usize>(rows: [&[i8]; 3], wc: &[i32; 9], bias: i32, c: usize, n: usize, edges: Edges, out_row: &mut [i8], requant: impl Fn(i32) -> i8, quadrupled: Option<Quadrupled>) {
+    let real = n + 2 - edges.left as usize - edges.right as usize;
+    let width = real * C;
     // Column sums of window column 0, 1, 2 for one input column.
     let sums = |a: i8, b: i8, d: i8| {
         let (a, b, d) = (a as i32, b as i32, d as i32);
         [a * wc[0] + b * wc[3] + d * wc[6], a * wc[1] + b * wc[4] + d * wc[7], a * wc[2] + b * wc[5] + d * wc[8]]
     };
-    // Column `j`'s channel-`c` bytes lie at `c + j·C` in the three rows (`j < n + 2`) and output
-    // `o`'s at `c + o·C` (`o < n`): the loop walks one pointer into each, with no index, bounds
-    // check or counter (the output pointer ends it), which keeps the nine weights and the
-    // partials in registers.
-    assert!(c < C && rows.iter().all(|r| r.len() >= width) && out_row.len() >= n * C);
-    let [p0, p1, p2] = rows.map(|r| r[c..].as_ptr());
-    // SAFETY (both closures): `j·C + c < width` for `j < n + 2` and `c < C`, within all three
-    // rows (asserted above).
-    let column = |j: usize| {
-        debug_assert!(j * C + c < width);
-        unsafe { sums(*p0.add(j * C), *p1.add(j * C), *p2.add(j * C)) }
-    };
-    let (q, q1) = (column(0), column(1));
-    // `pend1`: bias + the sums output `j - 2` has from columns `j - 2` and `j - 1`;
-    // `pend0`: bias + what output `j - 1` has from column `j - 1`.
+    assert!(c < C && n >= 1 && real >= 1 && rows.iter().all(|r| r.len() >= width) && out_row.len() >= n * C);
+    // Window columns 0 and 1 of output 0 (real column `j` is window column `j + left`).
+    let skip = edges.left as usize;
+    let column = |j: usize| sums(rows[0][j * C + c], rows[1][j * C + c], rows[2][j * C + c]);
+    let (q, q1) = (if edges.left { edges.sums } else { column(0) }, column(1 - skip));
+    // `pend1`: bias + the sums output `o` has from its window columns 0 and 1;
+    // `pend0`: bias + what output `o + 1` has from its window column 0.
     let mut pend1 = bias.wrapping_add(q[0]).wrapping_add(q1[1]);
     let mut pend0 = bias.wrapping_add(q1[0]);
-    let out = out_row[c..].as_mut_ptr();
-    for o in 0..n {
-        let q = column(o + 2);
-        debug_assert!(o * C + c < n * C);
-        // SAFETY: `o·C + c < n·C`, within `out_row` (asserted above).
-        unsafe { *out.add(o * C) = requant(pend1.wrapping_add(q[2])) };
-        pend1 = pend0.wrapping_add(q[1]);
-        pend0 = bias.wrapping_add(q[0]);
+    // Output `o < loop_n` reads real column `o + first` for its window column 2: bytes at
+    // `c + (o + first)·C` in the three rows, and writes `c + o·C`. The loop walks one pointer
+    // into each, with no index, bounds check or counter (the output pointer ends it), which
+    // keeps the nine weights and the partials in registers.
+    let (first, loop_n) = (2 - skip, n - edges.right as usize);
+    if loop_n > 0 {
+        let [p0, p1, p2] = rows.map(|r| r[first * C + c..].as_ptr());
+        let out = out_row[c..].as_mut_ptr();
+        // Outputs RV32's assembly has done: all but an odd last one.
+        #[cfg(target_arch = "riscv32")]
+        let done = match quadrupled {
+            Some(q) if loop_n >= 2 => {
+                let mut pend = [pend1, pend0];
+                // SAFETY: outputs `o < 2·(loop_n / 2) ≤ loop_n`, which the loop below may read
+                // and write; `quadrupled` is only given for accumulators below 2^29.
+                unsafe { super::rv32_slide::pairs::<C>([p0, p1, p2], out, loop_n / 2, wc, bias, &mut pend, q) };
+                [pend1, pend0] = pend;
+                loop_n / 2 * 2
+            }
+            _ => 0,
+        };
+        #[cfg(not(target_arch = "riscv32"))]
+        let done = {
+            let _ = quadrupled;
+            0
+        };
+        for o in done..loop_n {
+            debug_assert!((o + first) * C + c < width && o * C + c < n * C);
+            // SAFETY: `(o + first)·C + c < width` (the last real column is `loop_n - 1 + first
+            // = real - 1`), within all three rows, and `o·C + c < n·C`, within `out_row`
+            // (asserted above).
+            let q = unsafe { sums(*p0.add(o * C), *p1.add(o * C), *p2.add(o * C)) };
+            unsafe { *out.add(o * C) = requant(pend1.wrapping_add(q[2])) };
+            pend1 = pend0.wrapping_add(q[1]);
+            pend0 = bias.wrapping_add(q[0]);
+        }
+    }
+    if edges.right {
+        out_row[(n - 1) * C + c] = requant(pend1.wrapping_add(edges.sums[2]));
     }
 }
 
@@ -411,6 +503,12 @@ fn merge_taps(w: &[i16], c: usize, kr: usize) -> MergedTaps {
     merged
 }
 
+/// Output row `r` by the general kernel: out of line, as no Nano-U layer takes it.
+#[inline(never)]
+fn general_row(p: &DepthwiseParams<'_>, s: Shape4, input: &[i8], filter: &[i8], bias: Option<&[i32]>, r: usize, out_row: &mut [i8]) {
+    super::general::depthwise_rows(p, s, input, filter, bias, s.c, r..r + 1, out_row);
+}
+
 #[inline(always)]
 fn depthwise_3x3_impl<const C: usize, const FORM: u8>(p: &DepthwiseParams<'_>, s: Shape4, input: &[i8], filter: &[i8], bias: Option<&[i32]>, rows: Range<usize>, output: &mut [i8]) {
     let (mut w, mut bias_c, mut folded_bias) = ([[0_i16; C]; 9], [0_i32; C], [0_i32; C]);
@@ -435,6 +533,25 @@ fn depthwise_3x3_impl<const C: usize, const FORM: u8>(p: &DepthwiseParams<'_>, s
             let (fy0, fy1) = valid_taps(iy0, 3, 1, s.h);
             let out_row = out_rows.next().unwrap_or_default();
             let full_rows = fy0 == 0 && fy1 == 3;
+            // RISC-V: every row slides whole, its outside taps folded in (no border pixels); a
+            // padding that cannot fold runs the general kernel, so no other path is linked.
+            if SLIDING && !quads {
+                match Outside::of_row(win, s.w, (fy0, fy1), -p.input_offset) {
+                    Some(outside) => {
+                        let rows = core::array::from_fn(|t| {
+                            let iy = iy0 + if outside.rows[t] { fy0 } else { t } as isize;
+                            &input[s.offset(b, iy as usize, 0, 0)..][..row_len]
+                        });
+                        if requant.takes_byte_floored::<FORM>() {
+                            interior_sliding::<C, true>(rows, &w, &folded_bias, &requant, 0..win.out_w, win.pad_left, outside, out_row);
+                        } else {
+                            interior_sliding::<C, false>(rows, &w, &folded_bias, &requant, 0..win.out_w, win.pad_left, outside, out_row);
+                        }
+                    }
+                    None => general_row(p, s, input, filter, bias, r, out_row),
+                }
+                continue;
+            }
             // The pixels the x86-64 row kernels wrote (the interior, or with AVX2 every pixel).
             #[cfg(target_arch = "x86_64")]
             let done = row_pattern.as_ref().and_then(|pat| crate::x86::depthwise_3x3::row::<C>(pat, input, s, b, iy0, (-p.input_offset) as i8, x_lo..x_hi, win.out_w, win.pad_left, out_row));
@@ -595,11 +712,11 @@ mod tests {
             }
             let rows = [&taps[..row_len], &taps[row_len..2 * row_len], &taps[2 * row_len..]];
             got[C..row_len - C].fill(0x55);
-            interior_sliding::<C, false>(rows, &wt, &folded, &requant, 1..w - 1, 1, &mut got);
+            interior_sliding::<C, false>(rows, &wt, &folded, &requant, 1..w - 1, 1, Outside::NONE, &mut got);
             assert_eq!(&got[..], &want[oy * row_len..][..row_len], "sliding C={C} row {oy}");
             if requant.byte_floored() {
                 got[C..row_len - C].fill(0x55);
-                interior_sliding::<C, true>(rows, &wt, &folded, &requant, 1..w - 1, 1, &mut got);
+                interior_sliding::<C, true>(rows, &wt, &folded, &requant, 1..w - 1, 1, Outside::NONE, &mut got);
                 assert_eq!(&got[..], &want[oy * row_len..][..row_len], "sliding byte-floored C={C} row {oy}");
             }
             if C.is_multiple_of(4) {
@@ -650,6 +767,60 @@ mod tests {
                     assert_eq!(got, want[(oy * w + ox) * C..][..C], "quads C={C} pixel ({oy}, {ox})");
                 }
             }
+        }
+    }
+
+    /// Whole rows through the sliding window (what RISC-V runs), outside rows and columns
+    /// folded in, equal the kernel on every pixel: SAME and VALID, images 1 to 5 wide and
+    /// tall, both requantization forms.
+    fn check_rows<const C: usize>(h: usize, w: usize, padding: Padding, seed: u32, out_zero_point: i32) {
+        let s = Shape4::new(1, h, w, C);
+        let x = bytes(seed, s.len());
+        let filter = bytes(seed ^ 0x4321, 9 * C);
+        let bias: Vec<i32> = (0..C).map(|c| c as i32 * 131 - 500).collect();
+        let scales: Vec<f32> = (0..C).map(|c| 0.004 + c as f32 * 3e-4).collect();
+        let mut m = vec![FixedMultiplier::default(); C];
+        let qi = QuantParams { scale: 0.05, zero_point: 13 };
+        let qo = QuantParams { scale: 0.2, zero_point: out_zero_point };
+        let p = DepthwiseParams::new(WindowSpec::new(padding, 3, 3, 1, 1), 1, s, qi, &scales, qo, FusedActivation::Relu, &mut m).unwrap();
+        let win = p.window;
+        let mut want = vec![0_i8; win.out_h * win.out_w * C];
+        depthwise_3x3_impl::<C, { requant_form::EITHER }>(&p, s, &x, &filter, Some(&bias), 0..win.out_h, &mut want);
+        let wt: [[i16; C]; 9] = core::array::from_fn(|t| core::array::from_fn(|c| filter[t * C + c] as i16));
+        let folded: [i32; C] = core::array::from_fn(|c| bias[c] + p.input_offset * (0..9).map(|t| filter[t * C + c] as i32).sum::<i32>());
+        let requant = ChannelRequant::<C>::new(p.multipliers, p.output_offset, p.activation);
+        for oy in 0..win.out_h {
+            let iy0 = oy as isize - win.pad_top as isize;
+            let (fy0, fy1) = valid_taps(iy0, 3, 1, h);
+            let outside = Outside::of_row(&win, w, (fy0, fy1), -p.input_offset).expect("a 3×3 SAME or VALID row");
+            let row = |t: usize| {
+                let iy = (iy0 + if outside.rows[t] { fy0 } else { t } as isize) as usize;
+                &x[iy * w * C..][..w * C]
+            };
+            let rows = [row(0), row(1), row(2)];
+            let want = &want[oy * win.out_w * C..][..win.out_w * C];
+            let mut got = vec![0x55_i8; win.out_w * C];
+            interior_sliding::<C, false>(rows, &wt, &folded, &requant, 0..win.out_w, win.pad_left, outside, &mut got);
+            assert_eq!(got, want, "C={C} {h}×{w} {padding:?} row {oy}");
+            if requant.byte_floored() {
+                got.fill(0x55);
+                interior_sliding::<C, true>(rows, &wt, &folded, &requant, 0..win.out_w, win.pad_left, outside, &mut got);
+                assert_eq!(got, want, "byte-floored C={C} {h}×{w} {padding:?} row {oy}");
+            }
+        }
+    }
+
+    #[test]
+    fn whole_rows_sliding_equal_the_kernel() {
+        for zp in [-128, 4] {
+            for (h, w) in [(1, 1), (1, 4), (2, 2), (3, 5), (5, 3), (4, 7)] {
+                check_rows::<1>(h, w, Padding::Same, 1, zp);
+                check_rows::<3>(h, w, Padding::Same, 2, zp);
+                check_rows::<8>(h, w, Padding::Same, 3, zp);
+            }
+            check_rows::<4>(3, 3, Padding::Valid, 4, zp);
+            check_rows::<4>(5, 6, Padding::Valid, 5, zp);
+            check_rows::<16>(4, 4, Padding::Same, 6, zp);
         }
     }
 

@@ -11,6 +11,8 @@
 pub(crate) mod fast_3x3;
 #[cfg(feature = "fast-paths")]
 pub mod dsp_3x3;
+#[cfg(all(feature = "fast-paths", target_arch = "riscv32"))]
+mod rv32_slide;
 pub(crate) mod by_channel_3x3;
 mod general;
 

@@ -26,6 +26,13 @@ impl Quadrupled {
         Self { multiplier: m as i32, add: 1 + (1 << rs), shift: rs + 1 }
     }
 
+    /// The multiplier, the addend `1 + 2^rs` and the shift `rs + 1`, for assembly.
+    #[cfg(target_arch = "riscv32")]
+    #[inline(always)]
+    pub(crate) fn parts(self) -> (i32, i32, u32) {
+        (self.multiplier, self.add, self.shift)
+    }
+
     /// The output byte of accumulator `acc` (`|acc| < 2^29`), as the floored form gives it.
     #[inline(always)]
     pub(crate) fn apply(self, acc: i32) -> i8 {
