@@ -71,6 +71,17 @@ pub fn table(filter: &[i8], bias: Option<&[i32]>, input_offset: i32, multipliers
     Some(groups)
 }
 
+/// Channel `c` of a table: its nine doubled weights (tap-major), its doubled folded bias and
+/// its lane words `[m, 2^(rs-1), rs]`, for cores that read the table one channel at a time.
+#[cfg(any(target_arch = "riscv32", test))]
+pub(crate) fn channel(t: &[Group], c: usize) -> ([i32; 9], i32, [u32; 3]) {
+    let (g, k) = (&t[c / 4], c % 4);
+    // Channel k's weight is the low (k < 2) or high lane of pair word `2·tap + k % 2`.
+    let lane = |word: u32| if k < 2 { word as i16 } else { (word >> 16) as i16 };
+    let weights = core::array::from_fn(|tap| lane(g[2 * tap + k % 2]) as i32);
+    (weights, g[BIAS + k] as i32, [g[LANES + 3 * k], g[LANES + 3 * k + 1], g[LANES + 3 * k + 2]])
+}
+
 /// Output rows `rows` of the conv, as `fast_3x3::depthwise_3x3` computes them: each row's
 /// interior in one [`pixels`] call, every other pixel from its gathered window, whose taps
 /// outside the image hold the input zero point (then `x + input_offset` is 0: TFLite's
@@ -272,6 +283,19 @@ mod tests {
         let mut got = vec![0x55_i8; o.len()];
         rows::<C>(&t, &p, s, &x, 0..o.h, &mut got);
         assert_eq!(got, want, "C={C} {h}×{w} {padding:?}");
+        // RV32 slides the same table channel by channel, one output row over the input rows
+        // its window reads (as the row stages pass them).
+        for oy in 0..o.h {
+            let iy0 = oy as isize - p.window.pad_top as isize;
+            let (lo, hi) = (iy0.max(0) as usize, ((iy0 + 3) as usize).min(h));
+            let mut shifted = p;
+            shifted.window.pad_top = (lo as isize - iy0) as usize;
+            shifted.window.out_h = 1;
+            let row_len = o.w * C;
+            let mut got = vec![0x55_i8; row_len];
+            assert!(crate::depthwise_conv::fast_3x3::table_row::<C>(&t, &shifted, Shape4::new(1, hi - lo, w, C), &x[lo * w * C..hi * w * C], &mut got));
+            assert_eq!(got, want[oy * row_len..][..row_len], "RV32 C={C} {h}×{w} {padding:?} row {oy}");
+        }
     }
 
     #[test]

@@ -108,7 +108,7 @@ fn interior_sliding<const C: usize, const BYTE_FLOORED: bool>(rows: [&[i8]; 3], 
         let (wc, bias) = outside.fold(core::array::from_fn(|t| w[t][c] as i32), folded_bias[c]);
         let edges = outside.edges(&wc);
         match requant.quadrupled(c).filter(|_| BYTE_FLOORED && doubled::bounded(bias, wc.into_iter())) {
-            Some(q) => slide_channel::<C>(rows, &wc, bias, c, cols.len(), edges, out_row, |acc| q.apply(acc), Some(q)),
+            Some(q) => slide_channel::<C>(rows, &wc, bias, c, cols.len(), edges, out_row, |acc| q.apply(acc), Some((q, false))),
             None if !BYTE_FLOORED => {
                 let lane = requant.lane(c);
                 slide_channel::<C>(rows, &wc, bias, c, cols.len(), edges, out_row, |acc| lane.apply_as::<false>(acc), None);
@@ -192,10 +192,11 @@ fn floored_slide_in_64_bits<const C: usize>(rows: [&[i8]; 3], wc: &[i32; 9], bia
 /// Channel `c` of [`interior_sliding`]'s `n` outputs, each accumulator requantized by
 /// `requant`. The rows hold the real columns ([`Outside::real_columns`]); an outside column
 /// `edges` puts beside them is its sums, read from no memory. `quadrupled`: `requant` is that
-/// form, which RV32 runs in assembly.
+/// form (of doubled sums, the weights and bias being doubled, if the flag says so), which RV32
+/// runs in assembly.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn slide_channel<const C: usize>(rows: [&[i8]; 3], wc: &[i32; 9], bias: i32, c: usize, n: usize, edges: Edges, out_row: &mut [i8], requant: impl Fn(i32) -> i8, quadrupled: Option<Quadrupled>) {
+fn slide_channel<const C: usize>(rows: [&[i8]; 3], wc: &[i32; 9], bias: i32, c: usize, n: usize, edges: Edges, out_row: &mut [i8], requant: impl Fn(i32) -> i8, quadrupled: Option<(Quadrupled, bool)>) {
     let real = n + 2 - edges.left as usize - edges.right as usize;
     let width = real * C;
     // Column sums of window column 0, 1, 2 for one input column.
@@ -223,11 +224,16 @@ fn slide_channel<const C: usize>(rows: [&[i8]; 3], wc: &[i32; 9], bias: i32, c: 
         // Outputs RV32's assembly has done: all but an odd last one.
         #[cfg(target_arch = "riscv32")]
         let done = match quadrupled {
-            Some(q) if loop_n >= 2 => {
+            Some((q, doubled)) if loop_n >= 2 => {
                 let mut pend = [pend1, pend0];
-                // SAFETY: outputs `o < 2·(loop_n / 2) ≤ loop_n`, which the loop below may read
-                // and write; `quadrupled` is only given for accumulators below 2^29.
-                unsafe { super::rv32_slide::pairs::<C>([p0, p1, p2], out, loop_n / 2, wc, bias, &mut pend, q) };
+                let (rows, pairs) = ([p0, p1, p2], loop_n / 2);
+                // SAFETY (both): outputs `o < 2·(loop_n / 2) ≤ loop_n`, which the loop below may
+                // read and write; `quadrupled` is only given for accumulators below 2^29
+                // (doubled: 2^30).
+                match doubled {
+                    true => unsafe { super::rv32_slide::pairs::<C, 1>(rows, out, pairs, wc, bias, &mut pend, q) },
+                    false => unsafe { super::rv32_slide::pairs::<C, 2>(rows, out, pairs, wc, bias, &mut pend, q) },
+                }
                 [pend1, pend0] = pend;
                 loop_n / 2 * 2
             }
@@ -501,6 +507,35 @@ fn merge_taps(w: &[i16], c: usize, kr: usize) -> MergedTaps {
         }
     }
     merged
+}
+
+/// Output row `out_row` (of `rows`, the image `s`) of a layer tabled for the Arm DSP kernel
+/// ([`super::dsp_3x3::table`]), on RV32: the table's doubled weights and bias slide as the
+/// filter's would (every sum doubled, which the bound of 2^29 on the undoubled sums leaves
+/// within i32), and its lanes give the quadrupled requantization, so a row reads each
+/// channel's constants once and checks no bound. `false` (nothing written) for a window that
+/// does not fold ([`Outside::of_row`]).
+#[cfg(any(target_arch = "riscv32", test))]
+pub(crate) fn table_row<const C: usize>(t: &[super::dsp_3x3::Group], p: &DepthwiseParams<'_>, s: Shape4, input: &[i8], out_row: &mut [i8]) -> bool {
+    let win = &p.window;
+    let iy0 = -(win.pad_top as isize);
+    let (fy0, fy1) = valid_taps(iy0, 3, 1, s.h);
+    let Some(outside) = Outside::of_row(win, s.w, (fy0, fy1), -p.input_offset) else { return false };
+    let row_len = s.w * C;
+    let rows = core::array::from_fn(|t| {
+        let iy = iy0 + if outside.rows[t] { fy0 } else { t } as isize;
+        &input[iy as usize * row_len..][..row_len]
+    });
+    let width = outside.real_columns(win.out_w) * C;
+    let rows = rows.map(|r| &r[..width]);
+    let out_row = &mut out_row[..win.out_w * C];
+    for c in 0..C {
+        let (w2, b2, [m, _, rs]) = super::dsp_3x3::channel(t, c);
+        let (w2, b2) = outside.fold(w2, b2);
+        let q = Quadrupled::of_lane(m, rs);
+        slide_channel::<C>(rows, &w2, b2, c, win.out_w, outside.edges(&w2), out_row, |acc2| q.apply(acc2 >> 1), Some((q, true)));
+    }
+    true
 }
 
 /// Output row `r` by the general kernel: out of line, as no Nano-U layer takes it.

@@ -36,7 +36,7 @@ macro_rules! output {
             "mul {t1}, {d}, {w6}\n",
             "add {pend0}, {pend0}, {t1}\n",
             "add {pend0}, {pend0}, {bias}\n",
-            "slli {t0}, {t0}, 2\n",
+            "slli {t0}, {t0}, {scale}\n",
             "mulh {t0}, {t0}, {m}\n",
             "add {t0}, {t0}, {add}\n",
             "sra {t0}, {t0}, {sh}\n",
@@ -55,14 +55,15 @@ macro_rules! output {
 
 /// `2 · pairs` outputs of one channel (`pairs ≥ 1`): output `o` reads window column 2 at
 /// `rows[t] + o·C` and is written to `out + o·C`; `pend` is the recurrence's state before the
-/// first and is left as it stands after the last.
+/// first and is left as it stands after the last. The sums are scaled by `SCALE` bits into the
+/// quadrupled form: 2, or 1 where the weights and bias are twice the layer's.
 ///
 /// # Safety
 /// For every `o < 2 · pairs`, `rows[t].add(o · C)` must be readable (t < 3) and
 /// `out.add(o · C)` writable; every accumulator must stay below 2^29 in magnitude (the
-/// quadrupled form's bound, which the caller checks from the weights and bias).
+/// quadrupled form's bound, which the caller checks from the weights and bias; doubled, 2^30).
 #[inline(always)]
-pub(super) unsafe fn pairs<const C: usize>(rows: [*const i8; 3], out: *mut i8, pairs: usize, wc: &[i32; 9], bias: i32, pend: &mut [i32; 2], q: Quadrupled) {
+pub(super) unsafe fn pairs<const C: usize, const SCALE: u32>(rows: [*const i8; 3], out: *mut i8, pairs: usize, wc: &[i32; 9], bias: i32, pend: &mut [i32; 2], q: Quadrupled) {
     debug_assert!(pairs >= 1);
     let (m, add, sh) = q.parts();
     // SAFETY: the loads and stores are those the caller vouches for; the loop runs `pairs`
@@ -104,6 +105,7 @@ pub(super) unsafe fn pairs<const C: usize>(rows: [*const i8; 3], out: *mut i8, p
             t1 = out(reg) _,
             c1 = const C,
             c2 = const 2 * C,
+            scale = const SCALE,
             options(nostack),
         );
     }

@@ -138,30 +138,31 @@ pub fn depthwise_row_3x3<const C: usize, const FORM: u8>(p: &DepthwiseParams<'_>
 
 /// [`depthwise_row_3x3`] of a byte-floored layer whose depth `C` is 4, 8 or 16, given also
 /// its [`dsp_3x3::table`](crate::depthwise_conv::dsp_3x3::table) as `table` (groups `0..C / 4`,
-/// flattened): Cortex-M4/M7 compute from the table alone, so a compiled model links neither
-/// the layer's filter and bias nor a second kernel; elsewhere this is the
+/// flattened): Cortex-M4/M7 and RV32 compute from the table alone, so a compiled model links
+/// neither the layer's filter and bias nor a second kernel; elsewhere this is the
 /// [`requant_form::BYTE_FLOORED`] stage over `filter` and `bias`.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 pub fn depthwise_row_3x3_table<const C: usize>(p: &DepthwiseParams<'_>, input_shape: Shape4, lines: &LineBuffer<'_>, filter: &[i8], bias: Option<&[i32]>, table: &[u32], out_row: usize, out: &mut [i8]) -> Result<(), KernelError> {
-    #[cfg(all(feature = "fast-paths", nanou_dsp))]
+    #[cfg(all(feature = "fast-paths", any(nanou_dsp, target_arch = "riscv32")))]
     {
         let _ = (filter, bias);
-        dsp_depthwise_row_3x3::<C>(p, input_shape, lines, table, out_row, out)
+        table_depthwise_row_3x3::<C>(p, input_shape, lines, table, out_row, out)
     }
-    #[cfg(not(all(feature = "fast-paths", nanou_dsp)))]
+    #[cfg(not(all(feature = "fast-paths", any(nanou_dsp, target_arch = "riscv32"))))]
     {
         let _ = table;
         depthwise_row_3x3::<C, { requant_form::BYTE_FLOORED }>(p, input_shape, lines, filter, bias, out_row, out)
     }
 }
 
-/// [`depthwise_row_3x3_table`] on the DSP extension, out of line: one copy per depth (0.6 KB
-/// less flash for TinyAgri than one per layer, for 0.6 % more instructions).
-#[cfg(all(feature = "fast-paths", nanou_dsp))]
+/// [`depthwise_row_3x3_table`] from the table, out of line: one copy per depth (on the DSP
+/// extension 0.6 KB less flash for TinyAgri than one per layer, for 0.6 % more instructions).
+/// Cortex-M4/M7 run the table's four-channel assembly, RV32 slides it channel by channel.
+#[cfg(all(feature = "fast-paths", any(nanou_dsp, target_arch = "riscv32")))]
 #[inline(never)]
-fn dsp_depthwise_row_3x3<const C: usize>(p: &DepthwiseParams<'_>, input_shape: Shape4, lines: &LineBuffer<'_>, table: &[u32], out_row: usize, out: &mut [i8]) -> Result<(), KernelError> {
-    use crate::depthwise_conv::dsp_3x3::{GROUP_WORDS, rows, takes};
+fn table_depthwise_row_3x3<const C: usize>(p: &DepthwiseParams<'_>, input_shape: Shape4, lines: &LineBuffer<'_>, table: &[u32], out_row: usize, out: &mut [i8]) -> Result<(), KernelError> {
+    use crate::depthwise_conv::dsp_3x3::{GROUP_WORDS, takes};
     let (groups, []) = table.as_chunks::<GROUP_WORDS>() else {
         return Err(invalid(DW, "table", "not a whole number of four-channel groups"));
     };
@@ -170,7 +171,12 @@ fn dsp_depthwise_row_3x3<const C: usize>(p: &DepthwiseParams<'_>, input_shape: S
     }
     check_3x3_window::<C, { requant_form::BYTE_FLOORED }>(p, out_row)?;
     let (shifted, sub, data) = buffered_window!(C, p, input_shape, lines, out_row, out);
-    rows::<C>(groups, &shifted, sub, data, 0..1, out);
+    #[cfg(nanou_dsp)]
+    crate::depthwise_conv::dsp_3x3::rows::<C>(groups, &shifted, sub, data, 0..1, out);
+    #[cfg(target_arch = "riscv32")]
+    if !crate::depthwise_conv::fast_3x3::table_row::<C>(groups, &shifted, sub, data, out) {
+        return Err(invalid(DW, "window", "a padding that the table's sliding rows cannot fold in"));
+    }
     Ok(())
 }
 
