@@ -76,9 +76,10 @@ pub fn table(filter: &[i8], bias: Option<&[i32]>, input_offset: i32, multipliers
 #[cfg(any(target_arch = "riscv32", test))]
 pub(crate) fn channel(t: &[Group], c: usize) -> ([i32; 9], i32, [u32; 3]) {
     let (g, k) = (&t[c / 4], c % 4);
-    // Channel k's weight is the low (k < 2) or high lane of pair word `2·tap + k % 2`.
-    let lane = |word: u32| if k < 2 { word as i16 } else { (word >> 16) as i16 };
-    let weights = core::array::from_fn(|tap| lane(g[2 * tap + k % 2]) as i32);
+    // Channel k's weight is the low (k < 2) or high lane of pair word `2·tap + k % 2`: shifted
+    // to the top, then sign-extended down.
+    let up = if k < 2 { 16 } else { 0 };
+    let weights = core::array::from_fn(|tap| ((g[2 * tap + k % 2] << up) as i32) >> 16);
     (weights, g[BIAS + k] as i32, [g[LANES + 3 * k], g[LANES + 3 * k + 1], g[LANES + 3 * k + 2]])
 }
 
