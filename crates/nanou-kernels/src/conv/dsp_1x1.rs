@@ -64,6 +64,23 @@ pub(crate) fn rv32_row<const CI: usize, const CO: usize>(t: &[u32], filter: &[i8
     let rec = |oc: usize| &t[oc * words..][..4];
     let folded_bias: [i32; CO] = core::array::from_fn(|oc| rec(oc)[0] as i32 >> 1);
     let quads: [Quadrupled; CO] = core::array::from_fn(|oc| Quadrupled::of_lane(rec(oc)[1], rec(oc)[3]));
+    // 16 → 16 in assembly (LLVM spills there; at 16 → 8 its unrolled loop is as short).
+    #[cfg(target_arch = "riscv32")]
+    if CI == 16 && CO == 16 {
+        let n = output.len() / CO.max(1);
+        let filter = &filter[..16 * CO];
+        if n == 0 || input.len() < 16 * n {
+            return;
+        }
+        let chans: [super::rv32_1x1::Channel; CO] = core::array::from_fn(|oc| {
+            let (m, add, shift) = quads[oc].parts();
+            [folded_bias[oc], m, add, shift as i32]
+        });
+        // SAFETY: the filter's 16·CO bytes and `n` whole pixels of input and output (checked
+        // just above); a tabled layer's accumulators stay below 2^29.
+        unsafe { super::rv32_1x1::row16::<CO>(&chans, filter.as_ptr(), input.as_ptr(), output.as_mut_ptr(), n) };
+        return;
+    }
     crate::conv::fast_1x1::dots::<CI, CO>(input, &filter[..CI * CO], &folded_bias, output, |oc, acc| quads[oc].apply(acc));
 }
 

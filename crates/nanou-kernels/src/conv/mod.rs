@@ -11,6 +11,8 @@
 pub(crate) mod by_channel;
 #[cfg(feature = "fast-paths")]
 pub mod dsp_1x1;
+#[cfg(all(feature = "fast-paths", target_arch = "riscv32"))]
+mod rv32_1x1;
 pub(crate) mod fast_1x1;
 mod general;
 

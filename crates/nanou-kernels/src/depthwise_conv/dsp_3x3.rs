@@ -294,7 +294,7 @@ mod tests {
             shifted.window.out_h = 1;
             let row_len = o.w * C;
             let mut got = vec![0x55_i8; row_len];
-            assert!(crate::depthwise_conv::fast_3x3::table_row::<C>(&t, &shifted, Shape4::new(1, hi - lo, w, C), &x[lo * w * C..hi * w * C], &mut got));
+            assert!(crate::depthwise_conv::fast_3x3::table_row::<C>(|c| channel(&t, c), &shifted, Shape4::new(1, hi - lo, w, C), &x[lo * w * C..hi * w * C], &mut got));
             assert_eq!(got, want[oy * row_len..][..row_len], "RV32 C={C} {h}×{w} {padding:?} row {oy}");
         }
     }

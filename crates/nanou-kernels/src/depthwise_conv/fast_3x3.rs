@@ -510,13 +510,14 @@ fn merge_taps(w: &[i16], c: usize, kr: usize) -> MergedTaps {
 }
 
 /// Output row `out_row` (of `rows`, the image `s`) of a layer tabled for the Arm DSP kernel
-/// ([`super::dsp_3x3::table`]), on RV32: the table's doubled weights and bias slide as the
-/// filter's would (every sum doubled, which the bound of 2^29 on the undoubled sums leaves
-/// within i32), and its lanes give the quadrupled requantization, so a row reads each
-/// channel's constants once and checks no bound. `false` (nothing written) for a window that
-/// does not fold ([`Outside::of_row`]).
+/// ([`super::dsp_3x3::table`]), on RV32, `channel(c)` reading channel `c` of the table
+/// ([`super::dsp_3x3::channel`]): the table's doubled weights and bias slide as the filter's
+/// would (every sum doubled, which the bound of 2^29 on the undoubled sums leaves within i32),
+/// and its lanes give the quadrupled requantization, so a row reads each channel's constants
+/// once and checks no bound. `false` (nothing written) for a window that does not fold
+/// ([`Outside::of_row`]).
 #[cfg(any(target_arch = "riscv32", test))]
-pub(crate) fn table_row<const C: usize>(t: &[super::dsp_3x3::Group], p: &DepthwiseParams<'_>, s: Shape4, input: &[i8], out_row: &mut [i8]) -> bool {
+pub(crate) fn table_row<const C: usize>(channel: impl Fn(usize) -> ([i32; 9], i32, [u32; 3]), p: &DepthwiseParams<'_>, s: Shape4, input: &[i8], out_row: &mut [i8]) -> bool {
     let win = &p.window;
     let iy0 = -(win.pad_top as isize);
     let (fy0, fy1) = valid_taps(iy0, 3, 1, s.h);
@@ -530,7 +531,7 @@ pub(crate) fn table_row<const C: usize>(t: &[super::dsp_3x3::Group], p: &Depthwi
     let rows = rows.map(|r| &r[..width]);
     let out_row = &mut out_row[..win.out_w * C];
     for c in 0..C {
-        let (w2, b2, [m, _, rs]) = super::dsp_3x3::channel(t, c);
+        let (w2, b2, [m, _, rs]) = channel(c);
         let (w2, b2) = outside.fold(w2, b2);
         let q = Quadrupled::of_lane(m, rs);
         slide_channel::<C>(rows, &w2, b2, c, win.out_w, outside.edges(&w2), out_row, |acc2| q.apply(acc2 >> 1), Some((q, true)));
