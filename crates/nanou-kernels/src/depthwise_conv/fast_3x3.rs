@@ -226,16 +226,29 @@ fn slide_channel<const C: usize>(rows: [&[i8]; 3], wc: &[i32; 9], bias: i32, c: 
         let done = match quadrupled {
             Some((q, doubled)) if loop_n >= 2 => {
                 let mut pend = [pend1, pend0];
-                let (rows, pairs) = ([p0, p1, p2], loop_n / 2);
-                // SAFETY (both): outputs `o < 2·(loop_n / 2) ≤ loop_n`, which the loop below may
-                // read and write; `quadrupled` is only given for accumulators below 2^29
+                let (fours, two) = (loop_n / 4, loop_n % 4 / 2);
+                let (rows, later) = ([p0, p1, p2], 4 * fours * C);
+                // SAFETY (each): outputs `o < 4·fours + 2·two ≤ loop_n`, which the loop below
+                // may read and write; `quadrupled` is only given for accumulators below 2^29
                 // (doubled: 2^30).
-                match doubled {
-                    true => unsafe { super::rv32_slide::pairs::<C, 1>(rows, out, pairs, wc, bias, &mut pend, q) },
-                    false => unsafe { super::rv32_slide::pairs::<C, 2>(rows, out, pairs, wc, bias, &mut pend, q) },
+                unsafe {
+                    use super::rv32_slide::slide;
+                    match (doubled, fours > 0) {
+                        (true, true) => slide::<C, 1, 4>(rows, out, fours, wc, bias, &mut pend, q),
+                        (false, true) => slide::<C, 2, 4>(rows, out, fours, wc, bias, &mut pend, q),
+                        _ => {}
+                    }
+                    if two > 0 {
+                        // Output `4·fours`'s bytes: within the rows and the output row.
+                        let (rows, out) = (rows.map(|r| r.add(later)), out.add(later));
+                        match doubled {
+                            true => slide::<C, 1, 2>(rows, out, 1, wc, bias, &mut pend, q),
+                            false => slide::<C, 2, 2>(rows, out, 1, wc, bias, &mut pend, q),
+                        }
+                    }
                 }
                 [pend1, pend0] = pend;
-                loop_n / 2 * 2
+                4 * fours + 2 * two
             }
             _ => 0,
         };
