@@ -545,7 +545,8 @@ fn one_sequence_leaves_val_and_test_empty_and_says_so() {
     let s = prepare(&src, &t.path().join("out"), &PrepareOptions::new(Format::Folder), &|| {}).unwrap();
     assert_eq!((s.frames, s.sequences), ([1, 0, 0], [1, 0, 0]));
     assert_eq!(s.warnings.len(), 1, "{:?}", s.warnings);
-    assert!(s.warnings[0].starts_with("val and test empty: the source's 1 sequence(s)"), "{:?}", s.warnings);
+    let w = &s.warnings[0];
+    assert!(w.starts_with("val and test empty: the source's 1 sequence(s) cannot fill every split") && w.ends_with("`nanou eval` test)"), "{w}");
 }
 
 /// The most common layout users have, `{train,val,test}/{img,mask}`, keeps the split it came

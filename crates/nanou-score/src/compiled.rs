@@ -22,12 +22,8 @@ pub fn run_compiled(model: &Path, xs: &[i8], n: usize) -> anyhow::Result<Result<
     if !workspace_root().join("crates/nanou-compiled/Cargo.toml").is_file() {
         return Ok(Err(format!("no source checkout at {} to compile the model into", workspace_root().display())));
     }
+    let dir = scratch_beside(model)?;
     let model = model.canonicalize().with_context(|| format!("resolving {}", model.display()))?;
-    // Beside the model (in a run folder, which its lock makes ours), not in /tmp: a staged
-    // folder that is never published is removed when dropped, and one a killed run left
-    // behind is removed by the next start.
-    let dir = StagedDir::new(&model.with_file_name("compiled-engine-io"), IfOccupied::Refuse)
-        .context("creating a scratch folder for the compiled engine's input and output")?;
     let (input, output) = (dir.path().join("x.npy"), dir.path().join("y.npy"));
     NpyArray::from_i8(vec![n, xs.len() / n.max(1)], xs).write(&input)?;
     // `cargo run` recompiles only the small crate whose macro expansion changed.
@@ -48,6 +44,17 @@ pub fn run_compiled(model: &Path, xs: &[i8], n: usize) -> anyhow::Result<Result<
     }
     let ys = NpyArray::read(&output)?.as_i8().context("compiled engine output is not int8")?;
     Ok(Ok(ys))
+}
+
+/// A scratch folder for the engine's input and output beside `model` as given (the pipeline's
+/// run folder, which its lock makes ours), or in the system's temporary folder where that is
+/// not writable. A staged folder that is never published is removed when dropped, and one that
+/// a killed run left behind is removed by the next start there, so none piles up in /tmp.
+fn scratch_beside(model: &Path) -> anyhow::Result<StagedDir> {
+    const NAME: &str = "compiled-engine-io";
+    StagedDir::new(&model.with_file_name(NAME), IfOccupied::Refuse)
+        .or_else(|_| StagedDir::new(&std::env::temp_dir().join(NAME), IfOccupied::Refuse))
+        .context("creating a scratch folder for the compiled engine's input and output")
 }
 
 /// Scores the compiled engine on `samples` as `kind`, with its agreement with the host engine's

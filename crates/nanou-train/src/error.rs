@@ -35,7 +35,7 @@ pub enum TrainError {
         last_good: Option<(PathBuf, usize)>,
     },
     /// Cross-validation results asked for before their jobs have finished.
-    #[error("no result yet for {}: those jobs have not finished (rerun `nanou cv` without --rank-only, or let the scheduler's array finish)", .0.join(", "))]
+    #[error("no result yet for {}: those jobs have not finished", .0.join(", "))]
     MissingResults(Vec<String>),
     /// `--resume` with data or settings other than the run's own.
     #[error("cannot resume {path}: {reason}")]

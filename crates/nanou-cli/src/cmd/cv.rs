@@ -126,8 +126,8 @@ impl RunRecord {
         differs("--early-stop-fraction", self.early_stop_fraction.to_string(), now.early_stop_fraction.to_string());
         differs("--config sha256", opt(&self.config_sha256), opt(&now.config_sha256));
         differs("--epochs", epochs(self.epochs), epochs(now.epochs));
-        if d.is_empty() {
-            // Same arguments, other folds: the data's sequences changed since.
+        if self.folds != now.folds && self.data == now.data && self.k == now.k && self.early_stop_fraction == now.early_stop_fraction {
+            // Same fold arguments, other folds: the data's sequences changed since.
             d.push("the folds (the data's sequences changed since)".into());
         }
         d.join("; ")
@@ -186,7 +186,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         stop::while_training(|| run_jobs(&jobs, args.jobs))?;
     }
     let ranked = rank_results(&layout, &grid, args.k)
-        .with_context(|| if args.rank_only { "--rank-only ranks finished jobs only" } else { "ranking" })?;
+        .with_context(|| if args.rank_only { "--rank-only ranks finished jobs only: rerun `nanou cv` without it to run the missing ones (or let the scheduler's array finish)" } else { "ranking" })?;
     let json = serde_json::to_vec_pretty(&serde_json::json!({ "k": args.k, "metric": "mean F0.5 over folds, tie-break mean mIoU", "ranking": ranked }))?;
     write_atomic(&layout.ranking(), &json)?;
     outln!("{}", ranking_table(&ranked).trim_end_matches('\n'))?;

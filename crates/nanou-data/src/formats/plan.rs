@@ -76,17 +76,21 @@ impl std::fmt::Display for PrepareSummary {
     }
 }
 
-/// A warning when a split has no frames: sequences are never divided, so a source of few
-/// sequences leaves val or test empty, and `train` (val) or `eval` (test) would refuse it.
-fn empty_splits(frames: &[usize; 3], sequences: usize) -> Option<String> {
+/// A warning when a split has no frames, which `train` (train, val) or `eval` (test) would
+/// refuse: `ratios` are those the splits were assigned by here (`None`: the source's own).
+fn empty_splits(frames: &[usize; 3], sequences: usize, ratios: Option<[f64; 3]>) -> Option<String> {
     let empty: Vec<&str> = Split::ALL.iter().filter(|sp| frames[**sp as usize] == 0).map(|sp| sp.dir_name()).collect();
-    (!empty.is_empty() && sequences > 0).then(|| {
-        format!(
-            "{} empty: the source's {sequences} sequence(s) cannot fill train, val and test, since a sequence is never divided \
-             (`nanou train` needs val, `nanou eval` test); give the source more sequences",
-            empty.join(" and ")
-        )
-    })
+    if empty.is_empty() || sequences == 0 {
+        return None;
+    }
+    let why = match ratios {
+        Some(r) if sequences < r.iter().filter(|&&x| x > 0.0).count() => {
+            format!("the source's {sequences} sequence(s) cannot fill every split, since a sequence is never divided; give it more sequences")
+        }
+        Some(_) => "its split ratio is 0".to_string(),
+        None => "the source's own split has no frames there".to_string(),
+    };
+    Some(format!("{} empty: {why} (`nanou train` needs train and val, `nanou eval` test)", empty.join(" and ")))
 }
 
 fn examples<T: AsRef<Path>>(paths: &[T]) -> Vec<String> {
@@ -471,7 +475,8 @@ impl Plan {
             frames[w.entry.split as usize] += 1;
             seqs[w.entry.split as usize].insert(&w.entry.sequence);
         }
-        warnings.extend(empty_splits(&frames, seqs.iter().map(|s| s.len()).sum()));
+        let assigned = self.items.iter().any(|i| i.split.is_none()).then_some(self.opts.ratios);
+        warnings.extend(empty_splits(&frames, seqs.iter().map(|s| s.len()).sum(), assigned));
         let (trav, ign, total) = results.iter().fold((0, 0, 0), |a, w| {
             (a.0 + w.traversable, a.1 + w.ignored, a.2 + w.total)
         });

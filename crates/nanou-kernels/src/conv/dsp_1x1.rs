@@ -69,6 +69,9 @@ pub(crate) fn rv32_row<const CI: usize, const CO: usize>(t: &[u32], filter: &[i8
     if CI == 16 && CO == 16 {
         let n = output.len() / CO.max(1);
         let filter = &filter[..16 * CO];
+        // The row stage has checked that both rows hold `n` whole pixels; n = 0 writes nothing.
+        // (Falling through to the loop below instead cost 384 B more stack.)
+        debug_assert_eq!(input.len(), 16 * n);
         if n == 0 || input.len() < 16 * n {
             return;
         }

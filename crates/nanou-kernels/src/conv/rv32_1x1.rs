@@ -11,7 +11,7 @@
 /// multiplier, addend and shift ([`crate::quant::quadrupled::Quadrupled`]).
 pub(super) type Channel = [i32; 4];
 
-/// `{acc} += {x} · weight at byte `$at` of the channel's weights.
+/// `{acc} += {x} · w`, `w` the byte at offset `$at` of the channel's weights.
 macro_rules! mac {
     ($x:literal, $at:literal) => {
         concat!("lb {w}, ", $at, "({wp})\n", "mul {w}, {w}, {", $x, "}\n", "add {acc}, {acc}, {w}\n")

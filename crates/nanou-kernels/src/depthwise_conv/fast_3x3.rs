@@ -5,7 +5,9 @@
 //! the 9 taps unroll into vector multiply-adds over channels. Interior pixels (all taps
 //! inside the image) use the input offset folded into the bias; TFLite skips padded taps
 //! rather than reading them, so border pixels either add the offset per tap (x86-64) or read
-//! a window whose outside taps hold the input zero point (MCUs), where `x + offset` is 0.
+//! a window whose outside taps hold the input zero point (Cortex-M), where `x + offset` is 0.
+//! RISC-V has no border pixels: every row slides whole, an outside tap's `zp · w` folded into
+//! the bias (rows) or known without a read (columns; [`Outside`]).
 //!
 //! On the Arm DSP extension, depths divisible by 4 run four channels per word
 //! ([`crate::dual16`]); elsewhere the interior runs channel by channel (MCUs) or in pixel
@@ -631,7 +633,7 @@ fn depthwise_3x3_impl<const C: usize, const FORM: u8>(p: &DepthwiseParams<'_>, s
                     continue;
                 }
                 if CHANNEL_MAJOR {
-                    // Cortex-M and RISC-V: everything but the interior is border.
+                    // Cortex-M: everything but the interior is border.
                     let ix0 = ox as isize - win.pad_left as isize;
                     let (fx0, fx1) = valid_taps(ix0, 3, 1, s.w);
                     let mut taps = [[(-p.input_offset) as i8; C]; 9];

@@ -5,7 +5,7 @@
 //! sums, three requantization words, four pointers, the end and five temporaries); compiled
 //! from Rust, LLVM spilled the row pointers and walked an index and a counter besides them,
 //! 41–43 instructions an output. Here an output costs 3 loads, 9 MUL, 9 ADD, 4 of
-//! requantization, 2–5 of clamping and the store, plus a quarter of the pointer steps.
+//! requantization, 2–5 of clamping, the XOR and the store, plus a quarter of the pointer steps.
 
 use crate::quant::quadrupled::Quadrupled;
 

@@ -174,7 +174,8 @@ fn table_depthwise_row_3x3<const C: usize>(p: &DepthwiseParams<'_>, input_shape:
     #[cfg(nanou_dsp)]
     crate::depthwise_conv::dsp_3x3::rows::<C>(groups, &shifted, sub, data, 0..1, out);
     #[cfg(target_arch = "riscv32")]
-    if !crate::depthwise_conv::fast_3x3::table_row::<C>(|c| crate::depthwise_conv::dsp_3x3::channel(groups, c), &shifted, sub, data, out) {
+    // A VALID row narrower than the window has nothing to write.
+    if !crate::depthwise_conv::fast_3x3::table_row::<C>(|c| crate::depthwise_conv::dsp_3x3::channel(groups, c), &shifted, sub, data, out) && shifted.window.out_w > 0 {
         return Err(invalid(DW, "window", "a padding that the table's sliding rows cannot fold in"));
     }
     Ok(())
