@@ -783,7 +783,7 @@ mod tests {
         }
     }
 
-    /// The zero-point-padded border pixel (what Cortex-M and RISC-V run off the interior)
+    /// The zero-point-padded border pixel (what Cortex-M runs off the interior)
     /// equals the kernel on every border pixel, padding on all four sides.
     fn check_border<const C: usize>(h: usize, w: usize, seed: u32) {
         let s = Shape4::new(1, h, w, C);
