@@ -718,6 +718,14 @@ mod tests {
     use crate::shape::{Padding, WindowSpec};
 
 
+    /// What the interior and border forms take, from a layer's filter (tap-major), bias and
+    /// parameters: the weights per tap, the bias with the input offset folded in, the lanes.
+    fn unpacked<const C: usize>(p: &DepthwiseParams<'_>, filter: &[i8], bias: &[i32]) -> ([[i16; C]; 9], [i32; C], ChannelRequant<C>) {
+        let wt = core::array::from_fn(|t| core::array::from_fn(|c| filter[t * C + c] as i16));
+        let folded = core::array::from_fn(|c| bias[c] + p.input_offset * (0..9).map(|t| filter[t * C + c] as i32).sum::<i32>());
+        (wt, folded, ChannelRequant::<C>::new(p.multipliers, p.output_offset, p.activation))
+    }
+
     /// The channel-major, sliding and four-channel interiors (what Cortex-M and RISC-V run) equal the
     /// kernel's output on every interior pixel, whichever form the host build runs.
     fn check<const C: usize>(h: usize, w: usize, seed: u32, out_zero_point: i32) {
@@ -739,16 +747,7 @@ mod tests {
         let mut want = vec![0_i8; s.len()];
         depthwise_3x3_impl::<C, { requant_form::EITHER }>(&p, s, &x, &filter, Some(&bias), 0..h, &mut want);
 
-        let mut wt = [[0_i16; C]; 9];
-        let mut folded = [0_i32; C];
-        for c in 0..C {
-            let sum: i32 = (0..9).map(|t| filter[t * C + c] as i32).sum();
-            for (t, row) in wt.iter_mut().enumerate() {
-                row[c] = filter[t * C + c] as i16;
-            }
-            folded[c] = bias[c] + p.input_offset * sum;
-        }
-        let requant = ChannelRequant::<C>::new(p.multipliers, p.output_offset, p.activation);
+        let (wt, folded, requant) = unpacked::<C>(&p, &filter, &bias);
         let row_len = w * C;
         for oy in 1..h - 1 {
             let mut got = want[oy * row_len..][..row_len].to_vec();
@@ -797,9 +796,7 @@ mod tests {
         let p = DepthwiseParams::new(WindowSpec::new(Padding::Same, 3, 3, 1, 1), 1, s, qi, &scales, qo, FusedActivation::None, &mut m).unwrap();
         let mut want = vec![0_i8; s.len()];
         depthwise_3x3_impl::<C, { requant_form::EITHER }>(&p, s, &x, &filter, Some(&bias), 0..h, &mut want);
-        let wt: [[i16; C]; 9] = core::array::from_fn(|t| core::array::from_fn(|c| filter[t * C + c] as i16));
-        let folded: [i32; C] = core::array::from_fn(|c| bias[c] + p.input_offset * (0..9).map(|t| filter[t * C + c] as i32).sum::<i32>());
-        let requant = ChannelRequant::<C>::new(p.multipliers, p.output_offset, p.activation);
+        let (wt, folded, requant) = unpacked::<C>(&p, &filter, &bias);
         for oy in 0..h {
             for ox in (0..w).filter(|&ox| oy == 0 || oy == h - 1 || ox == 0 || ox == w - 1) {
                 let mut taps = [[qi.zero_point as i8; C]; 9];
@@ -837,9 +834,7 @@ mod tests {
         let win = p.window;
         let mut want = vec![0_i8; win.out_h * win.out_w * C];
         depthwise_3x3_impl::<C, { requant_form::EITHER }>(&p, s, &x, &filter, Some(&bias), 0..win.out_h, &mut want);
-        let wt: [[i16; C]; 9] = core::array::from_fn(|t| core::array::from_fn(|c| filter[t * C + c] as i16));
-        let folded: [i32; C] = core::array::from_fn(|c| bias[c] + p.input_offset * (0..9).map(|t| filter[t * C + c] as i32).sum::<i32>());
-        let requant = ChannelRequant::<C>::new(p.multipliers, p.output_offset, p.activation);
+        let (wt, folded, requant) = unpacked::<C>(&p, &filter, &bias);
         for oy in 0..win.out_h {
             let iy0 = oy as isize - win.pad_top as isize;
             let (fy0, fy1) = valid_taps(iy0, 3, 1, h);
