@@ -291,7 +291,8 @@ fn jpeg_bytes_named_png_are_decoded_by_content_by_every_verb() {
     let before = snapshots(&[&src]);
     let out = dir.path().join("prepared");
     let log = ok(&["prepare", "--format", "folder", "--src", s(&src), "--out", s(&out)]);
-    assert!(log.contains("decoded by content") && log.contains("f0.png") && log.contains("1 warning"), "{log}");
+    // The second warning: one sequence leaves val and test empty.
+    assert!(log.contains("decoded by content") && log.contains("f0.png") && log.contains("2 warning(s)") && log.contains("val and test empty"), "{log}");
     let copies: Vec<String> = snapshot(&out).into_keys().filter(|p| p.contains("/img/")).collect();
     assert!(copies.iter().any(|p| p.ends_with("f0.jpg")), "{copies:?}");
     assert!(copies.iter().filter(|p| p.ends_with(".png")).count() == 9, "{copies:?}");
