@@ -67,9 +67,6 @@ const CHANNEL_MAJOR: bool = cfg!(not(target_arch = "x86_64"));
 fn interior_channel_major<const C: usize, const BYTE_FLOORED: bool>(taps: &[i8], row_len: usize, w: &[[i16; C]; 9], folded_bias: &[i32; C], requant: &ChannelRequant<C>, cols: Range<usize>, pad_left: usize, out_row: &mut [i8]) {
     let (r0, rest) = taps.split_at(row_len);
     let (r1, r2) = rest.split_at(row_len);
-    if SLIDING {
-        return interior_sliding::<C, BYTE_FLOORED>([r0, r1, r2], w, folded_bias, requant, cols, pad_left, Outside::NONE, out_row);
-    }
     for c in 0..C {
         let wc: [i32; 9] = core::array::from_fn(|t| w[t][c] as i32);
         let lane = requant.lane(c);
@@ -86,8 +83,8 @@ fn interior_channel_major<const C: usize, const BYTE_FLOORED: bool>(taps: &[i8],
     }
 }
 
-/// Whether [`interior_channel_major`] runs as [`interior_sliding`]: on RISC-V, whose 31
-/// registers hold the window; the Cortex-M4 spills it (measured slower there).
+/// Whether every row runs whole through [`interior_sliding`] (no interior/border split): on
+/// RISC-V, whose 31 registers hold the window; the Cortex-M4 spills it (measured slower there).
 const SLIDING: bool = cfg!(target_arch = "riscv32");
 
 /// [`interior_channel_major`] as a window sliding along the row, each input column read once:
