@@ -140,7 +140,8 @@ struct Edges {
 }
 
 impl Outside {
-    /// Every tap inside: the interior.
+    /// Every tap inside: the interior (what the tests slide over).
+    #[cfg(test)]
     const NONE: Self = Self { rows: [false; 3], left: false, right: false, zp: 0 };
 
     /// The row's window over an image `w` columns wide (3×3, stride 1) when the row runs whole
