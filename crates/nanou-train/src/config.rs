@@ -27,19 +27,38 @@ pub struct PhaseConfig {
     pub weight_decay: f64,
     /// Early-stopping patience in epochs.
     pub early_stop_patience: usize,
+    /// Training samples the phase sees in all, at most (0: no limit): a larger training split
+    /// takes fewer than `epochs` passes, so that more scenes cost no more time. A preset or
+    /// `--epochs` that sets the epochs without it runs exactly those.
+    #[serde(default)]
+    pub sample_budget: usize,
 }
 
 impl PhaseConfig {
     /// The default recipe's teacher: 20 epochs of batch 16 at lr 4e-3 (a 1/8-width BU-Net, a few
-    /// minutes on 2 cores for 2,000 frames).
+    /// minutes on 2 cores for 2,000 frames), or fewer past 28,000 samples (20 epochs of 1,400).
     pub fn teacher() -> Self {
-        Self { epochs: 20, batch_size: 16, lr: 4e-3, weight_decay: 1e-3, early_stop_patience: 8 }
+        Self { epochs: 20, batch_size: 16, lr: 4e-3, weight_decay: 1e-3, early_stop_patience: 8, sample_budget: 28_000 }
     }
 
     /// The default recipe's student: 40 epochs of batch 8 (twice the updates of batch 16 at the
-    /// same cost per epoch) at lr 3e-3.
+    /// same cost per epoch) at lr 3e-3, or fewer past 56,000 samples (40 epochs of 1,400).
     pub fn student() -> Self {
-        Self { epochs: 40, batch_size: 8, lr: 3e-3, weight_decay: 1e-4, early_stop_patience: 15 }
+        Self { epochs: 40, batch_size: 8, lr: 3e-3, weight_decay: 1e-4, early_stop_patience: 15, sample_budget: 56_000 }
+    }
+
+    /// Epochs over a training split of `train_samples`: `epochs`, or as many whole passes as the
+    /// sample budget allows (rounded up, at least one).
+    pub fn epochs_for(&self, train_samples: usize) -> usize {
+        match self.sample_budget {
+            0 => self.epochs,
+            budget => self.epochs.min(budget.div_ceil(train_samples.max(1))),
+        }
+    }
+
+    /// Exactly `epochs` epochs, whatever the data's size.
+    pub fn set_epochs(&mut self, epochs: usize) {
+        (self.epochs, self.sample_budget) = (epochs, 0);
     }
 }
 
@@ -206,8 +225,34 @@ impl TrainConfig {
         toml::from_str::<Self>(text).map_err(|e| e.to_string())?;
         let given: toml::Table = toml::from_str(text).map_err(|e| e.to_string())?;
         let mut merged = toml::Table::try_from(Self::default()).map_err(|e| e.to_string())?;
+        for phase in ["teacher", "student"] {
+            // Epochs given without a budget are meant as given.
+            if let Some(toml::Value::Table(t)) = given.get(phase)
+                && t.contains_key("epochs")
+                && !t.contains_key("sample_budget")
+                && let Some(toml::Value::Table(m)) = merged.get_mut(phase)
+            {
+                m.insert("sample_budget".into(), toml::Value::Integer(0));
+            }
+        }
         overlay(&mut merged, given);
         merged.try_into().map_err(|e: toml::de::Error| e.to_string())
+    }
+
+    /// This configuration as it runs on a training split of `train_samples` (before
+    /// `max_train_samples`): each phase's epochs fixed by its sample budget, which is then spent.
+    /// What the run records and what a resumed run is compared with.
+    pub fn fitted_to(&self, train_samples: usize) -> Self {
+        let used = match self.max_train_samples {
+            0 => train_samples,
+            n => train_samples.min(n),
+        };
+        let mut fitted = self.clone();
+        for phase in [&mut fitted.teacher, &mut fitted.student] {
+            let epochs = phase.epochs_for(used);
+            phase.set_epochs(epochs);
+        }
+        fitted
     }
 
     /// The teacher architecture of this configuration.
@@ -369,13 +414,48 @@ mod tests {
     fn a_partial_table_keeps_the_recipe_for_that_table() {
         let c = TrainConfig::from_toml_str("[teacher]\nepochs = 3\n[schedule]\nwarmup_epochs = 2\n[augment]\nhflip = 0.0").unwrap();
         let d = TrainConfig::default();
-        assert_eq!(c.teacher, PhaseConfig { epochs: 3, ..PhaseConfig::teacher() });
+        assert_eq!(c.teacher, PhaseConfig { epochs: 3, sample_budget: 0, ..PhaseConfig::teacher() });
         assert_ne!(PhaseConfig::teacher().lr, PhaseConfig::student().lr, "the case must tell the two apart");
         assert_eq!(c.schedule, ScheduleConfig { warmup_epochs: 2, ..d.schedule.clone() });
         assert_eq!(c.augment, Augment { hflip: 0.0, ..d.augment });
         assert_eq!(TrainConfig { teacher: d.teacher.clone(), schedule: d.schedule.clone(), augment: d.augment, ..c }, d);
         let err = TrainConfig::from_toml_str("[teacher]\nlr = \"fast\"").unwrap_err();
         assert!(err.contains("line 2") && err.contains("lr"), "{err}");
+    }
+
+    /// The default recipe's budgets, worked by hand: 28,000 teacher and 56,000 student samples.
+    #[test]
+    fn the_sample_budget_shortens_only_larger_sets() {
+        let (t, s) = (PhaseConfig::teacher(), PhaseConfig::student());
+        for (frames, teacher, student) in [(840, 20, 40), (1_400, 20, 40), (2_000, 14, 28), (2_800, 10, 20), (30_000, 1, 2), (0, 20, 40)] {
+            assert_eq!((t.epochs_for(frames), s.epochs_for(frames)), (teacher, student), "{frames} frames");
+        }
+        let fitted = TrainConfig::default().fitted_to(2_800);
+        assert_eq!((fitted.teacher.epochs, fitted.student.epochs, fitted.teacher.sample_budget), (10, 20, 0));
+        assert_eq!(fitted.fitted_to(1), fitted, "a fitted config stays as it is");
+        // `max_train_samples` is what the run uses: 700 of the 2,800 frames.
+        let capped = TrainConfig { max_train_samples: 700, ..Default::default() }.fitted_to(2_800);
+        assert_eq!((capped.teacher.epochs, capped.student.epochs), (20, 40));
+    }
+
+    /// Epochs that a preset states are run as stated (the paper's 200), unless it also gives a
+    /// budget; a table that leaves the epochs alone keeps the recipe's budget.
+    #[test]
+    fn stated_epochs_drop_the_budget() {
+        let stated = TrainConfig::from_toml_str("[student]\nepochs = 200").unwrap();
+        assert_eq!((stated.student.epochs_for(2_800), stated.teacher.epochs_for(2_800)), (200, 10));
+        let both = TrainConfig::from_toml_str("[student]\nepochs = 200\nsample_budget = 5600").unwrap();
+        assert_eq!(both.student.epochs_for(2_800), 2);
+        let lr_only = TrainConfig::from_toml_str("[student]\nlr = 1e-3").unwrap();
+        assert_eq!(lr_only.student.epochs_for(2_800), 20);
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../presets");
+        for file in ["botanic-garden.toml", "tinyagri.toml"] {
+            let c = TrainConfig::from_toml_file(&dir.join(file)).unwrap();
+            assert_eq!((c.teacher.sample_budget, c.student.sample_budget), (0, 0), "{file}");
+        }
+        let mut p = PhaseConfig::student();
+        p.set_epochs(7);
+        assert_eq!(p.epochs_for(100_000), 7);
     }
 
     #[test]

@@ -14,7 +14,7 @@ use nanou_train::run::schedule::{ScheduleConfig, ScheduleKind};
 use nanou_train::{Checkpoint, Event, RunSpec, TrainConfig, train_student, train_teacher};
 
 fn config(student_epochs: usize) -> TrainConfig {
-    let phase = PhaseConfig { epochs: student_epochs, batch_size: 6, lr: 5e-3, weight_decay: 1e-4, early_stop_patience: 10 };
+    let phase = PhaseConfig { epochs: student_epochs, batch_size: 6, lr: 5e-3, weight_decay: 1e-4, early_stop_patience: 10, sample_budget: 0 };
     TrainConfig {
         teacher_width: 1.0 / 32.0,
         teacher: PhaseConfig { epochs: 1, ..phase.clone() },

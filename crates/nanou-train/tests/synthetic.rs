@@ -14,7 +14,7 @@ use nanou_train::{RunSpec, TrainConfig};
 /// `epochs` epochs of batch `batch_size`, without rotation, with fast-moving observers.
 #[allow(dead_code)] // not every test binary that includes this module trains
 pub fn quick_config(name: &str, epochs: usize, batch_size: usize) -> TrainConfig {
-    let phase = PhaseConfig { epochs, batch_size, lr: 5e-3, weight_decay: 1e-4, early_stop_patience: 10 };
+    let phase = PhaseConfig { epochs, batch_size, lr: 5e-3, weight_decay: 1e-4, early_stop_patience: 10, sample_budget: 0 };
     TrainConfig {
         name: name.into(),
         teacher_width: 1.0 / 32.0,

@@ -30,7 +30,7 @@ use crate::stop::{self, unfinished};
 /// What the pipeline runs.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum Preset {
-    /// The default recipe (`presets/default.toml`) on 2,000 built-in synthetic frames in 200
+    /// The default recipe (`presets/default.toml`) on 4,000 built-in synthetic frames in 400
     /// sequences: a model worth deploying, in about a quarter of an hour on 2 cores.
     Default,
     /// The default recipe for one epoch per phase on 56 frames: seconds, to check a set-up.
@@ -44,11 +44,13 @@ impl Preset {
     /// Many short sequences: frames of one sequence are near-duplicates, so diversity comes from
     /// sequences. With 20 of 100 frames, validation held 4 sequences and swung by 0.15 mIoU
     /// between epochs; on 300 unseen scenes, teachers trained on 200 of 10 beat those on 100 of
-    /// 20 by 1.3 and 1.4 points on two data seeds, and 400 of 5 fell between (bench/README.md).
+    /// 20 by 1.3 and 1.4 points on two data seeds, and 400 of 5 fell between. Twice as many of
+    /// 10, in the same number of steps (the recipe's sample budget), gave students 1.5 to 2.3
+    /// points more on those scenes for every seed tried (bench/README.md).
     fn synthetic_size(self) -> (usize, usize) {
         match self {
             Preset::Smoke => (7, 8),
-            Preset::Default | Preset::Paper => (200, 10),
+            Preset::Default | Preset::Paper => (400, 10),
         }
     }
 }
@@ -72,7 +74,7 @@ pub struct Args {
     /// Override both training phases' epoch counts.
     #[arg(long)]
     pub epochs: Option<usize>,
-    /// Synthetic set size when no --data: sequences (default: 200; smoke: 7).
+    /// Synthetic set size when no --data: sequences (default: 400; smoke: 7).
     #[arg(long)]
     pub sequences: Option<usize>,
     /// Frames per synthetic sequence (default: 10; smoke: 8).
@@ -97,11 +99,13 @@ fn preset_config(args: &Args) -> anyhow::Result<TrainConfig> {
     };
     let mut c = TrainConfig::from_toml_str(text).map_err(anyhow::Error::msg).context("parsing the built-in preset")?;
     if args.preset == Preset::Smoke {
-        (c.name, c.teacher.epochs, c.student.epochs) = ("smoke".into(), 1, 1);
+        c.name = "smoke".into();
+        c.teacher.set_epochs(1);
+        c.student.set_epochs(1);
     }
     if let Some(e) = args.epochs {
-        c.teacher.epochs = e;
-        c.student.epochs = e;
+        c.teacher.set_epochs(e);
+        c.student.set_epochs(e);
     }
     if let Some(seed) = args.seed {
         c.seed = seed;
@@ -321,6 +325,7 @@ fn train_phase(
         }
     }
     let resume = last.is_file();
+    let config = &config.fitted_to(train.samples().len());
     let phase = if teacher.is_some() { &config.student } else { &config.teacher };
     stage(i, name, &format!("{}{} epochs", if resume { "resuming, " } else { "" }, phase.epochs))?;
     let stop = stop::flag()?;

@@ -117,8 +117,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     if let Some(epochs) = args.epochs {
         match args.phase {
-            Phase::Teacher => config.teacher.epochs = epochs,
-            Phase::Student => config.student.epochs = epochs,
+            Phase::Teacher => config.teacher.set_epochs(epochs),
+            Phase::Student => config.student.set_epochs(epochs),
         }
     }
     if args.phase == Phase::Teacher
@@ -159,6 +159,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let opts = LoadOptions::default();
     let train = Dataset::open(&args.data, Split::Train, &opts).with_context(|| format!("loading {}", args.data.display()))?;
     let val = Dataset::open(&args.data, Split::Val, &opts).with_context(|| format!("loading {}", args.data.display()))?;
+    // The run as this data runs it (the sample budget fixed into epochs): what it records.
+    let config = config.fitted_to(train.samples().len());
     // What scoring needs is checked before training, not found missing after it.
     let test = match &args.score_out {
         Some(_) => Some(nanou_score::load_split(&args.data, Split::Test)?),

@@ -37,7 +37,7 @@ pub fn train_best_of(spec: &RunSpec<'_>, teacher_ckpt: &Path, events: &mut dyn F
     if spec.resume && record.is_file() {
         // The winner was chosen and copied before the interruption: it goes on with its own seed.
         let chosen = TrainConfig { seed: chosen_seed(&record)?, schedule: pinned_schedule(config), ..config.clone() };
-        return train_one_student(&sub_spec(spec, &chosen, spec.out_dir, true), teacher_ckpt, None, events);
+        return train_one_student(&spec.with(&chosen, spec.out_dir, true), teacher_ckpt, None, events);
     }
     if !spec.resume {
         // A fresh run in an old run's folder: its record must not pass for this run's choice.
@@ -60,7 +60,7 @@ pub fn train_best_of(spec: &RunSpec<'_>, teacher_ckpt: &Path, events: &mut dyn F
             schedule: pinned_schedule(config),
             ..config.clone()
         };
-        let summary = train_one_student(&sub_spec(spec, &probe, &dir, spec.resume && dir.join("last.ckpt").is_file()), teacher_ckpt, None, events)?;
+        let summary = train_one_student(&spec.with(&probe, &dir, spec.resume && dir.join("last.ckpt").is_file()), teacher_ckpt, None, events)?;
         if summary.interrupted {
             return Ok(summary);
         }
@@ -73,7 +73,7 @@ pub fn train_best_of(spec: &RunSpec<'_>, teacher_ckpt: &Path, events: &mut dyn F
     events(&Event::Chosen { seed: winner.seed, metric: winner.best_metric.unwrap_or(f64::NAN), epochs: config.student.epochs });
     adopt(spec.out_dir, &candidate_dir(spec.out_dir, winner.seed), &candidates, winner.seed)?;
     let chosen = TrainConfig { seed: winner.seed, schedule: pinned_schedule(config), ..config.clone() };
-    train_one_student(&sub_spec(spec, &chosen, spec.out_dir, true), teacher_ckpt, None, events)
+    train_one_student(&spec.with(&chosen, spec.out_dir, true), teacher_ckpt, None, events)
 }
 
 /// `OUT/restarts.json`: the candidates and the choice, written once the winner is in `OUT`.
@@ -95,19 +95,6 @@ fn chosen_seed(record: &Path) -> Result<u64> {
 
 fn candidate_dir(out: &Path, seed: u64) -> std::path::PathBuf {
     out.join("restarts").join(format!("seed-{seed}"))
-}
-
-fn sub_spec<'a>(spec: &RunSpec<'a>, config: &'a TrainConfig, out_dir: &'a Path, resume: bool) -> RunSpec<'a> {
-    RunSpec {
-        config,
-        train: spec.train,
-        val: spec.val,
-        out_dir,
-        device: spec.device.clone(),
-        resume,
-        stop: spec.stop.clone(),
-        data_root: spec.data_root.clone(),
-    }
 }
 
 /// The candidate with the best selection metric; the earliest seed wins ties, and unfinished

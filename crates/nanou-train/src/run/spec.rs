@@ -69,6 +69,13 @@ pub struct RunSpec<'a> {
     pub data_root: String,
 }
 
+impl RunSpec<'_> {
+    /// The same data, device and stop flag under another config, folder or resume flag.
+    pub(crate) fn with<'b>(&'b self, config: &'b TrainConfig, out_dir: &'b Path, resume: bool) -> RunSpec<'b> {
+        RunSpec { config, out_dir, resume, train: self.train, val: self.val, device: self.device.clone(), stop: self.stop.clone(), data_root: self.data_root.clone() }
+    }
+}
+
 /// How a run ended.
 #[derive(Clone, Debug, PartialEq)]
 pub struct TrainSummary {

@@ -26,6 +26,8 @@ pub fn train_student_from(
     events: &mut dyn FnMut(&Event),
 ) -> Result<TrainSummary> {
     spec.config.validate()?;
+    let config = spec.config.fitted_to(spec.train.len());
+    let spec = &spec.with(&config, spec.out_dir, spec.resume);
     if init.is_none() && spec.config.restarts.count > 1 {
         return train_best_of(spec, teacher_ckpt, events);
     }

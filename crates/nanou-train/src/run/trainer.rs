@@ -106,6 +106,8 @@ impl Task for StudentTask {
 /// Trains the BU-Net teacher on hard labels; `events` receives progress.
 pub fn train_teacher(spec: &RunSpec<'_>, events: &mut dyn FnMut(&Event)) -> Result<TrainSummary> {
     spec.config.validate()?;
+    let config = spec.config.fitted_to(spec.train.len());
+    let spec = &spec.with(&config, spec.out_dir, spec.resume);
     let device = spec.device.clone().autodiff();
     let model = seeded_init(&device, spec.config.seed, || spec.config.teacher_architecture().init(&device))?;
     run(spec, ModelKind::Teacher, &spec.config.teacher, model, &mut TeacherTask, events)
@@ -413,7 +415,7 @@ mod tests {
     }
 
     fn config() -> TrainConfig {
-        let phase = PhaseConfig { epochs: 3, batch_size: 2, lr: 5e-3, weight_decay: 1e-4, early_stop_patience: 10 };
+        let phase = PhaseConfig { epochs: 3, batch_size: 2, lr: 5e-3, weight_decay: 1e-4, early_stop_patience: 10, sample_budget: 0 };
         TrainConfig { teacher_width: 1.0 / 32.0, teacher: phase.clone(), student: phase, ..Default::default() }
     }
 
@@ -460,6 +462,30 @@ mod tests {
             let done = run_with(dir.path(), true, &mut TeacherTask).unwrap();
             assert_eq!(done.epochs_done, 3, "{name}");
         }
+    }
+
+    /// A budget of 4 samples on 4 training samples is one epoch of the 3; the run records the
+    /// fitted epochs, so resuming it with the same budgeted config is the same run, finished.
+    #[test]
+    fn the_sample_budget_ends_the_run_early_and_resumes_as_the_same_run() {
+        let dir = tempfile::tempdir().unwrap();
+        let (train, val) = (samples(4), samples(2));
+        let mut config = config();
+        config.teacher.sample_budget = 4;
+        let spec = |resume| RunSpec {
+            config: &config,
+            train: &train,
+            val: &val,
+            out_dir: dir.path(),
+            device: Device::flex(),
+            resume,
+            stop: Arc::new(AtomicBool::new(false)),
+            data_root: "mem".into(),
+        };
+        assert_eq!(train_teacher(&spec(false), &mut |_| {}).unwrap().epochs_done, 1);
+        let state = Checkpoint::load(&dir.path().join("last.ckpt")).unwrap().state;
+        assert_eq!((state.manifest.config["teacher"]["epochs"].as_u64(), state.finished), (Some(1), true));
+        assert_eq!(train_teacher(&spec(true), &mut |_| {}).unwrap().epochs_done, 1);
     }
 
     /// Divergence in the first epoch: no checkpoint exists, and the error says so.
