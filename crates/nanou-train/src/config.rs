@@ -27,9 +27,10 @@ pub struct PhaseConfig {
     pub weight_decay: f64,
     /// Early-stopping patience in epochs.
     pub early_stop_patience: usize,
-    /// Training samples the phase sees in all, at most (0: no limit): a larger training split
-    /// takes fewer than `epochs` passes, so that more scenes cost no more time. A preset or
-    /// `--epochs` that sets the epochs without it runs exactly those.
+    /// Training samples the phase sees in all, in whole epochs rounded up (0: no limit): a
+    /// training split larger than `sample_budget / epochs` frames takes fewer than `epochs`
+    /// passes, so that more scenes cost no more time. A preset or `--epochs` that sets the
+    /// epochs without it runs exactly those.
     #[serde(default)]
     pub sample_budget: usize,
 }
@@ -432,7 +433,7 @@ mod tests {
         }
         let fitted = TrainConfig::default().fitted_to(2_800);
         assert_eq!((fitted.teacher.epochs, fitted.student.epochs, fitted.teacher.sample_budget), (10, 20, 0));
-        assert_eq!(fitted.fitted_to(1), fitted, "a fitted config stays as it is");
+        assert_eq!(fitted.fitted_to(1_000_000), fitted, "a fitted config stays as it is");
         // `max_train_samples` is what the run uses: 700 of the 2,800 frames.
         let capped = TrainConfig { max_train_samples: 700, ..Default::default() }.fitted_to(2_800);
         assert_eq!((capped.teacher.epochs, capped.student.epochs), (20, 40));

@@ -125,7 +125,8 @@ struct RunRecord {
     data: Option<String>,
     synthetic: Option<(usize, usize)>,
     seed: u64,
-    /// Teacher and student epochs.
+    /// Teacher and student epoch limits as configured (a larger `--data` set runs fewer: the
+    /// sample budget; each phase's checkpoint records what it ran).
     epochs: (usize, usize),
 }
 

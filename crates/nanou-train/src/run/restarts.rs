@@ -49,14 +49,17 @@ pub fn train_best_of(spec: &RunSpec<'_>, teacher_ckpt: &Path, events: &mut dyn F
         }
     }
     let count = config.restarts.count;
+    // A candidate trains no longer than the run it is a start of (a large set's budget may
+    // leave the run fewer epochs than `restarts.epochs`).
+    let probe_epochs = config.restarts.epochs.min(config.student.epochs);
     let mut candidates = Vec::with_capacity(count);
     for index in 0..count {
         let seed = config.seed + index as u64;
-        events(&Event::Candidate { seed, index, count, epochs: config.restarts.epochs });
+        events(&Event::Candidate { seed, index, count, epochs: probe_epochs });
         let dir = candidate_dir(spec.out_dir, seed);
         let probe = TrainConfig {
             seed,
-            student: PhaseConfig { epochs: config.restarts.epochs, ..config.student.clone() },
+            student: PhaseConfig { epochs: probe_epochs, ..config.student.clone() },
             schedule: pinned_schedule(config),
             ..config.clone()
         };
